@@ -1,0 +1,182 @@
+//! The robot description: an ordered chain of segments from hub to tip, the elbow joint,
+//! point masses and rotary inertias, motors, servos, sensors and the maneuver.
+//!
+//! All values are SI (metres, kilograms, seconds, radians, newton-metres). These are the
+//! validated in-memory types; the TOML file format lives in [`file`], and the embedded
+//! default (the Sandia arm of DESIGN.md section 3) in [`Robot::sandia`].
+
+pub mod file;
+
+pub use file::RobotFileError;
+
+/// What a segment is made of: a flexible link or a stiff mounting bracket.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SegmentKind {
+    /// A flexible link; re-meshed finer in the testbed's truth model.
+    Link,
+    /// A stiff bracket (motor mount); kept at its element count in every model.
+    Bracket,
+}
+
+/// One straight piece of the arm between the hub, the elbow and the tip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    pub kind: SegmentKind,
+    /// Human-readable name (used in messages).
+    pub name: String,
+    /// Length, m.
+    pub length: f64,
+    /// Bending stiffness EI, N·m².
+    pub ei: f64,
+    /// Mass per unit length ρA, kg/m.
+    pub mass_per_length: f64,
+    /// Number of beam elements.
+    pub elements: usize,
+}
+
+/// A place on the arm where a point mass or a rotary inertia sits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Place {
+    /// Node 0, at s = 0.
+    Hub,
+    /// The inboard elbow node j (turns with the inboard link).
+    ElbowInboard,
+    /// The outboard elbow node j+1 (turns with the outboard link).
+    ElbowOutboard,
+    /// The last node, at the tip.
+    Tip,
+    /// An arc length s from the hub, m. A rotary inertia here is lumped on the nearest node.
+    ArcLength(f64),
+}
+
+/// A point mass, kg.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointMass {
+    pub at: Place,
+    pub mass: f64,
+}
+
+/// A rigid body turning with the arm's tangent at a node, kg·m².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotaryInertia {
+    pub at: Place,
+    pub inertia: f64,
+}
+
+/// A joint motor (Eq. 4): torque limit, rotor inertia J_m and viscous friction B_m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motor {
+    /// Peak torque τ_max, N·m.
+    pub torque_max: f64,
+    /// Rotor inertia J_m, kg·m² (truth model only).
+    pub rotor_inertia: f64,
+    /// Viscous friction B_m, N·m·s/rad (truth model only).
+    pub friction: f64,
+}
+
+/// PD servo gains of one joint (Eq. 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Servo {
+    /// K_p, N·m/rad.
+    pub kp: f64,
+    /// K_D, N·m·s/rad.
+    pub kd: f64,
+}
+
+/// The joint sensors and the control computer (DESIGN.md section 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensors {
+    /// Servo and logging rate, Hz (paper: 1000).
+    pub sample_rate_hz: f64,
+    /// Encoder counts per revolution (paper: 12-bit, 4096).
+    pub encoder_counts_per_rev: u32,
+    /// Tachometer A/D resolution, bits (paper: 12).
+    pub tach_bits: u32,
+    /// Tachometer A/D full range ±, rad/s.
+    pub tach_range: f64,
+    /// Standard deviation of the tachometer's Gaussian noise, rad/s (0 turns it off).
+    pub tach_noise_std: f64,
+    /// Corner of the tachometer's Euler low-pass, Hz (paper: 100).
+    pub tach_filter_hz: f64,
+}
+
+/// The testbed's "hardware": a finer, damped model of the same arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruthModel {
+    /// Elements per flexible link in the truth model (brackets keep theirs).
+    pub elements_per_link: usize,
+    /// Bending damping η of the truth model, s.
+    pub damping: f64,
+    /// Newmark sub-steps per control period.
+    pub substeps: usize,
+}
+
+/// Which inverse-kinematics branch the elbow takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElbowBranch {
+    /// q2 > 0 (elbow bent counter-clockwise).
+    Positive,
+    /// q2 < 0.
+    Negative,
+}
+
+/// The rest-to-rest straight-line maneuver, tip from `start` to `end`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Maneuver {
+    /// Tip start point A, m.
+    pub start: [f64; 2],
+    /// Tip end point B, m.
+    pub end: [f64; 2],
+    pub elbow: ElbowBranch,
+}
+
+/// A validated robot: everything flexslew needs to know about an arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    pub name: String,
+    /// Segments from hub to tip.
+    pub segments: Vec<Segment>,
+    /// The elbow joint sits between `segments[elbow - 1]` and `segments[elbow]`
+    /// (0 < elbow < segments.len()).
+    pub elbow: usize,
+    pub point_masses: Vec<PointMass>,
+    pub rotary_inertias: Vec<RotaryInertia>,
+    /// Bending damping η of the design model, s (0: undamped, as in the paper).
+    pub damping: f64,
+    /// Hub (joint 1) and elbow (joint 2) motors.
+    pub motors: [Motor; 2],
+    /// Hub and elbow PD servos.
+    pub servos: [Servo; 2],
+    pub sensors: Sensors,
+    pub truth: TruthModel,
+    pub maneuver: Maneuver,
+}
+
+impl Robot {
+    /// Total arm length, m.
+    pub fn length(&self) -> f64 {
+        self.segments.iter().map(|s| s.length).sum()
+    }
+
+    /// Length from hub to elbow, m.
+    pub fn inboard_length(&self) -> f64 {
+        self.segments[..self.elbow].iter().map(|s| s.length).sum()
+    }
+
+    /// Length from elbow to tip, m.
+    pub fn outboard_length(&self) -> f64 {
+        self.segments[self.elbow..].iter().map(|s| s.length).sum()
+    }
+
+    /// The same robot with every flexible link cut into `elements_per_link` elements
+    /// (the testbed's truth model mesh); brackets keep their element counts.
+    pub fn remeshed(&self, elements_per_link: usize) -> Robot {
+        let mut r = self.clone();
+        for s in &mut r.segments {
+            if s.kind == SegmentKind::Link {
+                s.elements = elements_per_link;
+            }
+        }
+        r
+    }
+}

@@ -1,0 +1,194 @@
+//! A joint-space and tip trajectory sampled on a uniform time grid (DESIGN.md section 8):
+//! the optimizer's output and the input of the testbed, precompensation and report.
+//!
+//! CSV columns, SI units: `t, tau1, tau2, q1, q2, q1dot, q2dot, q1ddot, q2ddot, tip_x, tip_y`.
+
+use std::path::Path;
+
+/// One sample of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrajectorySample {
+    /// Time, s.
+    pub t: f64,
+    /// Hub torque, N·m.
+    pub tau1: f64,
+    /// Elbow torque, N·m.
+    pub tau2: f64,
+    /// Hub angle q1, rad.
+    pub q1: f64,
+    /// Elbow angle q2, rad.
+    pub q2: f64,
+    pub q1dot: f64,
+    pub q2dot: f64,
+    pub q1ddot: f64,
+    pub q2ddot: f64,
+    /// Tip position, m.
+    pub tip_x: f64,
+    pub tip_y: f64,
+}
+
+/// A trajectory: samples in increasing time (the optimizer writes them at 1 kHz).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    pub samples: Vec<TrajectorySample>,
+}
+
+/// Errors reading a trajectory file.
+#[derive(Debug, thiserror::Error)]
+pub enum TrajectoryError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}, line {line}: {message} (expected columns t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y, numbers in SI units)")]
+    Parse {
+        path: String,
+        line: u64,
+        message: String,
+    },
+    #[error("{path}, line {line}: {message}")]
+    Invalid {
+        path: String,
+        line: u64,
+        message: String,
+    },
+}
+
+impl Trajectory {
+    /// Final time, s (0 for an empty trajectory).
+    pub fn duration(&self) -> f64 {
+        self.samples.last().map_or(0.0, |s| s.t)
+    }
+
+    /// Write the trajectory as CSV with a header row, atomically.
+    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for s in &self.samples {
+            w.serialize(s).map_err(std::io::Error::other)?;
+        }
+        if self.samples.is_empty() {
+            w.write_record([
+                "t", "tau1", "tau2", "q1", "q2", "q1dot", "q2dot", "q1ddot", "q2ddot", "tip_x",
+                "tip_y",
+            ])
+            .map_err(std::io::Error::other)?;
+        }
+        let bytes = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        crate::io::write_atomic(path, &bytes)
+    }
+
+    /// Read a trajectory CSV; checks finite values and strictly increasing time.
+    pub fn read_csv(path: &Path) -> Result<Trajectory, TrajectoryError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| TrajectoryError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_csv_str(&text, &p)
+    }
+
+    /// Parse trajectory CSV text; `origin` names the source in messages.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<Trajectory, TrajectoryError> {
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut samples: Vec<TrajectorySample> = Vec::new();
+        for rec in r.deserialize::<TrajectorySample>() {
+            let s = rec.map_err(|e| TrajectoryError::Parse {
+                path: origin.into(),
+                line: e.position().map_or(0, |p| p.line()),
+                message: e.to_string(),
+            })?;
+            let line = samples.len() as u64 + 2;
+            let vals = [
+                s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot, s.q1ddot, s.q2ddot, s.tip_x,
+                s.tip_y,
+            ];
+            if vals.iter().any(|v| !v.is_finite()) {
+                return Err(TrajectoryError::Invalid {
+                    path: origin.into(),
+                    line,
+                    message: "non-finite value (NaN or inf)".into(),
+                });
+            }
+            if let Some(prev) = samples.last() {
+                if s.t <= prev.t {
+                    return Err(TrajectoryError::Invalid {
+                        path: origin.into(),
+                        line,
+                        message: format!(
+                            "time {} s is not after the previous row's {} s (times must increase)",
+                            s.t, prev.t
+                        ),
+                    });
+                }
+            }
+            samples.push(s);
+        }
+        if samples.len() < 2 {
+            return Err(TrajectoryError::Invalid {
+                path: origin.into(),
+                line: 1,
+                message: format!("{} data rows; at least 2 are needed", samples.len()),
+            });
+        }
+        Ok(Trajectory { samples })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64) -> TrajectorySample {
+        TrajectorySample {
+            t,
+            tau1: 1.0,
+            tau2: -0.5,
+            q1: t,
+            q2: 0.3,
+            q1dot: 1.0,
+            q2dot: 0.0,
+            q1ddot: 0.0,
+            q2ddot: 0.0,
+            tip_x: 0.8,
+            tip_y: t - 0.5,
+        }
+    }
+
+    #[test]
+    fn csv_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("traj.csv");
+        let tr = Trajectory {
+            samples: (0..5).map(|i| sample(i as f64 * 1e-3)).collect(),
+        };
+        tr.write_csv(&p).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with("t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y\n"));
+        assert_eq!(Trajectory::read_csv(&p).unwrap(), tr);
+    }
+
+    #[test]
+    fn bad_rows_are_named() {
+        let head = "t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y\n";
+        let e = Trajectory::from_csv_str(
+            &format!("{head}0,0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,0\n"),
+            "x",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("line 3"), "{e}");
+        let e = Trajectory::from_csv_str(
+            &format!("{head}0,0,0,0,0,0,0,0,0,0,0\n1,NaN,0,0,0,0,0,0,0,0,0\n"),
+            "x",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("NaN"), "{e}");
+        let e = Trajectory::from_csv_str(&format!("{head}0,0,0,zero,0,0,0,0,0,0,0\n"), "x")
+            .unwrap_err();
+        assert!(e.to_string().contains("line 2"), "{e}");
+    }
+}
