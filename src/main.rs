@@ -21,6 +21,18 @@ enum Command {
     Modes(cli::modes::Args),
     /// Integrate the FE model (Eq. 1) under joint torques from a CSV file.
     Simulate(cli::simulate::Args),
+    /// Minimum-time straight-line trajectory (Eq. 2, 3) by RQP.
+    Optimize(cli::optimize::Args),
+    /// Run a trajectory on the virtual testbed (strategies A, B, C).
+    Testbed(cli::testbed::Args),
+    /// Identify a joint's input/output operator (Eq. 7, 8) from a servo log.
+    Identify(cli::identify::Args),
+    /// Precompensated joint commands (inverse of Eq. 7; Eq. 9).
+    Precompensate(cli::precompensate::Args),
+    /// Figures and an HTML report from an output folder.
+    Report(cli::report::Args),
+    /// The whole pipeline on the robot and its maneuver; writes a report folder.
+    Run(cli::run::Args),
     /// Robot files: export the default, check a file.
     #[command(subcommand)]
     Robot(cli::robot::Command),
@@ -31,6 +43,12 @@ fn main() {
     let result = match cli.command {
         Command::Modes(a) => cli::modes::run(a),
         Command::Simulate(a) => cli::simulate::run(a),
+        Command::Optimize(a) => cli::optimize::run(a),
+        Command::Testbed(a) => cli::testbed::run(a),
+        Command::Identify(a) => cli::identify::run(a),
+        Command::Precompensate(a) => cli::precompensate::run(a),
+        Command::Report(a) => cli::report::run(a),
+        Command::Run(a) => cli::run::run(a),
         Command::Robot(c) => cli::robot::run(c),
     };
     if let Err(e) = result {

@@ -1,6 +1,12 @@
 //! Subcommands: each parses its arguments, calls the library, prints or writes results.
 
 pub mod common;
+pub mod identify;
 pub mod modes;
+pub mod optimize;
+pub mod precompensate;
+pub mod report;
 pub mod robot;
+pub mod run;
 pub mod simulate;
+pub mod testbed;
