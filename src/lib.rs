@@ -5,6 +5,7 @@
 //! [`robot`] → [`fem`] (Eq. 1) → [`dynamics`] (Newmark-β, modes) → [`plan`] (Eq. 2, 3)
 //! → [`testbed`] (Eq. 4–6) → [`identify`] (Eq. 7, 8) → [`precompensate`] (Eq. 9) → [`report`].
 
+pub mod commands;
 pub mod dynamics;
 pub mod fem;
 pub mod identify;

@@ -1,0 +1,154 @@
+//! Joint servo commands on a uniform time grid: what a real controller loads, and what the
+//! testbed's PD servos (Eq. 5) follow. CSV columns, SI units: `t, q1c, q1cdot, q2c, q2cdot`.
+
+use std::path::Path;
+
+/// One command sample: commanded joint angles θ_c (rad) and rates θ̇_c (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CommandSample {
+    pub t: f64,
+    pub q1c: f64,
+    pub q1cdot: f64,
+    pub q2c: f64,
+    pub q2cdot: f64,
+}
+
+/// Joint commands in increasing time (1 kHz from the precompensator).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointCommands {
+    pub samples: Vec<CommandSample>,
+}
+
+/// Errors reading a command file.
+#[derive(Debug, thiserror::Error)]
+pub enum CommandsError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error(
+        "{path}, line {line}: {message} (expected columns t,q1c,q1cdot,q2c,q2cdot in SI units)"
+    )]
+    Invalid {
+        path: String,
+        line: u64,
+        message: String,
+    },
+}
+
+impl JointCommands {
+    /// The commands that follow a trajectory exactly (strategy B: θ_c = q*, θ̇_c = q̇*).
+    pub fn from_trajectory(tr: &crate::trajectory::Trajectory) -> JointCommands {
+        let samples = tr
+            .samples
+            .iter()
+            .map(|s| CommandSample {
+                t: s.t,
+                q1c: s.q1,
+                q1cdot: s.q1dot,
+                q2c: s.q2,
+                q2cdot: s.q2dot,
+            })
+            .collect();
+        JointCommands { samples }
+    }
+
+    /// Write as CSV with a header row, atomically.
+    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        w.write_record(["t", "q1c", "q1cdot", "q2c", "q2cdot"])
+            .map_err(std::io::Error::other)?;
+        for s in &self.samples {
+            w.serialize(s).map_err(std::io::Error::other)?;
+        }
+        let bytes = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        crate::io::write_atomic(path, &bytes)
+    }
+
+    /// Read a command CSV; checks finite values and strictly increasing time.
+    pub fn read_csv(path: &Path) -> Result<JointCommands, CommandsError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| CommandsError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_csv_str(&text, &p)
+    }
+
+    /// Parse command CSV text; `origin` names the source in messages.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<JointCommands, CommandsError> {
+        let err = |line: u64, message: String| CommandsError::Invalid {
+            path: origin.into(),
+            line,
+            message,
+        };
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut samples: Vec<CommandSample> = Vec::new();
+        for rec in r.deserialize::<CommandSample>() {
+            let line = samples.len() as u64 + 2;
+            let s = rec.map_err(|e| err(e.position().map_or(line, |p| p.line()), e.to_string()))?;
+            if ![s.t, s.q1c, s.q1cdot, s.q2c, s.q2cdot]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(err(line, "non-finite value (NaN or inf)".into()));
+            }
+            if let Some(prev) = samples.last() {
+                if s.t <= prev.t {
+                    return Err(err(
+                        line,
+                        format!(
+                            "time {} s is not after the previous row's {} s",
+                            s.t, prev.t
+                        ),
+                    ));
+                }
+            }
+            samples.push(s);
+        }
+        if samples.len() < 2 {
+            return Err(err(
+                1,
+                format!("{} data rows; at least 2 are needed", samples.len()),
+            ));
+        }
+        Ok(JointCommands { samples })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trip_and_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.csv");
+        let c = JointCommands {
+            samples: (0..4)
+                .map(|i| CommandSample {
+                    t: i as f64 * 1e-3,
+                    q1c: 0.1 * i as f64,
+                    q1cdot: 100.0,
+                    q2c: 1.0,
+                    q2cdot: 0.0,
+                })
+                .collect(),
+        };
+        c.write_csv(&p).unwrap();
+        assert!(std::fs::read_to_string(&p)
+            .unwrap()
+            .starts_with("t,q1c,q1cdot,q2c,q2cdot\n"));
+        assert_eq!(JointCommands::read_csv(&p).unwrap(), c);
+        let e = JointCommands::from_csv_str("t,q1c,q1cdot,q2c,q2cdot\n0,0,0,0,0\n0,1,0,0,0\n", "c")
+            .unwrap_err();
+        assert!(e.to_string().contains("line 3"), "{e}");
+    }
+}
