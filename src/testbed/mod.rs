@@ -1,1 +1,230 @@
-//! (to be written)
+//! The virtual testbed (DESIGN.md section 5): joint servos and sensors around a truth model
+//! of the arm, standing in for the paper's hardware.
+//!
+//! - Actuators, Eq. (4): J_m θ̈_m + B_m θ̇_m = K_i i_a − τ_L. The amplifier is ideal (the
+//!   current follows its command), so the motor torque is K_i i_a, clipped at ±τ_max
+//!   (counted). The rotor inertia J_m turns with the joint (direct drive): in the truth model
+//!   it is a rotary inertia on the hub node (hub motor) and on the outboard elbow node (elbow
+//!   motor), and B_m is a viscous joint friction on the joint rate.
+//! - Digital PD servo, Eq. (5), K_i i_a = K_p (θ_c − θ_m) + K_D (θ̇_c − θ̇_m), at the sensors'
+//!   sample rate (1 kHz) with zero-order hold ([`servo`]); with a rigid load it gives the
+//!   closed loop of Eq. (6), J θ̈ + (B_m + K_D) θ̇ + K_p θ = K_D θ̇_c + K_p θ_c − τ_L.
+//! - Sensors ([`sensors`]): quantized encoders, tachometers through an A/D with seeded
+//!   Gaussian noise and the 100 Hz Euler low-pass.
+//! - Truth model ([`truth`]): the robot re-meshed finer, with link damping η and the motors,
+//!   integrated by Newmark-β with sub-steps inside each control period.
+//! - Strategies (the paper's Fig. 7): A, the optimal torques τ* as current commands (zero
+//!   current after t_f); B, PD servos commanded with q*, q̇*; C, PD servos with any
+//!   [`JointCommands`] (the precompensator's output).
+//! - Metrics ([`metrics`]) and the 1 kHz log ([`log`]).
+//!
+//! ```no_run
+//! use flexslew::testbed::{run_testbed, Strategy, TestbedSettings};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let robot = flexslew::Robot::sandia();
+//! let trajectory = flexslew::trajectory::Trajectory::read_csv("trajectory.csv".as_ref())?;
+//! let run = run_testbed(&robot, &trajectory, Strategy::B, &TestbedSettings::default())?;
+//! println!("max tip deviation {:.3} m", run.metrics.max_tip_deviation_m);
+//! run.log.write_csv("testbed_B.csv".as_ref())?;
+//! # Ok(()) }
+//! ```
+
+pub mod log;
+pub mod metrics;
+//PRE pub mod reference;
+pub mod sensors;
+pub mod servo;
+//PRE pub mod truth;
+
+pub use log::{ServoLog, ServoLogError, ServoLogRow};
+pub use metrics::{compute_metrics, JointAngleSource, TestbedMetrics};
+pub use servo::{run_servo_loop, Drive, EnergySample, LoopOutput, Plant};
+//PRE pub use truth::{TruthPlant, TruthStats};
+
+use crate::commands::JointCommands;
+//PRE use crate::trajectory::Trajectory;
+//PRE use crate::Robot;
+
+/// How the joints are driven (the paper's Fig. 7).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Strategy {
+    /// The trajectory's torques τ* as current commands, open loop; zero current after t_f.
+    A,
+    /// PD servos commanded with the trajectory's q*, q̇* (no precompensation).
+    B,
+    /// PD servos with these commands (e.g. precompensated ones).
+    C(JointCommands),
+}
+
+impl Strategy {
+    /// "A", "B" or "C".
+    pub fn name(&self) -> &'static str {
+        match self {
+            Strategy::A => "A",
+            Strategy::B => "B",
+            Strategy::C(_) => "C",
+        }
+    }
+}
+
+/// Settings of a testbed run. Sensor, servo, motor and truth-model parameters come from the
+/// [`Robot`]; these switch parts of the hardware model on and off.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestbedSettings {
+    /// Time simulated after t_f, with the servos holding the final command (strategy A: zero
+    /// current), s. Default 2.0.
+    pub settle_time: f64,
+    /// Seed of the tachometer noise. Default 1.
+    pub seed: u64,
+    /// Tachometer noise (standard deviation `robot.sensors.tach_noise_std`). Default on.
+    pub noise: bool,
+    /// Encoder and tachometer A/D quantization. Default on.
+    pub quantization: bool,
+    /// The tachometers' Euler low-pass (off: the PD law sees the A/D output). Default on.
+    pub tach_filter: bool,
+    /// Joint angle used for the tracking error. Default: the encoder angle.
+    pub joint_error_source: JointAngleSource,
+}
+
+impl Default for TestbedSettings {
+    fn default() -> Self {
+        TestbedSettings {
+            settle_time: 2.0,
+            seed: 1,
+            noise: true,
+            quantization: true,
+            tach_filter: true,
+            joint_error_source: JointAngleSource::Encoder,
+        }
+    }
+}
+
+/// Errors of the testbed.
+#[derive(Debug, thiserror::Error)]
+pub enum TestbedError {
+    /// A setting, robot field or input that cannot be used.
+    #[error("{field} = {value}: expected {expected}")]
+    Invalid {
+        field: String,
+        value: String,
+        expected: String,
+    },
+    //PRE Dynamics
+}
+
+/*PRE
+/// The result of a testbed run.
+#[derive(Debug, Clone)]
+pub struct TestbedRun {
+    /// "A", "B" or "C".
+    pub strategy: &'static str,
+    /// Final time of the trajectory, s.
+    pub t_f: f64,
+    /// The 1 kHz log over [0, t_f + settle].
+    pub log: ServoLog,
+    /// The truth model's energy bookkeeping at the log's instants.
+    pub energy: Vec<EnergySample>,
+    /// The figures of merit.
+    pub metrics: TestbedMetrics,
+    /// Work done by the truth model's integrator.
+    pub stats: TruthStats,
+}
+
+fn invalid(field: &str, value: impl ToString, expected: &str) -> TestbedError {
+    TestbedError::Invalid {
+        field: field.into(),
+        value: value.to_string(),
+        expected: expected.into(),
+    }
+}
+
+/// Check that a trajectory can drive the testbed.
+fn check_trajectory(tr: &Trajectory) -> Result<(), TestbedError> {
+    if tr.samples.len() < 2 {
+        return Err(invalid(
+            "trajectory",
+            format!("{} samples", tr.samples.len()),
+            "at least 2 samples",
+        ));
+    }
+    for (i, w) in tr.samples.windows(2).enumerate() {
+        if !(w[1].t > w[0].t) {
+            return Err(invalid(
+                &format!("trajectory sample {} time", i + 1),
+                w[1].t,
+                "times increasing strictly",
+            ));
+        }
+    }
+    for (i, s) in tr.samples.iter().enumerate() {
+        let v = [s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot];
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(
+                &format!("trajectory sample {i}"),
+                "NaN or inf",
+                "finite values",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Run a trajectory on the virtual testbed with a strategy.
+///
+/// The truth model starts at rest, undeformed, at the trajectory's first joint angles; the
+/// run covers [t_0, t_f + settle] with t_0, t_f the trajectory's first and last times.
+pub fn run_testbed(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    strategy: Strategy,
+    settings: &TestbedSettings,
+) -> Result<TestbedRun, TestbedError> {
+    check_trajectory(trajectory)?;
+    if !(settings.settle_time.is_finite() && settings.settle_time >= 0.0) {
+        return Err(invalid(
+            "settle_time",
+            settings.settle_time,
+            "a finite time ≥ 0 s",
+        ));
+    }
+    if let Strategy::C(c) = &strategy {
+        if c.samples.is_empty() {
+            return Err(invalid("commands", "no samples", "at least one command sample"));
+        }
+    }
+    let dt = 1.0 / robot.sensors.sample_rate_hz;
+    let t0 = trajectory.samples[0].t;
+    let t_f = trajectory.duration();
+    let periods = |span: f64| (span / dt - 1e-6).ceil().max(0.0) as usize;
+    let total = periods(t_f - t0) + periods(settings.settle_time);
+    let first = trajectory.samples[0];
+    let mut plant = TruthPlant::new(robot, [first.q1, first.q2], t0)?;
+    let commands;
+    let drive = match &strategy {
+        Strategy::A => Drive::Torque(trajectory),
+        Strategy::B => {
+            commands = JointCommands::from_trajectory(trajectory);
+            Drive::Servo(&commands)
+        }
+        Strategy::C(c) => Drive::Servo(c),
+    };
+    let out = run_servo_loop(&mut plant, robot, drive, t0, total, settings)?;
+    let metrics = compute_metrics(
+        &out.log,
+        trajectory,
+        &robot.maneuver,
+        t_f,
+        out.saturated_periods,
+        out.dt,
+        settings.joint_error_source,
+    );
+    Ok(TestbedRun {
+        strategy: strategy.name(),
+        t_f,
+        log: out.log,
+        energy: out.energy,
+        metrics,
+        stats: plant.stats(),
+    })
+}
+PRE*/

@@ -1,0 +1,187 @@
+//! The servo log: one row per control period, in the columns a real arm's controller logs
+//! (layout of the shared files): `t, q1c, q1cdot, q2c, q2cdot, q1_enc, q2_enc, q1dot_tach,
+//! q2dot_tach, tau1, tau2, q1_true, q2_true, tip_x, tip_y` — commands θ_c, θ̇_c, encoder
+//! angles after quantization, filtered tachometer rates, motor torques K_i i_a after
+//! saturation, the true joint angles and the true tip position. SI units.
+
+use std::path::Path;
+
+/// The column names, in file order.
+pub const COLUMNS: [&str; 15] = [
+    "t",
+    "q1c",
+    "q1cdot",
+    "q2c",
+    "q2cdot",
+    "q1_enc",
+    "q2_enc",
+    "q1dot_tach",
+    "q2dot_tach",
+    "tau1",
+    "tau2",
+    "q1_true",
+    "q2_true",
+    "tip_x",
+    "tip_y",
+];
+
+/// One logged control period (values at its start; the torque is the one held over it).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ServoLogRow {
+    pub t: f64,
+    pub q1c: f64,
+    pub q1cdot: f64,
+    pub q2c: f64,
+    pub q2cdot: f64,
+    pub q1_enc: f64,
+    pub q2_enc: f64,
+    pub q1dot_tach: f64,
+    pub q2dot_tach: f64,
+    pub tau1: f64,
+    pub tau2: f64,
+    pub q1_true: f64,
+    pub q2_true: f64,
+    pub tip_x: f64,
+    pub tip_y: f64,
+}
+
+/// A servo log in increasing time.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ServoLog {
+    pub rows: Vec<ServoLogRow>,
+}
+
+/// Errors reading a servo log.
+#[derive(Debug, thiserror::Error)]
+pub enum ServoLogError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}, line {line}: {message} (expected the columns {})", COLUMNS.join(","))]
+    Invalid {
+        path: String,
+        line: u64,
+        message: String,
+    },
+}
+
+impl ServoLog {
+    /// The CSV text (header row, then one row per period).
+    pub fn to_csv_bytes(&self) -> std::io::Result<Vec<u8>> {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        w.write_record(COLUMNS).map_err(std::io::Error::other)?;
+        for r in &self.rows {
+            w.serialize(r).map_err(std::io::Error::other)?;
+        }
+        w.into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    }
+
+    /// Write as CSV, atomically (temporary file, then rename).
+    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
+        crate::io::write_atomic(path, &self.to_csv_bytes()?)
+    }
+
+    /// Read a log written by [`ServoLog::write_csv`]; checks finite values and increasing time.
+    pub fn read_csv(path: &Path) -> Result<ServoLog, ServoLogError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ServoLogError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_csv_str(&text, &p)
+    }
+
+    /// Parse log CSV text; `origin` names the source in messages.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<ServoLog, ServoLogError> {
+        let err = |line: u64, message: String| ServoLogError::Invalid {
+            path: origin.into(),
+            line,
+            message,
+        };
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut rows: Vec<ServoLogRow> = Vec::new();
+        for rec in r.deserialize::<ServoLogRow>() {
+            let line = rows.len() as u64 + 2;
+            let row =
+                rec.map_err(|e| err(e.position().map_or(line, |p| p.line()), e.to_string()))?;
+            let v = [
+                row.t,
+                row.q1c,
+                row.q1cdot,
+                row.q2c,
+                row.q2cdot,
+                row.q1_enc,
+                row.q2_enc,
+                row.q1dot_tach,
+                row.q2dot_tach,
+                row.tau1,
+                row.tau2,
+                row.q1_true,
+                row.q2_true,
+                row.tip_x,
+                row.tip_y,
+            ];
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(err(line, "non-finite value (NaN or inf)".into()));
+            }
+            if let Some(prev) = rows.last() {
+                if row.t <= prev.t {
+                    return Err(err(
+                        line,
+                        format!(
+                            "time {} s is not after the previous row's {} s",
+                            row.t, prev.t
+                        ),
+                    ));
+                }
+            }
+            rows.push(row);
+        }
+        Ok(ServoLog { rows })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_with_header() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("log.csv");
+        let row = |t: f64| ServoLogRow {
+            t,
+            q1c: 1.0,
+            q1cdot: 2.0,
+            q2c: 3.0,
+            q2cdot: 4.0,
+            q1_enc: 5.0,
+            q2_enc: 6.0,
+            q1dot_tach: 7.0,
+            q2dot_tach: 8.0,
+            tau1: 9.0,
+            tau2: 10.0,
+            q1_true: 11.0,
+            q2_true: 12.0,
+            tip_x: 13.0,
+            tip_y: -0.1 * t,
+        };
+        let log = ServoLog {
+            rows: vec![row(0.0), row(0.001)],
+        };
+        log.write_csv(&p).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with(&(COLUMNS.join(",") + "\n")), "{text}");
+        assert_eq!(ServoLog::read_csv(&p).unwrap(), log);
+        let bad = text.replace("0.001,", "0,");
+        let e = ServoLog::from_csv_str(&bad, "log").unwrap_err();
+        assert!(e.to_string().contains("line 3"), "{e}");
+    }
+}
