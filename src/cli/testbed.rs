@@ -1,15 +1,121 @@
-//! `flexslew testbed` (to be written).
+//! `flexslew testbed`: run a trajectory on the virtual testbed with strategy A, B or C.
+
+use anyhow::Context;
+use flexslew::commands::JointCommands;
+use flexslew::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
+use flexslew::trajectory::Trajectory;
+use std::path::PathBuf;
+
+/// Which strategy drives the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// Optimal torques as current commands (open loop).
+    A,
+    /// PD servos commanded with the optimal q*, q̇*.
+    B,
+    /// PD servos with the commands of --commands (e.g. precompensated).
+    C,
+}
 
 #[derive(clap::Args)]
 pub struct Args {
+    /// Trajectory CSV (t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y).
+    #[arg(long)]
+    pub trajectory: PathBuf,
+    /// Strategy: A (open-loop torques), B (PD servos on q*), C (PD servos on --commands).
+    #[arg(long, value_enum, default_value = "b", ignore_case = true)]
+    pub strategy: StrategyArg,
+    /// Command CSV for strategy C (t,q1c,q1cdot,q2c,q2cdot).
+    #[arg(long)]
+    pub commands: Option<PathBuf>,
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
-    pub robot: Option<std::path::PathBuf>,
+    pub robot: Option<PathBuf>,
+    /// Seed of the tachometer noise (default: the library's, 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Settling time simulated after t_f, s (default 2).
+    #[arg(long)]
+    pub settle: Option<f64>,
+    /// Turn the tachometer noise off.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Folder for the log `testbed_<S>.csv` and the metrics `testbed_<S>.json`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`testbed` is not implemented yet")
+/// The result object of the CLI (and of `summary.json`'s strategy entries, plus "strategy").
+pub fn metrics_json(run: &TestbedRun) -> serde_json::Value {
+    let m = &run.metrics;
+    serde_json::json!({
+        "strategy": run.strategy,
+        "max_tip_deviation_m": m.max_tip_deviation_m,
+        "rms_tip_deviation_m": m.rms_tip_deviation_m,
+        "final_tip_error_m": m.final_tip_error_m,
+        "residual_vibration_m": m.residual_vibration_m,
+        "max_joint_error_deg": m.max_joint_error_deg,
+        "saturation_s": m.saturation_s,
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = super::common::load_robot(args.robot.as_deref())?;
+    let trajectory = Trajectory::read_csv(&args.trajectory)?;
+    let strategy = match (args.strategy, &args.commands) {
+        (StrategyArg::A, None) => Strategy::A,
+        (StrategyArg::B, None) => Strategy::B,
+        (StrategyArg::C, Some(p)) => Strategy::C(JointCommands::read_csv(p)?),
+        (StrategyArg::C, None) => {
+            anyhow::bail!("--strategy C needs --commands FILE (a command CSV t,q1c,q1cdot,q2c,q2cdot)")
+        }
+        (s, Some(_)) => anyhow::bail!(
+            "--commands is only used by --strategy C (got --strategy {s:?}); drop it or use C"
+        ),
+    };
+    let mut settings = TestbedSettings::default();
+    if let Some(seed) = args.seed {
+        settings.seed = seed;
+    }
+    if let Some(settle) = args.settle {
+        settings.settle_time = settle;
+    }
+    if args.no_noise {
+        settings.noise = false;
+    }
+    let run = run_testbed(&robot, &trajectory, strategy, &settings)
+        .with_context(|| format!("testbed run of {}", args.trajectory.display()))?;
+    let value = metrics_json(&run);
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output folder {}", dir.display()))?;
+        let log = dir.join(format!("testbed_{}.csv", run.strategy));
+        run.log
+            .write_csv(&log)
+            .with_context(|| format!("cannot write {}", log.display()))?;
+        let js = dir.join(format!("testbed_{}.json", run.strategy));
+        flexslew::io::write_atomic(&js, serde_json::to_string_pretty(&value)?.as_bytes())
+            .with_context(|| format!("cannot write {}", js.display()))?;
+    }
+    if args.json {
+        return super::common::print_json(&value);
+    }
+    let m = &run.metrics;
+    println!("strategy {} on {} (t_f = {:.3} s)", run.strategy, args.trajectory.display(), run.t_f);
+    println!("  max tip deviation from the line  {:8.2} mm", 1e3 * m.max_tip_deviation_m);
+    println!("  RMS tip deviation                {:8.2} mm", 1e3 * m.rms_tip_deviation_m);
+    println!("  tip error at t_f                 {:8.2} mm", 1e3 * m.final_tip_error_m);
+    println!("  residual vibration (settling)    {:8.2} mm", 1e3 * m.residual_vibration_m);
+    println!(
+        "  max joint error (encoder)        {:8.3} deg, {:.3} deg",
+        m.max_joint_error_deg[0], m.max_joint_error_deg[1]
+    );
+    println!(
+        "  torque saturation                {:8.3} s, {:.3} s",
+        m.saturation_s[0], m.saturation_s[1]
+    );
+    Ok(())
 }
