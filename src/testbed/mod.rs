@@ -31,19 +31,19 @@
 
 pub mod log;
 pub mod metrics;
-//PRE pub mod reference;
+pub mod reference;
 pub mod sensors;
 pub mod servo;
-//PRE pub mod truth;
+pub mod truth;
 
 pub use log::{ServoLog, ServoLogError, ServoLogRow};
 pub use metrics::{compute_metrics, JointAngleSource, TestbedMetrics};
 pub use servo::{run_servo_loop, Drive, EnergySample, LoopOutput, Plant};
-//PRE pub use truth::{TruthPlant, TruthStats};
+pub use truth::{TruthPlant, TruthStats};
 
 use crate::commands::JointCommands;
-//PRE use crate::trajectory::Trajectory;
-//PRE use crate::Robot;
+use crate::trajectory::Trajectory;
+use crate::Robot;
 
 /// How the joints are driven (the paper's Fig. 7).
 #[derive(Debug, Clone, PartialEq)]
@@ -109,10 +109,14 @@ pub enum TestbedError {
         value: String,
         expected: String,
     },
-    //PRE Dynamics
+    /// The truth model's integration failed.
+    #[error("truth model at t = {t} s: {source}")]
+    Dynamics {
+        t: f64,
+        source: crate::dynamics::DynamicsError,
+    },
 }
 
-/*PRE
 /// The result of a testbed run.
 #[derive(Debug, Clone)]
 pub struct TestbedRun {
@@ -147,15 +151,6 @@ fn check_trajectory(tr: &Trajectory) -> Result<(), TestbedError> {
             "at least 2 samples",
         ));
     }
-    for (i, w) in tr.samples.windows(2).enumerate() {
-        if !(w[1].t > w[0].t) {
-            return Err(invalid(
-                &format!("trajectory sample {} time", i + 1),
-                w[1].t,
-                "times increasing strictly",
-            ));
-        }
-    }
     for (i, s) in tr.samples.iter().enumerate() {
         let v = [s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot];
         if v.iter().any(|x| !x.is_finite()) {
@@ -163,6 +158,15 @@ fn check_trajectory(tr: &Trajectory) -> Result<(), TestbedError> {
                 &format!("trajectory sample {i}"),
                 "NaN or inf",
                 "finite values",
+            ));
+        }
+    }
+    for (i, w) in tr.samples.windows(2).enumerate() {
+        if w[1].t <= w[0].t {
+            return Err(invalid(
+                &format!("trajectory sample {} time", i + 1),
+                w[1].t,
+                "times increasing strictly",
             ));
         }
     }
@@ -189,7 +193,11 @@ pub fn run_testbed(
     }
     if let Strategy::C(c) = &strategy {
         if c.samples.is_empty() {
-            return Err(invalid("commands", "no samples", "at least one command sample"));
+            return Err(invalid(
+                "commands",
+                "no samples",
+                "at least one command sample",
+            ));
         }
     }
     let dt = 1.0 / robot.sensors.sample_rate_hz;
@@ -227,4 +235,3 @@ pub fn run_testbed(
         stats: plant.stats(),
     })
 }
-PRE*/

@@ -8,6 +8,7 @@
 //! torques are τ = Uᵀ r(θ, U q̇, U q̈, 0) (UᵀB = I for the torque matrix B of Eq. (1)).
 
 use super::TestbedError;
+use crate::fem::residual::Trig;
 use crate::fem::FeModel;
 use crate::robot::ElbowBranch;
 use crate::trajectory::{Trajectory, TrajectorySample};
@@ -74,10 +75,17 @@ pub fn straight_line_quintic(
         })?;
         let (s1, c1) = q[0].sin_cos();
         let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let jac = [[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]];
+        let jac = [
+            [-l1 * s1 - l2 * s12, -l2 * s12],
+            [l1 * c1 + l2 * c12, l2 * c12],
+        ];
         let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
         if det.abs() < 1e-9 {
-            return Err(bad("maneuver elbow angle", q[1], "a path that avoids q2 = 0 (singular)"));
+            return Err(bad(
+                "maneuver elbow angle",
+                q[1],
+                "a path that avoids q2 = 0 (singular)",
+            ));
         }
         let solve = |v: [f64; 2]| {
             [
@@ -98,7 +106,7 @@ pub fn straight_line_quintic(
             rate[i] = qd[0] + if outboard { qd[1] } else { 0.0 };
             accel[i] = qdd[0] + if outboard { qdd[1] } else { 0.0 };
         }
-        model.residual(&theta, &rate, &accel, [0.0, 0.0], &mut r);
+        model.residual(&Trig::of(&theta), &rate, &accel, [0.0, 0.0], &mut r);
         let tau1 = r.sum();
         let tau2 = r.rows(j + 1, n - j - 1).sum();
         samples.push(TrajectorySample {

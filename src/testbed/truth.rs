@@ -20,7 +20,9 @@
 
 use super::servo::{EnergySample, Plant};
 use super::TestbedError;
+use crate::dynamics::lu::DenseLu;
 use crate::dynamics::{Newmark, NewmarkSettings, State};
+use crate::fem::residual::Trig;
 use crate::fem::FeModel;
 use crate::robot::{Place, RotaryInertia};
 use crate::Robot;
@@ -52,11 +54,10 @@ pub struct TruthPlant {
     // Workspace (no allocation while stepping).
     rate_old: DVector<f64>,
     rate_mean: DVector<f64>,
-    k_rate: DVector<f64>,
     resid: DVector<f64>,
-    d_theta: DMatrix<f64>,
-    d_rate: DMatrix<f64>,
-    d_accel: DMatrix<f64>,
+    trig: Trig,
+    mass: DMatrix<f64>,
+    lu: DenseLu,
 }
 
 impl TruthPlant {
@@ -112,14 +113,15 @@ impl TruthPlant {
             },
             rate_old: DVector::zeros(n),
             rate_mean: DVector::zeros(n),
-            k_rate: DVector::zeros(n),
             resid: DVector::zeros(n),
-            d_theta: DMatrix::zeros(n, n),
-            d_rate: DMatrix::zeros(n, n),
-            d_accel: DMatrix::zeros(n, n),
+            trig: Trig::of(&DVector::zeros(n)),
+            mass: DMatrix::zeros(n, n),
+            lu: DenseLu::new(n),
             model,
         };
-        plant.ledger.kinetic = plant.model.kinetic_energy(&plant.state.theta, &plant.state.rate);
+        plant.ledger.kinetic = plant
+            .model
+            .kinetic_energy(&plant.state.theta, &plant.state.rate);
         plant.ledger.strain = plant.model.strain_energy(&plant.state.theta);
         plant.ledger.t = t0;
         Ok(plant)
@@ -140,27 +142,26 @@ impl TruthPlant {
         self.stats
     }
 
-    /// Re-solve the accelerations for a new torque: M̃ Δθ̈ = −r(θ, θ̇, θ̈, τ).
+    /// Re-solve the accelerations for a new torque: M̃ Δθ̈ = −r(θ, θ̇, θ̈, τ), M̃ = ∂r/∂θ̈.
     fn set_torque(&mut self, tau: [f64; 2]) -> Result<(), TestbedError> {
         let s = &mut self.state;
+        self.trig.set(&s.theta);
         self.model
-            .residual(&s.theta, &s.rate, &s.accel, tau, &mut self.resid);
-        self.model.residual_jacobians(
-            &s.theta,
+            .residual(&self.trig, &s.rate, &s.accel, tau, &mut self.resid);
+        self.model.jacobian(
+            &self.trig,
             &s.rate,
             &s.accel,
-            &mut self.d_theta,
-            &mut self.d_rate,
-            &mut self.d_accel,
+            [1.0, 0.0, 0.0],
+            &mut self.mass,
         );
-        let m = std::mem::replace(&mut self.d_accel, DMatrix::zeros(0, 0));
-        let chol = nalgebra::Cholesky::new(m).ok_or_else(|| TestbedError::Invalid {
-            field: "truth model mass matrix".into(),
-            value: "not positive definite".into(),
-            expected: "positive masses and inertias".into(),
-        })?;
-        chol.solve_mut(&mut self.resid);
-        self.d_accel = chol.unpack();
+        if !self.lu.factor(&self.mass) {
+            return Err(TestbedError::Dynamics {
+                t: s.t,
+                source: crate::dynamics::DynamicsError::SingularMass,
+            });
+        }
+        self.lu.solve_in_place(&mut self.resid);
         s.accel -= &self.resid;
         self.tau = tau;
         self.stats.torque_updates += 1;
@@ -186,8 +187,6 @@ impl Plant for TruthPlant {
             self.set_torque(tau)?;
         }
         let h = dt / self.substeps as f64;
-        let eta = self.model.damping;
-        let fr = self.model.joint_friction;
         for _ in 0..self.substeps {
             let q_old = self.model.joint_angles(&self.state.theta);
             self.rate_old.copy_from(&self.state.rate);
@@ -206,13 +205,12 @@ impl Plant for TruthPlant {
             for j in 0..2 {
                 e.motor_work[j] += tau[j] * (q_new[j] - q_old[j]);
             }
-            if eta != 0.0 {
-                self.k_rate
-                    .gemv(1.0, &self.model.stiffness, &self.rate_mean, 0.0);
-                e.bending_dissipated += h * eta * self.rate_mean.dot(&self.k_rate);
-            }
+            let total = self.model.dissipated_power(&self.rate_mean);
             let qm = self.model.joint_rates(&self.rate_mean);
-            e.friction_dissipated += h * (fr[0] * qm[0] * qm[0] + fr[1] * qm[1] * qm[1]);
+            let [b1, b2] = self.model.joint_friction;
+            let friction = b1 * qm[0] * qm[0] + b2 * qm[1] * qm[1];
+            e.friction_dissipated += h * friction;
+            e.bending_dissipated += h * (total - friction);
         }
         Ok(())
     }
@@ -220,7 +218,9 @@ impl Plant for TruthPlant {
     fn energy(&self) -> Option<EnergySample> {
         let mut e = self.ledger;
         e.t = self.state.t;
-        e.kinetic = self.model.kinetic_energy(&self.state.theta, &self.state.rate);
+        e.kinetic = self
+            .model
+            .kinetic_energy(&self.state.theta, &self.state.rate);
         e.strain = self.model.strain_energy(&self.state.theta);
         Some(e)
     }
