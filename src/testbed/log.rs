@@ -148,6 +148,42 @@ impl ServoLog {
     }
 }
 
+/// Node positions of the arm for the animation, one row every few control periods:
+/// CSV columns `t, x0, y0, x1, y1, …` (m).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NodeLog {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Positions of every node at each time, m.
+    pub positions: Vec<Vec<[f64; 2]>>,
+}
+
+impl NodeLog {
+    /// Write as CSV (`t,x0,y0,x1,y1,...`), atomically.
+    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
+        let nodes = self.positions.first().map_or(0, |p| p.len());
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut head = vec!["t".to_string()];
+        for i in 0..nodes {
+            head.push(format!("x{i}"));
+            head.push(format!("y{i}"));
+        }
+        w.write_record(&head).map_err(std::io::Error::other)?;
+        for (t, p) in self.t.iter().zip(&self.positions) {
+            let mut rec = vec![t.to_string()];
+            for xy in p {
+                rec.push(xy[0].to_string());
+                rec.push(xy[1].to_string());
+            }
+            w.write_record(&rec).map_err(std::io::Error::other)?;
+        }
+        let bytes = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        crate::io::write_atomic(path, &bytes)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -36,12 +36,13 @@ pub mod sensors;
 pub mod servo;
 pub mod truth;
 
-pub use log::{ServoLog, ServoLogError, ServoLogRow};
+pub use log::{NodeLog, ServoLog, ServoLogError, ServoLogRow};
 pub use metrics::{compute_metrics, JointAngleSource, TestbedMetrics};
 pub use servo::{run_servo_loop, Drive, EnergySample, LoopOutput, Plant};
 pub use truth::{TruthPlant, TruthStats};
 
 use crate::commands::JointCommands;
+use crate::dynamics::NewmarkSettings;
 use crate::trajectory::Trajectory;
 use crate::Robot;
 
@@ -84,6 +85,11 @@ pub struct TestbedSettings {
     pub tach_filter: bool,
     /// Joint angle used for the tracking error. Default: the encoder angle.
     pub joint_error_source: JointAngleSource,
+    /// The truth model's Newmark–Newton settings. Default: [`NewmarkSettings::default`].
+    pub newmark: NewmarkSettings,
+    /// Record the arm's node positions every this many control periods (0: never).
+    /// Default 10 (every 10 ms at 1 kHz), for the animation.
+    pub node_log_every: usize,
 }
 
 impl Default for TestbedSettings {
@@ -95,6 +101,8 @@ impl Default for TestbedSettings {
             quantization: true,
             tach_filter: true,
             joint_error_source: JointAngleSource::Encoder,
+            newmark: NewmarkSettings::default(),
+            node_log_every: 10,
         }
     }
 }
@@ -128,6 +136,8 @@ pub struct TestbedRun {
     pub log: ServoLog,
     /// The truth model's energy bookkeeping at the log's instants.
     pub energy: Vec<EnergySample>,
+    /// Node positions every `settings.node_log_every` periods (`nodes_<name>.csv`).
+    pub nodes: NodeLog,
     /// The figures of merit.
     pub metrics: TestbedMetrics,
     /// Work done by the truth model's integrator.
@@ -206,7 +216,7 @@ pub fn run_testbed(
     let periods = |span: f64| (span / dt - 1e-6).ceil().max(0.0) as usize;
     let total = periods(t_f - t0) + periods(settings.settle_time);
     let first = trajectory.samples[0];
-    let mut plant = TruthPlant::new(robot, [first.q1, first.q2], t0)?;
+    let mut plant = TruthPlant::new(robot, [first.q1, first.q2], t0, settings.newmark)?;
     let commands;
     let drive = match &strategy {
         Strategy::A => Drive::Torque(trajectory),
@@ -231,6 +241,7 @@ pub fn run_testbed(
         t_f,
         log: out.log,
         energy: out.energy,
+        nodes: out.nodes,
         metrics,
         stats: plant.stats(),
     })

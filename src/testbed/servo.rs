@@ -14,7 +14,7 @@
 //! The plant is a trait ([`Plant`]), so the same loop runs the truth model of the arm and,
 //! in tests, a rigid load whose closed-loop response is Eq. (6).
 
-use super::log::{ServoLog, ServoLogRow};
+use super::log::{NodeLog, ServoLog, ServoLogRow};
 use super::sensors::{Encoder, LowPass, NoiseSource, Tachometer};
 use super::{TestbedError, TestbedSettings};
 use crate::commands::JointCommands;
@@ -62,6 +62,10 @@ pub trait Plant {
     fn advance(&mut self, tau: [f64; 2], dt: f64) -> Result<(), TestbedError>;
     /// Energy bookkeeping, if the plant keeps one.
     fn energy(&self) -> Option<EnergySample> {
+        None
+    }
+    /// Positions of the arm's nodes, m, if the plant has them (for the animation).
+    fn node_positions(&self) -> Option<Vec<[f64; 2]>> {
         None
     }
 }
@@ -168,6 +172,8 @@ pub struct LoopOutput {
     pub log: ServoLog,
     /// The plant's energy bookkeeping at the same instants (empty if it keeps none).
     pub energy: Vec<EnergySample>,
+    /// Node positions every `settings.node_log_every` periods (empty if off or unavailable).
+    pub nodes: NodeLog,
     /// Control periods in which the commanded torque exceeded ±τ_max and was clipped.
     pub saturated_periods: [usize; 2],
     /// The control period T, s.
@@ -267,6 +273,7 @@ pub fn run_servo_loop<P: Plant>(
     } else {
         0
     });
+    let mut nodes = NodeLog::default();
     let mut saturated = [0usize; 2];
     let mut cursor = Cursor::default();
     for k in 0..=periods {
@@ -316,6 +323,13 @@ pub fn run_servo_loop<P: Plant>(
             tip_x: tip[0],
             tip_y: tip[1],
         });
+        let every = settings.node_log_every;
+        if every > 0 && k % every == 0 {
+            if let Some(p) = plant.node_positions() {
+                nodes.t.push(t);
+                nodes.positions.push(p);
+            }
+        }
         if let Some(mut e) = plant.energy() {
             e.t = t;
             energy.push(e);
@@ -327,6 +341,7 @@ pub fn run_servo_loop<P: Plant>(
     Ok(LoopOutput {
         log,
         energy,
+        nodes,
         saturated_periods: saturated,
         dt,
     })

@@ -54,6 +54,8 @@ pub struct TruthPlant {
     // Workspace (no allocation while stepping).
     rate_old: DVector<f64>,
     rate_mean: DVector<f64>,
+    rate_cos: DVector<f64>,
+    rate_sin: DVector<f64>,
     resid: DVector<f64>,
     trig: Trig,
     mass: DMatrix<f64>,
@@ -86,7 +88,12 @@ impl TruthPlant {
     }
 
     /// The truth model at rest, undeformed, at joint angles `q0`, at time `t0`, no torque.
-    pub fn new(robot: &Robot, q0: [f64; 2], t0: f64) -> Result<TruthPlant, TestbedError> {
+    pub fn new(
+        robot: &Robot,
+        q0: [f64; 2],
+        t0: f64,
+        newmark: NewmarkSettings,
+    ) -> Result<TruthPlant, TestbedError> {
         if robot.truth.substeps == 0 {
             return Err(TestbedError::Invalid {
                 field: "truth.substeps".into(),
@@ -96,7 +103,7 @@ impl TruthPlant {
         }
         let model = Self::model_of(robot);
         let n = model.n;
-        let mut newmark = Newmark::new(&model, NewmarkSettings::default());
+        let mut newmark = Newmark::new(&model, newmark);
         let theta = model.undeformed(q0);
         let state = newmark
             .start(&model, t0, theta, DVector::zeros(n), [0.0; 2])
@@ -113,17 +120,15 @@ impl TruthPlant {
             },
             rate_old: DVector::zeros(n),
             rate_mean: DVector::zeros(n),
+            rate_cos: DVector::zeros(n),
+            rate_sin: DVector::zeros(n),
             resid: DVector::zeros(n),
             trig: Trig::of(&DVector::zeros(n)),
             mass: DMatrix::zeros(n, n),
             lu: DenseLu::new(n),
             model,
         };
-        plant.ledger.kinetic = plant
-            .model
-            .kinetic_energy(&plant.state.theta, &plant.state.rate);
-        plant.ledger.strain = plant.model.strain_energy(&plant.state.theta);
-        plant.ledger.t = t0;
+        plant.refresh_energy_terms();
         Ok(plant)
     }
 
@@ -135,6 +140,34 @@ impl TruthPlant {
     /// The present state (nodal angles, rates, accelerations).
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// Kinetic energy T = ½ Σ M_mn cos(θ_m − θ_n) θ̇_m θ̇_n of the present state, evaluated
+    /// as ½ (uᵀM u + wᵀM w) with u_m = cos θ_m θ̇_m, w_m = sin θ_m θ̇_m (n sines and cosines
+    /// instead of n² cosines).
+    pub fn kinetic_energy(&self) -> f64 {
+        let m = &self.model.mass;
+        let n = self.model.n;
+        let (u, w) = (&self.rate_cos, &self.rate_sin);
+        let mut t = 0.0;
+        for k in 0..n {
+            let (mut su, mut sw) = (0.0, 0.0);
+            for i in 0..n {
+                su += m[(i, k)] * u[i];
+                sw += m[(i, k)] * w[i];
+            }
+            t += u[k] * su + w[k] * sw;
+        }
+        0.5 * t
+    }
+
+    /// Refresh u, w of [`TruthPlant::kinetic_energy`] after the state moved.
+    fn refresh_energy_terms(&mut self) {
+        for i in 0..self.model.n {
+            let (s, c) = self.state.theta[i].sin_cos();
+            self.rate_cos[i] = c * self.state.rate[i];
+            self.rate_sin[i] = s * self.state.rate[i];
+        }
     }
 
     /// Work counters so far.
@@ -212,7 +245,12 @@ impl Plant for TruthPlant {
             e.friction_dissipated += h * friction;
             e.bending_dissipated += h * (total - friction);
         }
+        self.refresh_energy_terms();
         Ok(())
+    }
+
+    fn node_positions(&self) -> Option<Vec<[f64; 2]>> {
+        Some(self.model.node_positions(&self.state.theta))
     }
 
     fn energy(&self) -> Option<EnergySample> {
@@ -223,5 +261,25 @@ impl Plant for TruthPlant {
             .kinetic_energy(&self.state.theta, &self.state.rate);
         e.strain = self.model.strain_energy(&self.state.theta);
         Some(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_kinetic_energy_matches_the_model() {
+        let robot = Robot::sandia();
+        let mut p = TruthPlant::new(&robot, [-1.0, 1.0], 0.0, NewmarkSettings::default()).unwrap();
+        for k in 0..20 {
+            p.advance([2.0 * (k as f64).sin(), -0.5], 1e-3).unwrap();
+        }
+        let exact = p.model.kinetic_energy(&p.state.theta, &p.state.rate);
+        assert!(exact > 1e-4);
+        assert!(
+            (p.kinetic_energy() - exact).abs() < 1e-12 * exact,
+            "{exact}"
+        );
     }
 }
