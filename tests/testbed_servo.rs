@@ -334,3 +334,56 @@ fn noise_is_deterministic_for_a_seed() {
     assert_eq!(a, b);
     assert_ne!(a, c);
 }
+
+/// A large step drives the hub amplifier into its limit: the torque is clipped at exactly
+/// ±τ_max, and the periods counted as saturated are those logged at the limit.
+#[test]
+fn saturation_is_clipped_and_counted() {
+    let robot = Robot::sandia();
+    let settings = TestbedSettings {
+        noise: false,
+        quantization: false,
+        ..TestbedSettings::default()
+    };
+    let commands = JointCommands {
+        samples: vec![
+            CommandSample {
+                t: 0.0,
+                q1c: 1.0,
+                q1cdot: 0.0,
+                q2c: 0.0,
+                q2cdot: 0.0,
+            },
+            CommandSample {
+                t: 2.0,
+                q1c: 1.0,
+                q1cdot: 0.0,
+                q2c: 0.0,
+                q2cdot: 0.0,
+            },
+        ],
+    };
+    let mut plant = RigidLoad {
+        j: J,
+        b: [0.05, 0.02],
+        q: [0.0; 2],
+        qd: [0.0; 2],
+    };
+    let out = run_servo_loop(
+        &mut plant,
+        &robot,
+        Drive::Servo(&commands),
+        0.0,
+        2000,
+        &settings,
+    )
+    .unwrap();
+    let limit = robot.motors[0].torque_max;
+    let rows = &out.log.rows[..2000];
+    assert!(rows.iter().all(|r| r.tau1.abs() <= limit));
+    let at_limit = rows.iter().filter(|r| r.tau1.abs() == limit).count();
+    // K_p · 1 rad = 30 N·m at first: saturated for a while, not for the whole run.
+    assert_eq!(rows[0].tau1, limit);
+    assert!(at_limit > 10 && at_limit < 1500, "{at_limit}");
+    assert_eq!(out.saturated_periods, [at_limit, 0]);
+}

@@ -194,6 +194,14 @@ pub fn run_testbed(
     settings: &TestbedSettings,
 ) -> Result<TestbedRun, TestbedError> {
     check_trajectory(trajectory)?;
+    let rate = robot.sensors.sample_rate_hz;
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(invalid(
+            "sensors.sample_rate_hz",
+            rate,
+            "a positive sample rate in Hz",
+        ));
+    }
     if !(settings.settle_time.is_finite() && settings.settle_time >= 0.0) {
         return Err(invalid(
             "settle_time",
