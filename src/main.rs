@@ -39,6 +39,11 @@ enum Command {
 }
 
 fn main() {
+    // Output piped into `head` and closed early ends the program quietly, as for any Unix tool.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modes(a) => cli::modes::run(a),

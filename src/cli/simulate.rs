@@ -1,15 +1,142 @@
-//! `flexslew simulate` (to be written).
+//! `flexslew simulate`: integrate Eq. (1) under joint torques from a CSV file.
+
+use super::common::{load_robot, print_json};
+use anyhow::Context;
+use flexslew::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
+use flexslew::fem::{inverse_kinematics, FeModel};
+use nalgebra::DVector;
+use serde_json::json;
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
-    pub robot: Option<std::path::PathBuf>,
+    pub robot: Option<PathBuf>,
+    /// Torque CSV with columns t,tau1,tau2 (s, N·m), each row held until the next; a
+    /// trajectory file from `optimize` works as it is.
+    #[arg(long)]
+    pub torques: PathBuf,
+    /// Simulated time, s (default: the torque table's last time).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Newmark time step, s.
+    #[arg(long, default_value_t = 1e-3)]
+    pub dt: f64,
+    /// Initial joint angles q1,q2 in degrees (default: the maneuver's start, at rest).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 2,
+        allow_negative_numbers = true
+    )]
+    pub q0_deg: Option<Vec<f64>>,
+    /// Write the histories to DIR/simulation.csv.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`simulate` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = load_robot(args.robot.as_deref())?;
+    let table = TorqueTable::read_csv(&args.torques)?;
+    let duration = args.duration.unwrap_or_else(|| table.end());
+    anyhow::ensure!(
+        duration.is_finite() && duration > 0.0,
+        "--duration {duration}: must be a positive number of seconds"
+    );
+    anyhow::ensure!(
+        args.dt.is_finite() && args.dt > 0.0 && args.dt <= duration,
+        "--dt {}: must be positive and at most the duration",
+        args.dt
+    );
+    anyhow::ensure!(
+        duration / args.dt <= 1e7,
+        "--duration/--dt = {:.0} steps: at most 1e7",
+        duration / args.dt
+    );
+    let q0 = match &args.q0_deg {
+        Some(q) => {
+            anyhow::ensure!(
+                q.iter().all(|v| v.is_finite()),
+                "--q0-deg: two finite angles in degrees, e.g. -58.5,56.8"
+            );
+            [q[0].to_radians(), q[1].to_radians()]
+        }
+        None => inverse_kinematics(&robot, robot.maneuver.start, robot.maneuver.elbow)
+            .context("the maneuver's start point is outside the arm's workspace; give --q0-deg")?,
+    };
+    let model = FeModel::new(&robot);
+    let settings = NewmarkSettings::default();
+    let torque = |t: f64| table.at(t);
+    let mut nm = Newmark::new(&model, settings);
+    let start = nm.start(
+        &model,
+        0.0,
+        model.undeformed(q0),
+        DVector::zeros(model.n),
+        torque(0.0),
+    )?;
+    let h = simulate(&model, &start, &torque, args.dt, duration, settings)?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            "t", "tau1", "tau2", "q1", "q2", "q1dot", "q2dot", "q1ddot", "q2ddot", "tip_x",
+            "tip_y", "energy", "work",
+        ])?;
+        for k in 0..h.len() {
+            let row = [
+                h.t[k],
+                h.tau1[k],
+                h.tau2[k],
+                h.q1[k],
+                h.q2[k],
+                h.q1dot[k],
+                h.q2dot[k],
+                h.q1ddot[k],
+                h.q2ddot[k],
+                h.tip_x[k],
+                h.tip_y[k],
+                h.energy[k],
+                h.work[k],
+            ];
+            w.write_record(row.iter().map(|v| v.to_string()))?;
+        }
+        let path = dir.join("simulation.csv");
+        flexslew::io::write_atomic(&path, &w.into_inner()?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if args.json {
+        return print_json(&json!({
+            "t": h.t, "q1": h.q1, "q2": h.q2, "q1dot": h.q1dot, "q2dot": h.q2dot,
+            "tip_x": h.tip_x, "tip_y": h.tip_y, "energy": h.energy, "work": h.work,
+            "newton_iterations": h.newton_iterations,
+        }));
+    }
+    let k = h.len() - 1;
+    println!(
+        "simulated {:.3} s in {} steps of {} s ({} Newton iterations)",
+        duration, k, args.dt, h.newton_iterations
+    );
+    println!(
+        "{:>10} {:>10} {:>10} {:>9} {:>9} {:>10}",
+        "t s", "q1 deg", "q2 deg", "tip x m", "tip y m", "energy J"
+    );
+    let rows = 10.min(k);
+    for i in 0..=rows {
+        let j = i * k / rows.max(1);
+        println!(
+            "{:>10.4} {:>10.3} {:>10.3} {:>9.4} {:>9.4} {:>10.4}",
+            h.t[j],
+            h.q1[j].to_degrees(),
+            h.q2[j].to_degrees(),
+            h.tip_x[j],
+            h.tip_y[j],
+            h.energy[j]
+        );
+    }
+    Ok(())
 }

@@ -59,45 +59,40 @@ impl DenseLu {
 
     /// Solve A x = b in place (b becomes x).
     pub fn solve_in_place(&self, b: &mut DVector<f64>) {
-        let n = self.lu.nrows();
-        for k in 0..n {
-            b.swap_rows(k, self.piv[k]);
-        }
-        for c in 0..n {
-            let x = b[c];
-            for i in c + 1..n {
-                b[i] -= self.lu[(i, c)] * x;
-            }
-        }
-        for c in (0..n).rev() {
-            b[c] /= self.lu[(c, c)];
-            let x = b[c];
-            for i in 0..c {
-                b[i] -= self.lu[(i, c)] * x;
-            }
-        }
+        self.solve_slice(b.as_mut_slice());
     }
 
     /// Solve A X = B in place for every column of B.
     pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
         let n = self.lu.nrows();
-        for k in 0..n {
-            b.swap_rows(k, self.piv[k]);
-        }
         for j in 0..b.ncols() {
-            let mut col = b.column_mut(j);
-            for c in 0..n {
-                let x = col[c];
-                for i in c + 1..n {
-                    col[i] -= self.lu[(i, c)] * x;
-                }
+            let col = &mut b.as_mut_slice()[j * n..(j + 1) * n];
+            self.solve_slice(col);
+        }
+    }
+
+    fn solve_slice(&self, b: &mut [f64]) {
+        let n = self.lu.nrows();
+        assert_eq!(b.len(), n, "right-hand side length must match the matrix");
+        let lu = self.lu.as_slice();
+        for (k, &p) in self.piv.iter().enumerate() {
+            b.swap(k, p);
+        }
+        // Forward substitution with unit lower L, column by column.
+        for c in 0..n {
+            let x = b[c];
+            let col = &lu[c * n..(c + 1) * n];
+            for (bi, &l) in b[c + 1..].iter_mut().zip(&col[c + 1..]) {
+                *bi -= l * x;
             }
-            for c in (0..n).rev() {
-                col[c] /= self.lu[(c, c)];
-                let x = col[c];
-                for i in 0..c {
-                    col[i] -= self.lu[(i, c)] * x;
-                }
+        }
+        // Back substitution with U.
+        for c in (0..n).rev() {
+            let col = &lu[c * n..(c + 1) * n];
+            b[c] /= col[c];
+            let x = b[c];
+            for (bi, &u) in b[..c].iter_mut().zip(&col[..c]) {
+                *bi -= u * x;
             }
         }
     }

@@ -27,9 +27,13 @@ pub struct NewmarkSettings {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the step fails. Default 25.
     pub max_iterations: usize,
-    /// Re-factor the step Jacobian at the converged point (for exact sensitivities). Default
-    /// false: the factors are those of the last Newton iterate.
+    /// Re-factor the step Jacobian at the converged point of every step (for exact
+    /// sensitivities). Default false.
     pub refactor_at_solution: bool,
+    /// Keep the Jacobian's factors across iterations and steps (same dt) while Newton
+    /// contracts the residual at least 200-fold per iteration; re-evaluate otherwise. The
+    /// Jacobian is always the exact one of some recent iterate. Default true.
+    pub reuse_jacobian: bool,
 }
 
 impl Default for NewmarkSettings {
@@ -40,6 +44,7 @@ impl Default for NewmarkSettings {
             tolerance: 1e-10,
             max_iterations: 25,
             refactor_at_solution: false,
+            reuse_jacobian: true,
         }
     }
 }
@@ -60,8 +65,10 @@ pub struct State {
 /// What one step cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepStats {
-    /// Newton iterations (Jacobian factorizations).
+    /// Newton iterations (linear solves).
     pub iterations: usize,
+    /// Jacobian evaluations and factorizations.
+    pub factorizations: usize,
     /// Final ‖r‖∞ relative to the equation's scale.
     pub residual: f64,
 }
@@ -77,6 +84,8 @@ pub struct Newmark {
     jac: DMatrix<f64>,
     lu: DenseLu,
     steps: usize,
+    /// The time step the current factors were made for (NaN: none).
+    factor_dt: f64,
     /// Largest element stiffness EI/l and mass entry, for the round-off floor of the residual.
     k_max: f64,
     m_max: f64,
@@ -95,6 +104,7 @@ impl Newmark {
             jac: DMatrix::zeros(n, n),
             lu: DenseLu::new(n),
             steps: 0,
+            factor_dt: f64::NAN,
             k_max: model
                 .elements
                 .iter()
@@ -136,6 +146,7 @@ impl Newmark {
         self.lu.solve_in_place(&mut self.r);
         accel -= &self.r;
         self.steps = 0;
+        self.factor_dt = f64::NAN;
         Ok(State {
             t: t0,
             theta,
@@ -145,6 +156,10 @@ impl Newmark {
     }
 
     /// Advance `state` by `dt` under the torques `tau` acting at the end of the step.
+    ///
+    /// Newton's method with the exact Jacobian. With `reuse_jacobian`, the factors of an
+    /// earlier iterate (or step, at the same dt) are kept while they contract the residual at
+    /// at least 200-fold per iteration, and re-evaluated at the current iterate otherwise.
     pub fn step(
         &mut self,
         model: &FeModel,
@@ -158,6 +173,7 @@ impl Newmark {
             tolerance,
             max_iterations,
             refactor_at_solution,
+            reuse_jacobian,
         } = self.settings;
         self.steps += 1;
         let t_new = state.t + dt;
@@ -174,7 +190,9 @@ impl Newmark {
             self.pred_rate[i] = state.rate[i] + dt * (1.0 - gamma) * state.accel[i];
         }
         let (wv, wt) = (gamma * dt, beta * dt * dt);
-        let mut last = f64::INFINITY;
+        let mut stale = !(reuse_jacobian && self.factor_dt == dt);
+        let mut factorizations = 0;
+        let (mut last, mut prev_norm) = (f64::INFINITY, f64::INFINITY);
         for it in 0..=max_iterations {
             for i in 0..model.n {
                 state.theta[i] = self.pred_theta[i] + wt * state.accel[i];
@@ -196,37 +214,27 @@ impl Newmark {
                 * f64::EPSILON
                 * (self.k_max * (1.0 + state.theta.amax())
                     + self.m_max * (state.accel.amax() + state.rate.amax().powi(2)));
-            let converged = norm <= tolerance * scale + floor;
-            if converged && it > 0 && !refactor_at_solution {
+            if norm <= tolerance * scale + floor {
+                if refactor_at_solution && (factorizations == 0 || it > 0) {
+                    self.factor(model, state, wv, wt, dt)?;
+                    factorizations += 1;
+                }
                 state.t = t_new;
                 return Ok(StepStats {
                     iterations: it,
-                    residual: last,
-                });
-            }
-            model.jacobian(
-                &self.trig,
-                &state.rate,
-                &state.accel,
-                [1.0, wv, wt],
-                &mut self.jac,
-            );
-            if !self.lu.factor(&self.jac) {
-                return Err(DynamicsError::SingularJacobian {
-                    step: self.steps,
-                    t: t_new,
-                });
-            }
-            if converged {
-                state.t = t_new;
-                return Ok(StepStats {
-                    iterations: it.max(1),
+                    factorizations,
                     residual: last,
                 });
             }
             if it == max_iterations {
                 break;
             }
+            if stale || norm > 0.005 * prev_norm {
+                self.factor(model, state, wv, wt, dt)?;
+                factorizations += 1;
+                stale = false;
+            }
+            prev_norm = norm;
             self.lu.solve_in_place(&mut self.r);
             state.accel -= &self.r;
         }
@@ -238,8 +246,35 @@ impl Newmark {
         })
     }
 
-    /// LU factors of the step Jacobian ∂r/∂θ̈ + γ dt ∂r/∂θ̇ + β dt² ∂r/∂θ of the last step
-    /// (at the converged point when `refactor_at_solution` is set).
+    /// Evaluate and factor the step Jacobian at the current iterate.
+    fn factor(
+        &mut self,
+        model: &FeModel,
+        state: &State,
+        wv: f64,
+        wt: f64,
+        dt: f64,
+    ) -> Result<(), DynamicsError> {
+        model.jacobian(
+            &self.trig,
+            &state.rate,
+            &state.accel,
+            [1.0, wv, wt],
+            &mut self.jac,
+        );
+        if !self.lu.factor(&self.jac) {
+            self.factor_dt = f64::NAN;
+            return Err(DynamicsError::SingularJacobian {
+                step: self.steps,
+                t: state.t + dt,
+            });
+        }
+        self.factor_dt = dt;
+        Ok(())
+    }
+
+    /// LU factors of the step Jacobian ∂r/∂θ̈ + γ dt ∂r/∂θ̇ + β dt² ∂r/∂θ: at the converged
+    /// point of the last step when `refactor_at_solution` is set, else of a recent iterate.
     pub fn jacobian_lu(&self) -> &DenseLu {
         &self.lu
     }

@@ -1,6 +1,7 @@
 //! Fixed-step simulation of Eq. (1) with recorded histories.
 
 use super::{DynamicsError, Newmark, NewmarkSettings, State};
+use crate::fem::residual::Trig;
 use crate::fem::FeModel;
 use nalgebra::DMatrix;
 
@@ -57,7 +58,16 @@ impl History {
         }
     }
 
-    fn record(&mut self, model: &FeModel, s: &State, tau: [f64; 2], work: f64, dissipated: f64) {
+    fn record(
+        &mut self,
+        model: &FeModel,
+        trig: &mut Trig,
+        s: &State,
+        tau: [f64; 2],
+        work: f64,
+        dissipated: f64,
+    ) {
+        trig.set(&s.theta);
         let k = self.t.len();
         let q = model.joint_angles(&s.theta);
         let qd = model.joint_rates(&s.rate);
@@ -133,7 +143,8 @@ pub fn simulate(
         tau0,
     )?;
     let mut h = History::with_capacity(model.n, steps + 1);
-    h.record(model, &state, tau0, 0.0, 0.0);
+    let mut trig = Trig::of(&state.theta);
+    h.record(model, &mut trig, &state, tau0, 0.0, 0.0);
     let mut prev_rate = state.rate.clone();
     let (mut work, mut dissipated, mut tau_prev) = (0.0, 0.0, tau0);
     let mut q_prev = model.joint_angles(&state.theta);
@@ -151,7 +162,7 @@ pub fn simulate(
         prev_rate += &state.rate;
         prev_rate *= 0.5;
         dissipated += h_step * model.dissipated_power(&prev_rate);
-        h.record(model, &state, tau, work, dissipated);
+        h.record(model, &mut trig, &state, tau, work, dissipated);
         tau_prev = tau;
         q_prev = q;
     }

@@ -225,11 +225,21 @@ impl FeModel {
 
     /// Kinetic energy T = ½ Σ M_mn cos(θ_m − θ_n) θ̇_m θ̇_n, J.
     pub fn kinetic_energy(&self, theta: &DVector<f64>, rate: &DVector<f64>) -> f64 {
+        self.kinetic_energy_trig(&residual::Trig::of(theta), rate)
+    }
+
+    /// Kinetic energy from cached trigonometry (no allocation): with cos(θ_m − θ_n) =
+    /// c_m c_n + s_m s_n, T = ½ Σ_mn M_mn (c_m θ̇_m c_n θ̇_n + s_m θ̇_m s_n θ̇_n).
+    pub fn kinetic_energy_trig(&self, trig: &residual::Trig, rate: &DVector<f64>) -> f64 {
         let mut t = 0.0;
         for m in 0..self.n {
+            let (xm, ym) = (trig.cos[m] * rate[m], trig.sin[m] * rate[m]);
+            let col = self.mass.column(m);
+            let mut row = 0.0;
             for k in 0..self.n {
-                t += self.mass[(m, k)] * (theta[m] - theta[k]).cos() * rate[m] * rate[k];
+                row += col[k] * (xm * trig.cos[k] * rate[k] + ym * trig.sin[k] * rate[k]);
             }
+            t += row;
         }
         0.5 * t
     }

@@ -15,8 +15,6 @@ use nalgebra::{DMatrix, DVector};
 /// Cosines and sines of the nodal angles, shared by the residual and its Jacobians.
 #[derive(Debug, Clone)]
 pub struct Trig {
-    /// The angles themselves (element terms use sin(θ_b − θ_a) of the small difference).
-    pub theta: DVector<f64>,
     pub cos: DVector<f64>,
     pub sin: DVector<f64>,
 }
@@ -26,7 +24,6 @@ impl Trig {
     pub fn of(theta: &DVector<f64>) -> Trig {
         let n = theta.len();
         let mut t = Trig {
-            theta: DVector::zeros(n),
             cos: DVector::zeros(n),
             sin: DVector::zeros(n),
         };
@@ -36,7 +33,6 @@ impl Trig {
 
     /// Recompute in place (no allocation).
     pub fn set(&mut self, theta: &DVector<f64>) {
-        self.theta.copy_from(theta);
         for (i, th) in theta.iter().enumerate() {
             let (s, c) = th.sin_cos();
             self.sin[i] = s;
@@ -59,27 +55,34 @@ impl FeModel {
         tau: [f64; 2],
         out: &mut DVector<f64>,
     ) -> f64 {
-        let (c, s) = (&trig.cos, &trig.sin);
         let (mut s_acc, mut s_gyr, mut s_el, mut s_damp) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         // Inertial and centripetal terms: dense (every tangent moves everything outboard).
-        for m in 0..self.n {
-            let (mut acc, mut gyr) = (0.0, 0.0);
-            let col_m = self.mass.column(m);
-            for k in 0..self.n {
-                let cmk = c[m] * c[k] + s[m] * s[k];
-                let smk = s[m] * c[k] - c[m] * s[k];
-                acc += col_m[k] * cmk * accel[k];
-                gyr += col_m[k] * smk * rate[k] * rate[k];
+        // With cos(θ_m − θ_k) = c_m c_k + s_m s_k and sin(θ_m − θ_k) = s_m c_k − c_m s_k, row m is
+        // c_m (M c∘θ̈)_m + s_m (M s∘θ̈)_m + s_m (M c∘θ̇²)_m − c_m (M s∘θ̇²)_m: four dot products.
+        let n = self.n;
+        let (c, s) = (trig.cos.as_slice(), trig.sin.as_slice());
+        let (a, v) = (accel.as_slice(), rate.as_slice());
+        let mass = self.mass.as_slice();
+        for m in 0..n {
+            let col = &mass[m * n..(m + 1) * n];
+            let (mut p1, mut p2, mut p3, mut p4) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..n {
+                let (mk, v2) = (col[k], v[k] * v[k]);
+                p1 += mk * c[k] * a[k];
+                p2 += mk * s[k] * a[k];
+                p3 += mk * c[k] * v2;
+                p4 += mk * s[k] * v2;
             }
+            let acc = c[m] * p1 + s[m] * p2;
+            let gyr = s[m] * p3 - c[m] * p4;
             out[m] = acc + gyr;
             s_acc = s_acc.max(acc.abs());
             s_gyr = s_gyr.max(gyr.abs());
         }
-        // Elastic and damping terms element by element, with sin(θ_b − θ_a) of the small
-        // difference itself (accurate to round-off relative to the deformation).
+        // Elastic and damping terms element by element: sin(θ_b − θ_a) = s_b c_a − c_b s_a.
         for e in &self.elements {
             let k = e.ei / e.length;
-            let f = k * (trig.theta[e.b] - trig.theta[e.a]).sin();
+            let f = k * (s[e.b] * c[e.a] - c[e.b] * s[e.a]);
             let d = self.damping * k * (rate[e.b] - rate[e.a]);
             out[e.a] -= f + d;
             out[e.b] += f + d;
@@ -112,37 +115,28 @@ impl FeModel {
         let [wa, wv, wt] = weights;
         // Mass terms, dense: ∂/∂θ̈ = M_mk cos, ∂/∂θ̇ = 2 M_mk sin θ̇_k, ∂/∂θ_k (k ≠ m) =
         // M_mk (sin θ̈_k − cos θ̇_k²), with the diagonal minus the row's sum (angle differences only).
+        for m in 0..self.n {
+            out[(m, m)] = 0.0;
+        }
         for k in 0..self.n {
             let mcol = self.mass.column(k);
             for m in 0..self.n {
+                let mm = mcol[m];
+                if m == k {
+                    out[(m, m)] += wa * mm;
+                    continue;
+                }
                 let cmk = c[m] * c[k] + s[m] * s[k];
                 let smk = s[m] * c[k] - c[m] * s[k];
-                let mm = mcol[m];
-                let d_theta = if m == k {
-                    0.0
-                } else {
-                    mm * (smk * accel[k] - cmk * rate[k] * rate[k])
-                };
-                out[(m, k)] = wa * mm * cmk + wv * 2.0 * mm * smk * rate[k] + wt * d_theta;
-            }
-        }
-        if wt != 0.0 {
-            for m in 0..self.n {
-                let mut sum = 0.0;
-                for k in 0..self.n {
-                    if k != m {
-                        let cmk = c[m] * c[k] + s[m] * s[k];
-                        let smk = s[m] * c[k] - c[m] * s[k];
-                        sum += self.mass[(k, m)] * (smk * accel[k] - cmk * rate[k] * rate[k]);
-                    }
-                }
-                out[(m, m)] -= wt * sum;
+                let d_theta = wt * mm * (smk * accel[k] - cmk * rate[k] * rate[k]);
+                out[(m, k)] = wa * mm * cmk + wv * 2.0 * mm * smk * rate[k] + d_theta;
+                out[(m, m)] -= d_theta;
             }
         }
         // Elastic and damping terms, per element.
         for e in &self.elements {
             let k = e.ei / e.length;
-            let kc = wt * k * (trig.theta[e.b] - trig.theta[e.a]).cos() + wv * self.damping * k;
+            let kc = wt * k * (c[e.a] * c[e.b] + s[e.a] * s[e.b]) + wv * self.damping * k;
             out[(e.a, e.a)] += kc;
             out[(e.b, e.b)] += kc;
             out[(e.a, e.b)] -= kc;
