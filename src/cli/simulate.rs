@@ -18,10 +18,10 @@ pub struct Args {
     #[arg(long)]
     pub torques: PathBuf,
     /// Simulated time, s (default: the torque table's last time).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Newmark time step, s.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     pub dt: f64,
     /// Initial joint angles q1,q2 in degrees (default: the maneuver's start, at rest).
     #[arg(
