@@ -1,11 +1,117 @@
-//! `flexslew robot export-default | check FILE` (to be written).
+//! `flexslew robot export-default | check FILE [--json]`: the robot file format.
+
+use super::common::{load_robot, print_json};
+use flexslew::robot::file::DEFAULT_ROBOT_TOML;
+use serde_json::json;
+use std::path::PathBuf;
 
 #[derive(clap::Subcommand)]
 pub enum Command {
-    /// Print the embedded default robot's file.
+    /// Print the embedded default robot's file (commented: the documentation by example).
     ExportDefault,
+    /// Validate a robot file and summarize it.
+    Check {
+        /// The robot file (TOML).
+        file: PathBuf,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
-pub fn run(_c: Command) -> anyhow::Result<()> {
-    anyhow::bail!("`robot` is not implemented yet")
+pub fn run(c: Command) -> anyhow::Result<()> {
+    match c {
+        Command::ExportDefault => {
+            print!("{DEFAULT_ROBOT_TOML}");
+            Ok(())
+        }
+        Command::Check { file, json } => check(&file, json),
+    }
+}
+
+fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
+    let robot = match load_robot(Some(file)) {
+        Ok(r) => r,
+        Err(e) => {
+            if json {
+                print_json(&json!({ "ok": false, "error": format!("{e:#}") }))?;
+            }
+            return Err(e);
+        }
+    };
+    let s = robot.summary();
+    let motor = |j: usize| {
+        let m = &robot.motors[j];
+        json!({
+            "torque_max": m.torque_max,
+            "rotor_inertia": m.rotor_inertia,
+            "friction": m.friction,
+        })
+    };
+    if json {
+        let m = &robot.maneuver;
+        return print_json(&json!({
+            "ok": true,
+            "file": file.display().to_string(),
+            "name": s.name,
+            "segments": s.segments,
+            "links": s.links,
+            "brackets": s.brackets,
+            "elbow": robot.elbow,
+            "elements": s.elements,
+            "nodes": s.nodes,
+            "elbow_nodes": s.elbow_nodes,
+            "length": s.length,
+            "inboard_length": s.inboard_length,
+            "outboard_length": s.outboard_length,
+            "total_mass": s.total_mass,
+            "torque_max": s.torque_max,
+            "motors": [motor(0), motor(1)],
+            "maneuver": {
+                "start": m.start,
+                "end": m.end,
+                "elbow": branch(m.elbow),
+            },
+        }));
+    }
+    let names: Vec<&str> = robot.segments.iter().map(|x| x.name.as_str()).collect();
+    println!("{}: OK, {}", file.display(), s.name);
+    println!(
+        "  segments      {} ({} links, {} brackets): {} | elbow | {}",
+        s.segments,
+        s.links,
+        s.brackets,
+        names[..robot.elbow].join(", "),
+        names[robot.elbow..].join(", ")
+    );
+    println!(
+        "  nodes         {} ({} elements; elbow nodes {} and {})",
+        s.nodes, s.elements, s.elbow_nodes[0], s.elbow_nodes[1]
+    );
+    println!(
+        "  length        {:.4} m (hub to elbow {:.4} m, elbow to tip {:.4} m)",
+        s.length, s.inboard_length, s.outboard_length
+    );
+    println!("  total mass    {:.4} kg", s.total_mass);
+    println!(
+        "  torque limits hub {} N·m, elbow {} N·m",
+        s.torque_max[0], s.torque_max[1]
+    );
+    let m = &robot.maneuver;
+    println!(
+        "  maneuver      tip ({}, {}) m to ({}, {}) m, elbow {}",
+        m.start[0],
+        m.start[1],
+        m.end[0],
+        m.end[1],
+        branch(m.elbow)
+    );
+    Ok(())
+}
+
+fn branch(b: flexslew::robot::ElbowBranch) -> &'static str {
+    match b {
+        flexslew::robot::ElbowBranch::Positive => "positive",
+        flexslew::robot::ElbowBranch::Negative => "negative",
+    }
 }

@@ -1,106 +1,80 @@
-//! The TOML robot file (to be written: parsing, validation, export of the default).
+//! The TOML robot file: parsing, validation, and the embedded default.
+//!
+//! The format is documented by example in the embedded default (`default.toml`, printed by
+//! `flexslew robot export-default`): an ordered `[[chain]]` of segments (link or bracket)
+//! from hub to tip with the elbow joint in its place, `[[point_mass]]` and
+//! `[[rotary_inertia]]` at named places or arc lengths, `[motor.hub]`/`[motor.elbow]`
+//! (torque limits of Eq. 2, J_m and B_m of Eq. 4), and the optional `[servo.*]` (Eq. 5),
+//! `[sensors]`, `[truth]` and `[maneuver]` sections, whose defaults are in
+//! [`super::defaults`].
 
+use super::raw::RawRobot;
+use super::validate::{robot_from_raw, Ctx};
 use super::*;
+use std::sync::OnceLock;
 
-/// An error in a robot file.
-#[derive(Debug, thiserror::Error)]
-#[error("robot file: {0}")]
-pub struct RobotFileError(pub String);
+/// The embedded default robot file: the Sandia arm of DESIGN.md section 3, commented.
+pub const DEFAULT_ROBOT_TOML: &str = include_str!("default.toml");
 
-impl Robot {
-    /// The embedded default robot: the Sandia two-link arm of DESIGN.md section 3.
-    pub fn sandia() -> Robot {
-        let bracket = |name: &str, mass_per_length: f64| Segment {
-            kind: SegmentKind::Bracket,
-            name: name.into(),
-            length: 0.04,
-            ei: 1.0e4,
-            mass_per_length,
-            elements: 1,
-        };
-        let link = |name: &str, length: f64, h: f64, t: f64| Segment {
-            kind: SegmentKind::Link,
-            name: name.into(),
-            length,
-            ei: 70e9 * h * t * t * t / 12.0,
-            mass_per_length: 1.96,
-            elements: 3,
-        };
-        Robot {
-            name: "Sandia two-link flexible arm".into(),
-            segments: vec![
-                bracket("hub bracket", 5.0),
-                link("link 1", 0.489, 0.0762, 0.00476),
-                bracket("elbow inboard bracket", 7.5),
-                bracket("elbow outboard bracket", 5.0),
-                link("link 2", 0.463, 0.152, 0.00159),
-            ],
-            elbow: 3,
-            point_masses: vec![
-                PointMass {
-                    at: Place::ElbowInboard,
-                    mass: 1.0,
-                },
-                PointMass {
-                    at: Place::Tip,
-                    mass: 0.1,
-                },
-            ],
-            rotary_inertias: vec![
-                RotaryInertia {
-                    at: Place::Hub,
-                    inertia: 0.01,
-                },
-                RotaryInertia {
-                    at: Place::ElbowInboard,
-                    inertia: 0.001,
-                },
-                RotaryInertia {
-                    at: Place::ElbowOutboard,
-                    inertia: 0.0005,
-                },
-            ],
-            damping: 0.0,
-            motors: [
-                Motor {
-                    torque_max: 7.0,
-                    rotor_inertia: 0.003,
-                    friction: 0.05,
-                },
-                Motor {
-                    torque_max: 2.25,
-                    rotor_inertia: 0.0005,
-                    friction: 0.02,
-                },
-            ],
-            servos: [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }],
-            sensors: Sensors {
-                sample_rate_hz: 1000.0,
-                encoder_counts_per_rev: 4096,
-                tach_bits: 12,
-                tach_range: 10.0,
-                tach_noise_std: 0.002,
-                tach_filter_hz: 100.0,
-            },
-            truth: TruthModel {
-                elements_per_link: 8,
-                damping: 0.002,
-                substeps: 4,
-            },
-            maneuver: Maneuver {
-                start: [0.8, -0.5],
-                end: [0.8, 0.5],
-                elbow: ElbowBranch::Positive,
-            },
+/// What the embedded default is called in messages.
+pub const DEFAULT_ORIGIN: &str = "embedded default robot";
+
+/// An error in a robot file: which file, which line, which field, and what is accepted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct RobotFileError {
+    /// The file, as named by the caller of [`Robot::from_toml_str`].
+    pub origin: String,
+    /// The line (1-based) of the offending value or table, when known.
+    pub line: Option<usize>,
+    /// The field as a path into the file (`chain[1].length`, `motor.hub.torque_max`);
+    /// empty for a TOML syntax or type error, whose message quotes the line instead.
+    pub field: String,
+    /// What is wrong and what would be accepted.
+    pub message: String,
+}
+
+impl std::fmt::Display for RobotFileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.origin)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
         }
+        if !self.field.is_empty() {
+            write!(f, ": {}", self.field)?;
+        }
+        write!(f, ": {}", self.message)
     }
 }
 
 impl Robot {
+    /// The embedded default robot: the Sandia two-link arm of DESIGN.md section 3, parsed
+    /// from [`DEFAULT_ROBOT_TOML`].
+    ///
+    /// ```
+    /// let r = flexslew::Robot::sandia();
+    /// assert_eq!(r.segments.len(), 5);
+    /// assert!((r.length() - 1.072).abs() < 1e-12);
+    /// ```
+    pub fn sandia() -> Robot {
+        static SANDIA: OnceLock<Robot> = OnceLock::new();
+        SANDIA
+            .get_or_init(|| {
+                Robot::from_toml_str(DEFAULT_ROBOT_TOML, DEFAULT_ORIGIN)
+                    .unwrap_or_else(|e| panic!("the embedded default robot file is invalid: {e}"))
+            })
+            .clone()
+    }
+
     /// Parse and validate a robot file; `origin` names the file in messages.
-    pub fn from_toml_str(_text: &str, origin: &str) -> Result<Robot, RobotFileError> {
-        Err(RobotFileError(format!(
-            "{origin}: robot files are not implemented yet"
-        )))
+    ///
+    /// ```
+    /// let text = flexslew::robot::file::DEFAULT_ROBOT_TOML.replace("length = 0.489", "length = -1");
+    /// let e = flexslew::Robot::from_toml_str(&text, "arm.toml").unwrap_err();
+    /// assert_eq!(e.field, "chain[1].length");
+    /// ```
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Robot, RobotFileError> {
+        let ctx = Ctx { text, origin };
+        let raw: RawRobot = toml::from_str(text).map_err(|e| ctx.toml_error(&e))?;
+        robot_from_raw(&raw, &ctx)
     }
 }

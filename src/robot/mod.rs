@@ -5,7 +5,11 @@
 //! validated in-memory types; the TOML file format lives in [`file`], and the embedded
 //! default (the Sandia arm of DESIGN.md section 3) in [`Robot::sandia`].
 
+pub mod defaults;
 pub mod file;
+mod raw;
+pub mod summary;
+pub mod validate;
 
 pub use file::RobotFileError;
 

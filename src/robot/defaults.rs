@@ -1,0 +1,58 @@
+//! The defaults of the optional parts of a robot file (DESIGN.md section 5), each stated
+//! once here. The embedded default file (`default.toml`) repeats them as documentation;
+//! a test checks that it agrees with this module.
+
+use super::{ElbowBranch, Maneuver, Sensors, Servo, TruthModel};
+
+/// Design-model bending damping η, s: 0, the optimizer's model is undamped as in the paper.
+pub const DESIGN_DAMPING: f64 = 0.0;
+
+/// Motor rotor inertia J_m of the hub and elbow motors, kg·m² (assumed, DESIGN.md 5).
+pub const ROTOR_INERTIA: [f64; 2] = [0.003, 0.0005];
+
+/// Motor viscous friction B_m of the hub and elbow motors, N·m·s/rad (assumed, DESIGN.md 5).
+pub const FRICTION: [f64; 2] = [0.05, 0.02];
+
+/// PD servo gains (Eq. 5) of the hub and elbow (assumed, DESIGN.md 5):
+/// hub K_p = 30 N·m/rad, K_D = 3 N·m·s/rad; elbow K_p = 4, K_D = 0.3.
+pub const SERVOS: [Servo; 2] = [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }];
+
+/// The elbow branch when a `[maneuver]` section leaves it out: q2 > 0.
+pub const ELBOW_BRANCH: ElbowBranch = ElbowBranch::Positive;
+
+impl Default for Sensors {
+    /// The paper's control computer: 1000 Hz, 4096-count encoders, 12-bit tachometer A/D,
+    /// 100 Hz Euler low-pass; assumed: ±10 rad/s A/D range, 0.002 rad/s noise.
+    fn default() -> Self {
+        Sensors {
+            sample_rate_hz: 1000.0,
+            encoder_counts_per_rev: 4096,
+            tach_bits: 12,
+            tach_range: 10.0,
+            tach_noise_std: 0.002,
+            tach_filter_hz: 100.0,
+        }
+    }
+}
+
+impl Default for TruthModel {
+    /// Assumed: 8 elements per flexible link, η = 0.002 s, 4 Newmark sub-steps per 1 ms.
+    fn default() -> Self {
+        TruthModel {
+            elements_per_link: 8,
+            damping: 0.002,
+            substeps: 4,
+        }
+    }
+}
+
+impl Default for Maneuver {
+    /// DESIGN.md section 3: tip from (0.8, −0.5) m to (0.8, +0.5) m, elbow q2 > 0.
+    fn default() -> Self {
+        Maneuver {
+            start: [0.8, -0.5],
+            end: [0.8, 0.5],
+            elbow: ELBOW_BRANCH,
+        }
+    }
+}
