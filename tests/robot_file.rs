@@ -753,3 +753,39 @@ fn check_no_panic(text: &str) {
         }
     }
 }
+
+#[test]
+fn to_toml_string_reads_back_equal() {
+    let sandia = Robot::sandia();
+    let text = sandia.to_toml_string();
+    assert_eq!(Robot::from_toml_str(&text, "t").unwrap(), sandia);
+    assert!(sandia.validate().is_ok());
+
+    let mut other = sandia.remeshed(7);
+    other.name = "a \"quoted\" name\twith a tab".into();
+    other.point_masses[1].at = Place::ArcLength(0.3);
+    other.rotary_inertias[0].inertia = 1.0e-7;
+    other.maneuver.elbow = ElbowBranch::Negative;
+    other.segments[1].ei = 0.1 + 0.2;
+    let back = Robot::from_toml_str(&other.to_toml_string(), "t").unwrap();
+    assert_eq!(back, other);
+}
+
+#[test]
+fn validate_refuses_bad_robots_built_in_code() {
+    let mut r = Robot::sandia();
+    r.segments[4].length = f64::NAN;
+    let e = r.validate().unwrap_err();
+    // chain[5]: the joint is an entry of the chain.
+    assert_eq!((e.field.as_str(), e.line), ("chain[5].length", None), "{e}");
+
+    let mut r = Robot::sandia();
+    r.elbow = 0;
+    assert!(r.validate().unwrap_err().message.contains("at the hub"));
+    r.elbow = r.segments.len();
+    assert!(r.validate().unwrap_err().message.contains("at the tip"));
+
+    let mut r = Robot::sandia();
+    r.motors[1].torque_max = 0.0;
+    assert_eq!(r.validate().unwrap_err().field, "motor.elbow.torque_max");
+}

@@ -6,6 +6,7 @@
 //! default (the Sandia arm of DESIGN.md section 3) in [`Robot::sandia`].
 
 pub mod defaults;
+mod export;
 pub mod file;
 mod raw;
 pub mod summary;
