@@ -538,22 +538,21 @@ fn maneuver_points() {
         &["equals maneuver.start"],
     );
     refused_mutation(
-        "elbow = \"positive\"\n",
-        "elbow = \"up\"\n",
+        "elbow = \"positive\"  ",
+        "elbow = \"up\"  ",
         "maneuver.elbow",
         &["\"negative\""],
     );
-    let (through_hub, _) = mutate(
-        "start = [0.8, -0.5]\nend = [0.8, 0.5]",
-        "start = [-0.5, 0.01]\nend = [0.5, 0.0]",
-    );
+    let through_hub = DEFAULT_ROBOT_TOML
+        .replacen("start = [0.8, -0.5]", "start = [-0.5, 0.01]", 1)
+        .replacen("end = [0.8, 0.5]", "end = [0.5, 0.0]", 1);
     refused(
         &through_hub,
         "maneuver",
         None,
         &["passes 0.0050 m from the hub"],
     );
-    let (only_start, _) = mutate("end = [0.8, 0.5]\n", "");
+    let (only_start, _) = mutate("end = [0.8, 0.5]", "# end");
     refused(&only_start, "maneuver.end", None, &["missing"]);
 }
 
@@ -788,4 +787,27 @@ fn validate_refuses_bad_robots_built_in_code() {
     let mut r = Robot::sandia();
     r.motors[1].torque_max = 0.0;
     assert_eq!(r.validate().unwrap_err().field, "motor.elbow.torque_max");
+}
+
+/// Every number in the default file says where it comes from: the paper or an assumption.
+#[test]
+fn every_default_value_names_its_source() {
+    let mut checked = 0;
+    for (i, line) in DEFAULT_ROBOT_TOML.lines().enumerate() {
+        let Some((_, value)) = line.split_once(" = ") else {
+            continue;
+        };
+        let numeric = value.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '[');
+        if line.starts_with('#') || !numeric {
+            continue;
+        }
+        let comment = line.split_once('#').map_or("", |(_, c)| c);
+        assert!(
+            comment.contains("paper") || comment.contains("assumed"),
+            "line {}: `{line}` does not say whether it is from the paper or assumed",
+            i + 1
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 51, "numeric lines in the default file");
 }

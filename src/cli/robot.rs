@@ -1,4 +1,11 @@
 //! `flexslew robot export-default | check FILE [--json]`: the robot file format.
+//!
+//! `check --json` prints one object: `ok`, `file`, `name`, `segments`, `links`, `brackets`,
+//! `elbow` (index of the first outboard segment, as `Robot::elbow`), `elements`, `nodes`
+//! (1 + Σ elements + 1), `elbow_nodes` ([j, j+1]), `length`, `inboard_length`,
+//! `outboard_length` (m), `total_mass` (kg, segments and point masses), `torque_max`
+//! ([hub, elbow], N·m), `motors`, `maneuver`. On an invalid file it prints
+//! `{"ok": false, "error": "..."}` and exits non-zero.
 
 use super::common::{load_robot, print_json};
 use flexslew::robot::file::DEFAULT_ROBOT_TOML;
