@@ -35,8 +35,12 @@ pub struct TruthStats {
     pub substeps: usize,
     /// Newton iterations over all sub-steps.
     pub newton_iterations: usize,
+    /// Step-Jacobian factorizations over all sub-steps.
+    pub factorizations: usize,
     /// Re-solutions of the accelerations at torque changes.
     pub torque_updates: usize,
+    /// Factorizations of the mass matrix M̃ for them.
+    pub mass_factorizations: usize,
     /// Nodes of the truth model.
     pub nodes: usize,
 }
@@ -60,6 +64,8 @@ pub struct TruthPlant {
     trig: Trig,
     mass: DMatrix<f64>,
     lu: DenseLu,
+    mass_factored: bool,
+    tolerance: f64,
 }
 
 impl TruthPlant {
@@ -103,6 +109,7 @@ impl TruthPlant {
         }
         let model = Self::model_of(robot);
         let n = model.n;
+        let tolerance = newmark.tolerance;
         let mut newmark = Newmark::new(&model, newmark);
         let theta = model.undeformed(q0);
         let state = newmark
@@ -126,6 +133,8 @@ impl TruthPlant {
             trig: Trig::of(&DVector::zeros(n)),
             mass: DMatrix::zeros(n, n),
             lu: DenseLu::new(n),
+            mass_factored: false,
+            tolerance,
             model,
         };
         plant.refresh_energy_terms();
@@ -175,27 +184,52 @@ impl TruthPlant {
         self.stats
     }
 
-    /// Re-solve the accelerations for a new torque: M̃ Δθ̈ = −r(θ, θ̇, θ̈, τ), M̃ = ∂r/∂θ̈.
+    /// Re-solve the accelerations for a new torque: M̃ Δθ̈ = −r(θ, θ̇, θ̈, τ), M̃ = ∂r/∂θ̈
+    /// (r is linear in θ̈). The factors of M̃ are kept across periods while they contract
+    /// the residual at least 200-fold per solve (M̃ changes only with the configuration);
+    /// otherwise M̃ is re-evaluated at the present angles, which makes the next solve exact.
     fn set_torque(&mut self, tau: [f64; 2]) -> Result<(), TestbedError> {
         let s = &mut self.state;
         self.trig.set(&s.theta);
-        self.model
-            .residual(&self.trig, &s.rate, &s.accel, tau, &mut self.resid);
-        self.model.jacobian(
-            &self.trig,
-            &s.rate,
-            &s.accel,
-            [1.0, 0.0, 0.0],
-            &mut self.mass,
-        );
-        if !self.lu.factor(&self.mass) {
-            return Err(TestbedError::Dynamics {
-                t: s.t,
-                source: crate::dynamics::DynamicsError::SingularMass,
-            });
+        let mut prev = f64::INFINITY;
+        let mut exact = false;
+        for _ in 0..8 {
+            let scale = self
+                .model
+                .residual(&self.trig, &s.rate, &s.accel, tau, &mut self.resid);
+            let norm = self.resid.amax();
+            if !norm.is_finite() {
+                return Err(TestbedError::Dynamics {
+                    t: s.t,
+                    source: crate::dynamics::DynamicsError::NonFinite { step: 0, t: s.t },
+                });
+            }
+            // After a solve with fresh factors only round-off is left.
+            if norm <= self.tolerance * scale || exact {
+                break;
+            }
+            if !self.mass_factored || norm > 0.005 * prev {
+                self.model.jacobian(
+                    &self.trig,
+                    &s.rate,
+                    &s.accel,
+                    [1.0, 0.0, 0.0],
+                    &mut self.mass,
+                );
+                self.mass_factored = self.lu.factor(&self.mass);
+                if !self.mass_factored {
+                    return Err(TestbedError::Dynamics {
+                        t: s.t,
+                        source: crate::dynamics::DynamicsError::SingularMass,
+                    });
+                }
+                self.stats.mass_factorizations += 1;
+                exact = true;
+            }
+            prev = norm;
+            self.lu.solve_in_place(&mut self.resid);
+            s.accel -= &self.resid;
         }
-        self.lu.solve_in_place(&mut self.resid);
-        s.accel -= &self.resid;
         self.tau = tau;
         self.stats.torque_updates += 1;
         Ok(())
@@ -230,6 +264,7 @@ impl Plant for TruthPlant {
                 .map_err(|source| TestbedError::Dynamics { t, source })?;
             self.stats.substeps += 1;
             self.stats.newton_iterations += st.iterations;
+            self.stats.factorizations += st.factorizations;
             let q_new = self.model.joint_angles(&self.state.theta);
             self.rate_mean.copy_from(&self.state.rate);
             self.rate_mean += &self.rate_old;
