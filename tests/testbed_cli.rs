@@ -93,3 +93,35 @@ fn testbed_cli_errors_are_clear() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--commands"), "{err}");
 }
+
+/// `--robot` with the exported default robot file gives exactly the embedded robot's run.
+#[test]
+fn testbed_cli_robot_file_matches_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("trajectory.csv");
+    straight_line_quintic(&Robot::sandia(), 1.2, 1000.0)
+        .unwrap()
+        .write_csv(&traj)
+        .unwrap();
+    let robot = dir.path().join("robot.toml");
+    let o = flexslew()
+        .args(["robot", "export-default"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(&robot, &o.stdout).unwrap();
+    let run = |with_robot: bool| {
+        let mut c = flexslew();
+        c.args(["testbed", "--settle", "0.1", "--json", "--trajectory"])
+            .arg(&traj);
+        if with_robot {
+            c.arg("--robot").arg(&robot);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (a, b) = (run(false), run(true));
+    assert_eq!(a["strategy"], "B");
+    assert_eq!(a, b);
+}
