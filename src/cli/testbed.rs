@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use flexslew::commands::JointCommands;
-use flexslew::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
+use flexslew::testbed::{run_testbed, Strategy, TestbedSettings};
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
 
@@ -49,20 +49,6 @@ pub struct Args {
     pub json: bool,
 }
 
-/// The result object of the CLI (and of `summary.json`'s strategy entries, plus "strategy").
-pub fn metrics_json(run: &TestbedRun) -> serde_json::Value {
-    let m = &run.metrics;
-    serde_json::json!({
-        "strategy": run.strategy,
-        "max_tip_deviation_m": m.max_tip_deviation_m,
-        "rms_tip_deviation_m": m.rms_tip_deviation_m,
-        "final_tip_error_m": m.final_tip_error_m,
-        "residual_vibration_m": m.residual_vibration_m,
-        "max_joint_error_deg": m.max_joint_error_deg,
-        "saturation_s": m.saturation_s,
-    })
-}
-
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let trajectory = Trajectory::read_csv(&args.trajectory)?;
@@ -91,7 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let run = run_testbed(&robot, &trajectory, strategy, &settings)
         .with_context(|| format!("testbed run of {}", args.trajectory.display()))?;
-    let value = metrics_json(&run);
+    let value = run.metrics_json();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create output folder {}", dir.display()))?;

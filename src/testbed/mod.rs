@@ -144,6 +144,20 @@ pub struct TestbedRun {
     pub stats: TruthStats,
 }
 
+impl TestbedRun {
+    /// The run's result object: `{"strategy", "max_tip_deviation_m", "rms_tip_deviation_m",
+    /// "final_tip_error_m", "residual_vibration_m", "max_joint_error_deg": [j1, j2],
+    /// "saturation_s": [j1, j2]}` (the CLI's `--json`; without "strategy", an entry of
+    /// `summary.json`'s "strategies").
+    pub fn metrics_json(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self.metrics).unwrap_or_default();
+        if let Some(m) = v.as_object_mut() {
+            m.insert("strategy".into(), self.strategy.into());
+        }
+        v
+    }
+}
+
 fn invalid(field: &str, value: impl ToString, expected: &str) -> TestbedError {
     TestbedError::Invalid {
         field: field.into(),

@@ -21,7 +21,8 @@ use crate::commands::JointCommands;
 use crate::trajectory::Trajectory;
 use crate::Robot;
 
-/// Energy bookkeeping of a plant at one instant, J (all zero at the start of a run).
+/// Energy bookkeeping of a plant at one instant, J: the stored energies at that instant and
+/// the work and dissipation accumulated since the start of the run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct EnergySample {
     /// Time, s.
