@@ -143,7 +143,7 @@ fn step_response_follows_eq6() {
 
 /// Ramp: θ_c = v t, θ̇_c = v from rest. The error is measured against the dynamic part of
 /// the response, max |θ_c − θ_exact| over the run (about 0.2 v s), a stricter scale than
-/// the ramp's amplitude; the hold's deviation is about (T/2)·v, 0.25% of it.
+/// the ramp's amplitude; the hold's deviation is about (T/2)·v, 0.3% of it.
 #[test]
 fn ramp_response_follows_eq6() {
     let v = [1.0, -2.0];

@@ -13,6 +13,8 @@
 //! smooth right-hand side and the sub-step error falls as h² (without it the trapezoid
 //! rule would smear each torque step over a sub-step, an O(h) delay).
 //!
+//! η is applied by the FE model to every element, the stiff brackets included.
+//!
 //! Energy bookkeeping, consistent with the trapezoid (Newmark) rule: per sub-step of length
 //! h, motor work τ·Δq (τ constant over the period), dissipation h·(η v̄ᵀK v̄ + Σ B_i q̄̇_i²)
 //! with v̄ the mean of the sub-step's end rates. For a linear system average acceleration
@@ -302,6 +304,27 @@ impl Plant for TruthPlant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Turning the straight arm rigidly at 1 rad/s stores ½ I_hub; the truth model's I_hub
+    /// exceeds the design model's by the two rotors, J_m1 + J_m2 (the elbow rotor turns with
+    /// the outboard link), and the re-meshing changes nothing else (exact element inertias).
+    #[test]
+    fn rotors_and_friction_are_in_the_truth_model() {
+        let robot = Robot::sandia();
+        let design = FeModel::new(&robot);
+        let truth = TruthPlant::model_of(&robot);
+        let hub_inertia = |m: &FeModel| {
+            let th = m.undeformed([0.3, 0.0]);
+            2.0 * m.kinetic_energy(&th, &DVector::from_element(m.n, 1.0))
+        };
+        let rotors = robot.motors[0].rotor_inertia + robot.motors[1].rotor_inertia;
+        let (i_d, i_t) = (hub_inertia(&design), hub_inertia(&truth));
+        assert!((i_d - 1.364).abs() < 1e-3, "{i_d}");
+        assert!((i_t - i_d - rotors).abs() < 1e-12, "{i_t} vs {i_d}");
+        assert_eq!(truth.joint_friction, [0.05, 0.02]);
+        assert_eq!(truth.damping, 0.002);
+        assert_eq!(truth.n, design.n + 2 * (8 - 3));
+    }
 
     #[test]
     fn fast_kinetic_energy_matches_the_model() {
