@@ -1,0 +1,156 @@
+//! Solver settings. Every default is stated once, in the field's doc comment, and set
+//! once, in `impl Default for Settings`.
+//!
+//! Tolerances apply to the *scaled* problem (see [`Settings::auto_scale`]); with scaling
+//! off (or when no scaling was needed) they apply to the user's problem as written.
+
+/// Settings of an RQP solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Maximum number of SQP iterations (QP subproblems solved at distinct iterates).
+    /// Default 200.
+    pub max_iterations: usize,
+    /// Maximum number of `Values` evaluations (including line-search trials and failures).
+    /// Default 2000.
+    pub max_evaluations: usize,
+    /// Stationarity tolerance: converged when
+    /// `||grad f - J_c^T lambda - J_g^T mu - z||_inf <= tol_stationarity * max(1, ||grad f||_inf)`
+    /// (scaled quantities, QP multipliers). Default 1e-8.
+    pub tol_stationarity: f64,
+    /// Feasibility tolerance: converged when `max(|c_i|, max(0, -g_i)) <= tol_feasibility`
+    /// (scaled constraints). Default 1e-8.
+    pub tol_feasibility: f64,
+    /// Complementarity tolerance: converged when `max(mu_i * g_i, |z_j| * distance of x_j
+    /// to its active bound) <= tol_complementarity` (scaled). Default 1e-8.
+    pub tol_complementarity: f64,
+    /// Scale the objective and each constraint at the starting point so that no gradient
+    /// has an infinity norm above [`Settings::max_scaled_gradient`] (IPOPT's
+    /// gradient-based scaling). Scale factors are at most 1. Default true.
+    pub auto_scale: bool,
+    /// Largest gradient infinity norm after automatic scaling. Default 100.
+    pub max_scaled_gradient: f64,
+    /// Armijo constant of the merit-function line search: a step `alpha` is accepted when
+    /// `phi(x + alpha d) <= phi(x) + armijo * alpha * Dphi(x; d)`. Default 1e-4.
+    pub armijo: f64,
+    /// Smallest backtracking factor per line-search trial (the quadratic-interpolation
+    /// step is clipped to `[min_backtrack, 0.5]` times the current step). Default 0.1.
+    pub min_backtrack: f64,
+    /// Backtracking factor after a failed (error or non-finite) evaluation. Default 0.25.
+    pub failure_backtrack: f64,
+    /// Smallest step length `alpha` tried before the line search gives up (the Hessian
+    /// approximation is then reset once; a second failure ends with `Stalled`). Default 1e-10.
+    pub min_step: f64,
+    /// Powell damping threshold of the BFGS update: `y` is damped towards `B s` when
+    /// `s^T y < bfgs_damping * s^T B s`. Default 0.2.
+    pub bfgs_damping: f64,
+    /// Initial L1 penalty parameter of the merit function
+    /// `phi = f + nu * (||c||_1 + ||min(0, g)||_1)`; it then only grows, staying above
+    /// `penalty_margin` times the largest multiplier. Default 1.0.
+    pub initial_penalty: f64,
+    /// Factor by which the penalty exceeds the largest multiplier. Default 2.0.
+    pub penalty_margin: f64,
+    /// Initial weight of the elastic variables when the linearized constraints are
+    /// inconsistent (elastic mode). Default 100.
+    pub elastic_weight: f64,
+    /// Largest elastic weight; elastic mode multiplies the weight by 10 up to this value
+    /// before it declares the problem locally infeasible. Default 1e8.
+    pub max_elastic_weight: f64,
+    /// Try a second-order correction (one more QP with shifted constraint values) when the
+    /// full step is rejected by the merit function (avoids the Maratos effect). Default true.
+    pub second_order_correction: bool,
+    /// Stop with `Stalled` after this many consecutive iterations whose steps change
+    /// neither `x` (relative 1e-14) nor the merit function (relative 1e-14). Default 5.
+    pub stall_iterations: usize,
+    /// Maximum number of active-set changes in one QP subproblem. Default 1000.
+    pub qp_max_iterations: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            max_evaluations: 2000,
+            tol_stationarity: 1e-8,
+            tol_feasibility: 1e-8,
+            tol_complementarity: 1e-8,
+            auto_scale: true,
+            max_scaled_gradient: 100.0,
+            armijo: 1e-4,
+            min_backtrack: 0.1,
+            failure_backtrack: 0.25,
+            min_step: 1e-10,
+            bfgs_damping: 0.2,
+            initial_penalty: 1.0,
+            penalty_margin: 2.0,
+            elastic_weight: 100.0,
+            max_elastic_weight: 1e8,
+            second_order_correction: true,
+            stall_iterations: 5,
+            qp_max_iterations: 1000,
+        }
+    }
+}
+
+impl Settings {
+    /// Check every field; the error names the field, its value and what is accepted.
+    pub fn validate(&self) -> Result<(), crate::SolveError> {
+        let bad = |field: &'static str, value: f64, expected: &'static str| {
+            Err(crate::SolveError::InvalidSetting {
+                field,
+                value,
+                expected,
+            })
+        };
+        let pos = [
+            ("tol_stationarity", self.tol_stationarity),
+            ("tol_feasibility", self.tol_feasibility),
+            ("tol_complementarity", self.tol_complementarity),
+            ("max_scaled_gradient", self.max_scaled_gradient),
+            ("min_step", self.min_step),
+            ("initial_penalty", self.initial_penalty),
+            ("elastic_weight", self.elastic_weight),
+        ];
+        for (field, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v, "a finite number > 0");
+            }
+        }
+        let unit = [
+            ("armijo", self.armijo),
+            ("min_backtrack", self.min_backtrack),
+            ("failure_backtrack", self.failure_backtrack),
+            ("bfgs_damping", self.bfgs_damping),
+        ];
+        for (field, v) in unit {
+            if !(v > 0.0 && v < 1.0) {
+                return bad(field, v, "a number in (0, 1)");
+            }
+        }
+        if !(self.penalty_margin >= 1.0 && self.penalty_margin.is_finite()) {
+            return bad(
+                "penalty_margin",
+                self.penalty_margin,
+                "a finite number >= 1",
+            );
+        }
+        if !(self.max_elastic_weight >= self.elastic_weight && self.max_elastic_weight.is_finite())
+        {
+            return bad(
+                "max_elastic_weight",
+                self.max_elastic_weight,
+                "a finite number >= elastic_weight",
+            );
+        }
+        for (field, v) in [
+            ("max_iterations", self.max_iterations),
+            ("max_evaluations", self.max_evaluations),
+            ("stall_iterations", self.stall_iterations),
+            ("qp_max_iterations", self.qp_max_iterations),
+        ] {
+            if v == 0 {
+                return bad(field, 0.0, "an integer >= 1");
+            }
+        }
+        Ok(())
+    }
+}
