@@ -50,8 +50,12 @@
 //! assert!((sol.x[0] - 1.0).abs() < 1e-6 && sol.f < 1e-12);
 //! ```
 
+// Dense linear algebra reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 mod bfgs;
 mod error;
+mod eval;
 mod fd;
 mod observer;
 mod problem;
@@ -59,6 +63,7 @@ pub mod qp;
 mod result;
 mod settings;
 mod solver;
+mod subproblem;
 
 pub use error::SolveError;
 pub use fd::{FiniteDifference, Scheme, ValueProblem};
