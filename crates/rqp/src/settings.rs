@@ -55,6 +55,9 @@ pub struct Settings {
     /// Largest elastic weight; elastic mode multiplies the weight by 10 up to this value
     /// before it declares the problem locally infeasible. Default 1e8.
     pub max_elastic_weight: f64,
+    /// A QP whose multipliers exceed this (scaled problem) is taken as a sign of nearly
+    /// inconsistent linearized constraints and re-solved in elastic mode. Default 1e6.
+    pub elastic_multiplier_limit: f64,
     /// Try a second-order correction (one more QP with shifted constraint values) when the
     /// full step is rejected by the merit function (avoids the Maratos effect). Default true.
     pub second_order_correction: bool,
@@ -84,6 +87,7 @@ impl Default for Settings {
             penalty_margin: 2.0,
             elastic_weight: 100.0,
             max_elastic_weight: 1e8,
+            elastic_multiplier_limit: 1e6,
             second_order_correction: true,
             stall_iterations: 5,
             qp_max_iterations: 1000,
@@ -109,6 +113,7 @@ impl Settings {
             ("min_step", self.min_step),
             ("initial_penalty", self.initial_penalty),
             ("elastic_weight", self.elastic_weight),
+            ("elastic_multiplier_limit", self.elastic_multiplier_limit),
         ];
         for (field, v) in pos {
             if !(v.is_finite() && v > 0.0) {

@@ -399,6 +399,9 @@ impl<'s> Run<'s> {
             match r {
                 Ok(sol) => {
                     ev.counts.qp_iterations += sol.iterations;
+                    if amax(&sol.lambda).max(amax(&sol.mu)) > self.s.elastic_multiplier_limit {
+                        break;
+                    }
                     if self.rho > self.s.elastic_weight {
                         // Left elastic mode: let the penalty follow the multipliers again.
                         self.rho = self.s.elastic_weight;
