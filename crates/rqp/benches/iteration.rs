@@ -5,6 +5,7 @@
 //! `qp_subproblem/*` times one QP of that size (cold and warm-started);
 //! `solve_40x10` times a whole solve; its iteration count is printed once, and the
 //! per-iteration figure in the README is the solve time divided by it.
+#![allow(clippy::needless_range_loop)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DMatrix;
