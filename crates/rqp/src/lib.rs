@@ -1,6 +1,10 @@
 //! rqp: recursive (sequential) quadratic programming for small, dense nonlinear programs
 //! with expensive evaluations.
 //!
+//! In flexslew it solves the minimum-time problem of the paper (Eq. 2, 3: minimize t_f
+//! subject to the end conditions C(x)), which the paper solves by "recursive quadratic
+//! programming"; the crate itself knows nothing about robots.
+//!
 //! ```text
 //!     minimize f(x)  subject to  c(x) = 0,  g(x) >= 0,  l <= x <= u
 //! ```

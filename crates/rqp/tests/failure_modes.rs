@@ -275,3 +275,33 @@ fn iteration_limit_is_reported_with_the_best_point() {
         "{sol:?}"
     );
 }
+
+/// `min x^2` with a gradient of the wrong sign: no step can decrease the merit function.
+struct WrongGradient;
+
+impl Problem for WrongGradient {
+    fn dims(&self) -> Dims {
+        Dims {
+            n: 1,
+            n_eq: 0,
+            n_ineq: 0,
+        }
+    }
+    fn evaluate(&mut self, x: &[f64], _: Request, e: &mut Evaluation) -> Result<(), EvalError> {
+        e.f = x[0] * x[0];
+        e.grad_f[0] = -2.0 * x[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn a_search_direction_that_never_descends_ends_stalled() {
+    let sol = rqp::solve(&mut WrongGradient, &[1.0], &Settings::default()).unwrap();
+    assert_eq!(sol.status, Status::Stalled, "{sol:?}");
+    assert_eq!(
+        sol.counts.hessian_resets, 1,
+        "the fallback reset was tried first"
+    );
+    assert_eq!(sol.x, vec![1.0]);
+    assert!(all_finite(&sol));
+}

@@ -15,6 +15,8 @@ struct Recorder {
     inner: common::Hs,
     max_step: Vec<f64>,
     points: Vec<Vec<f64>>,
+    /// `Gradients` requests at a point other than the last `Values` call.
+    misplaced_gradient_requests: usize,
 }
 
 impl Problem for Recorder {
@@ -28,7 +30,12 @@ impl Problem for Recorder {
         m.copy_from_slice(&self.max_step);
     }
     fn evaluate(&mut self, x: &[f64], r: Request, e: &mut Evaluation) -> Result<(), EvalError> {
-        self.points.push(x.to_vec());
+        if r == Request::Gradients && self.points.last().map(|p| p.as_slice()) != Some(x) {
+            self.misplaced_gradient_requests += 1;
+        }
+        if r == Request::Values {
+            self.points.push(x.to_vec());
+        }
         self.inner.evaluate(x, r, e)
     }
 }
@@ -42,9 +49,11 @@ fn bounds_hold_at_every_evaluated_point() {
             inner: p,
             max_step: vec![f64::INFINITY; n],
             points: vec![],
+            misplaced_gradient_requests: 0,
         };
         let sol = rqp::solve(&mut r, &x0, &Settings::default()).unwrap();
         assert_eq!(sol.status, Status::Converged);
+        assert_eq!(r.misplaced_gradient_requests, 0);
         for x in &r.points {
             for j in 0..n {
                 assert!(
@@ -66,6 +75,7 @@ fn step_limits_bound_every_iteration_and_still_converge() {
         inner: p,
         max_step: limit.clone(),
         points: vec![],
+        misplaced_gradient_requests: 0,
     };
     let mut iterates: Vec<Vec<f64>> = vec![];
     let mut obs = |i: &IterationInfo| {
