@@ -19,7 +19,7 @@
 //! with a dense Goldfarb–Idnani dual active-set method ([`qp`]), `B` a damped (Powell) BFGS
 //! approximation of the Hessian of the Lagrangian `L = f - lambda^T c - mu^T g`, then a
 //! backtracking line search on the L1 exact-penalty merit function
-//! `phi = f + nu (||c||_1 + ||min(0, g)||_1)`, with a second-order correction against the
+//! `phi = f + sum nu_i |c_i| + sum nu_i max(0, -g_i)` (Powell's weights), with a second-order correction against the
 //! Maratos effect. An inconsistent QP is re-solved in elastic mode (L1 penalty on the
 //! constraint violations); a problem whose constraints cannot be met is reported as
 //! locally infeasible. Bounds hold at every evaluated point.

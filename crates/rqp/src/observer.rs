@@ -32,7 +32,7 @@ pub struct IterationInfo<'a> {
     pub step_norm: f64,
     /// Line-search step length `alpha` (0 at iteration 0).
     pub alpha: f64,
-    /// Current L1 penalty parameter of the merit function (scaled problem).
+    /// Largest penalty weight of the merit function (scaled problem).
     pub penalty: f64,
     /// Whether the QP of this iteration was solved in elastic mode.
     pub elastic: bool,

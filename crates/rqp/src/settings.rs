@@ -43,11 +43,12 @@ pub struct Settings {
     /// Powell damping threshold of the BFGS update: `y` is damped towards `B s` when
     /// `s^T y < bfgs_damping * s^T B s`. Default 0.2.
     pub bfgs_damping: f64,
-    /// Initial L1 penalty parameter of the merit function
-    /// `phi = f + nu * (||c||_1 + ||min(0, g)||_1)`; it then only grows, staying above
-    /// `penalty_margin` times the largest multiplier. Default 1.0.
-    pub initial_penalty: f64,
-    /// Factor by which the penalty exceeds the largest multiplier. Default 2.0.
+    /// Smallest penalty weight of the merit function
+    /// `phi = f + sum_i nu_i |c_i| + sum_i nu_i max(0, -g_i)`. Each weight follows its
+    /// multiplier by Powell's rule `nu_i <- max(m |lambda_i|, (nu_i + m |lambda_i|) / 2)`
+    /// (`m` = [`Settings::penalty_margin`]) and never drops below this. Default 0.01.
+    pub min_penalty: f64,
+    /// Factor `m` on the multipliers in the penalty update. Default 1.0.
     pub penalty_margin: f64,
     /// Initial weight of the elastic variables when the linearized constraints are
     /// inconsistent (elastic mode). Default 100.
@@ -83,8 +84,8 @@ impl Default for Settings {
             failure_backtrack: 0.25,
             min_step: 1e-10,
             bfgs_damping: 0.2,
-            initial_penalty: 1.0,
-            penalty_margin: 2.0,
+            min_penalty: 0.01,
+            penalty_margin: 1.0,
             elastic_weight: 100.0,
             max_elastic_weight: 1e8,
             elastic_multiplier_limit: 1e6,
@@ -111,7 +112,7 @@ impl Settings {
             ("tol_complementarity", self.tol_complementarity),
             ("max_scaled_gradient", self.max_scaled_gradient),
             ("min_step", self.min_step),
-            ("initial_penalty", self.initial_penalty),
+            ("min_penalty", self.min_penalty),
             ("elastic_weight", self.elastic_weight),
             ("elastic_multiplier_limit", self.elastic_multiplier_limit),
         ];

@@ -1,11 +1,12 @@
 //! The SQP iteration: QP subproblem, L1-merit line search with second-order correction,
 //! damped BFGS update, elastic mode, KKT test, best-point bookkeeping.
 //!
-//! Merit function (scaled problem): `phi(x) = f(x) + nu * theta(x)`,
-//! `theta(x) = ||c(x)||_1 + ||min(0, g(x))||_1`. Along a QP step `d` its directional
-//! derivative is bounded by `Dphi = grad f^T d - nu * (theta(x) - theta_lin(d))`, with
-//! `theta_lin` the violation of the linearized constraints after the step (0 unless the
-//! QP was elastic). A step length `alpha` is accepted when
+//! Merit function (scaled problem): `phi(x) = f(x) + theta_nu(x)` with the weighted
+//! violation `theta_nu(x) = sum_i nu_i |c_i(x)| + sum_i nu_i max(0, -g_i(x))` (Powell's
+//! per-constraint weights, following the multipliers). Along a QP step `d` its
+//! directional derivative is bounded by `Dphi = grad f^T d - (theta_nu(x) - theta_nu_lin(d))`,
+//! with `theta_nu_lin` the weighted violation of the linearized constraints after the step
+//! (0 unless the QP was elastic). A step length `alpha` is accepted when
 //! `phi(x + alpha d) <= phi(x) + armijo * alpha * Dphi`.
 
 use crate::bfgs::Bfgs;
@@ -133,7 +134,9 @@ struct Run<'s> {
     best: Best,
     bfgs: Bfgs,
     sub: Subproblem,
-    nu: f64,
+    /// Penalty weights of the equalities and inequalities.
+    nu_c: Vec<f64>,
+    nu_g: Vec<f64>,
     rho: f64,
     iterations: usize,
 }
@@ -203,7 +206,8 @@ impl<'s> Run<'s> {
             best,
             bfgs: Bfgs::new(dims.n),
             sub: Subproblem::new(dims.n, s.qp_max_iterations),
-            nu: s.initial_penalty,
+            nu_c: vec![s.min_penalty; dims.n_eq],
+            nu_g: vec![s.min_penalty; dims.n_ineq],
             rho: s.elastic_weight,
             iterations: 0,
         }
@@ -236,7 +240,7 @@ impl<'s> Run<'s> {
             stationarity: f64::NAN,
             step_norm: 0.0,
             alpha: 0.0,
-            penalty: self.nu,
+            penalty: self.max_penalty(),
             elastic: false,
             qp_iterations: 0,
             second_order_correction: false,
@@ -291,13 +295,8 @@ impl<'s> Run<'s> {
                 {
                     return self.finish(ev, Status::LocallyInfeasible, None);
                 }
-                self.nu = self.nu.max(self.rho);
-            } else {
-                let mmax = amax(&qp.lambda).max(amax(&qp.mu));
-                if self.nu < 1.1 * mmax {
-                    self.nu = self.s.penalty_margin * mmax;
-                }
             }
+            self.update_penalties(&qp.lambda, &qp.mu, elastic);
             // 4. Line search.
             let gd = self
                 .cur
@@ -307,8 +306,10 @@ impl<'s> Run<'s> {
                 .zip(d.iter())
                 .map(|(a, b)| a * b)
                 .sum::<f64>();
-            let dphi = (gd - self.nu * (self.cur.theta - theta_lin)).min(0.0);
-            let phi0 = self.cur.sc.f + self.nu * self.cur.theta;
+            let wlin = self.weighted_linearized_violation(&d);
+            let w0 = self.weighted(&self.cur.sc.c, &self.cur.sc.g);
+            let dphi = (gd - (w0 - wlin)).min(0.0);
+            let phi0 = self.cur.sc.f + w0;
             let ls = self.line_search(ev, &d, dphi, phi0);
             let (alpha, soc) = match ls {
                 Ok(v) => v,
@@ -342,7 +343,7 @@ impl<'s> Run<'s> {
             y.gemv_tr(1.0, &self.cur.sc.jac_g, &mu, 1.0);
             let damped = self.bfgs.update(&s_vec, &y, self.s.bfgs_damping) == Some(true);
             // 6. Accept.
-            let phi1 = self.trial.sc.f + self.nu * self.trial.theta;
+            let phi1 = self.trial.sc.f + self.weighted(&self.trial.sc.c, &self.trial.sc.g);
             let step_norm = s_vec.amax();
             std::mem::swap(&mut self.cur, &mut self.trial);
             self.iterations += 1;
@@ -363,7 +364,7 @@ impl<'s> Run<'s> {
                 stationarity,
                 step_norm,
                 alpha,
-                penalty: self.nu,
+                penalty: self.max_penalty(),
                 elastic,
                 qp_iterations: qp.iterations,
                 second_order_correction: soc,
@@ -402,11 +403,8 @@ impl<'s> Run<'s> {
                     if amax(&sol.lambda).max(amax(&sol.mu)) > self.s.elastic_multiplier_limit {
                         break;
                     }
-                    if self.rho > self.s.elastic_weight {
-                        // Left elastic mode: let the penalty follow the multipliers again.
-                        self.rho = self.s.elastic_weight;
-                        self.nu = self.s.initial_penalty;
-                    }
+                    // Out of elastic mode: the weights follow the multipliers down again.
+                    self.rho = self.s.elastic_weight;
                     return Ok((sol, false));
                 }
                 Err(QpError::Infeasible(_)) => break,
@@ -434,6 +432,59 @@ impl<'s> Run<'s> {
             }
             self.rho = (self.rho * 10.0).min(self.s.max_elastic_weight);
         }
+    }
+
+    fn max_penalty(&self) -> f64 {
+        self.nu_c
+            .iter()
+            .chain(&self.nu_g)
+            .fold(0.0f64, |a, b| a.max(*b))
+    }
+
+    /// Powell's update of the penalty weights from the QP multipliers; in elastic mode
+    /// every weight is at least the elastic weight.
+    fn update_penalties(&mut self, lambda: &[f64], mu: &[f64], elastic: bool) {
+        let m = self.s.penalty_margin;
+        let floor = if elastic {
+            self.rho
+        } else {
+            self.s.min_penalty
+        };
+        for (nu, l) in self
+            .nu_c
+            .iter_mut()
+            .zip(lambda)
+            .chain(self.nu_g.iter_mut().zip(mu))
+        {
+            let t = m * l.abs();
+            *nu = t.max(0.5 * (*nu + t)).max(floor);
+        }
+    }
+
+    /// Weighted violation `sum nu_i |c_i| + sum nu_i max(0, -g_i)`.
+    fn weighted(&self, c: &[f64], g: &[f64]) -> f64 {
+        let wc: f64 = c.iter().zip(&self.nu_c).map(|(v, w)| w * v.abs()).sum();
+        let wg: f64 = g
+            .iter()
+            .zip(&self.nu_g)
+            .map(|(v, w)| w * (-v).max(0.0))
+            .sum();
+        wc + wg
+    }
+
+    /// Weighted violation of the linearized constraints after the step `d`.
+    fn weighted_linearized_violation(&self, d: &DVector<f64>) -> f64 {
+        let e = &self.cur.sc;
+        let cl = &e.jac_c * d;
+        let gl = &e.jac_g * d;
+        let mut t = 0.0;
+        for i in 0..e.c.len() {
+            t += self.nu_c[i] * (e.c[i] + cl[i]).abs();
+        }
+        for i in 0..e.g.len() {
+            t += self.nu_g[i] * (-(e.g[i] + gl[i])).max(0.0);
+        }
+        t
     }
 
     /// `||c + J_c d||_1 + ||min(0, g + J_g d)||_1` (scaled).
@@ -567,7 +618,7 @@ impl<'s> Run<'s> {
         let (_, viol) = violation(&self.trial.raw.c, &self.trial.raw.g);
         self.trial.theta = theta;
         self.trial.viol = viol;
-        Ok(self.trial.sc.f + self.nu * theta)
+        Ok(self.trial.sc.f + self.weighted(&self.trial.sc.c, &self.trial.sc.g))
     }
 
     fn trial_gradients<P: Problem + ?Sized>(
