@@ -20,6 +20,25 @@
 //! Warm start: constraints listed in `warm` (e.g. the previous active set) are added first
 //! whenever they are violated, which is legitimate in the dual method (any violated
 //! constraint may enter) and usually saves most of the active-set changes.
+//!
+//! ```
+//! use nalgebra::DMatrix;
+//! use rqp::qp::{Constraint, QpData, QpSolver};
+//!
+//! // min 1/2 |x|^2 - x0 - x1  s.t.  x0 + x1 <= 1 (as -x0 - x1 >= -1),  x1 <= 0.25
+//! let h = DMatrix::identity(2, 2);
+//! let a_in = DMatrix::from_row_slice(1, 2, &[-1.0, -1.0]);
+//! let none = DMatrix::zeros(0, 2);
+//! let data = QpData {
+//!     h: &h, q: &[-1.0, -1.0], a_eq: &none, b_eq: &[], a_in: &a_in, b_in: &[-1.0],
+//!     lower: &[f64::NEG_INFINITY; 2], upper: &[f64::INFINITY, 0.25],
+//! };
+//! let sol = QpSolver::new().solve(&data, &[]).unwrap();
+//! assert!((sol.x[0] - 0.75).abs() < 1e-12 && (sol.x[1] - 0.25).abs() < 1e-12);
+//! assert!((sol.mu[0] - 0.25).abs() < 1e-12);           // H x + q = A_in^T mu + z
+//! assert!((sol.z[1] + 0.5).abs() < 1e-12);             // upper bound active: z < 0
+//! assert!(sol.active.contains(&Constraint::Upper(1)));
+//! ```
 
 use nalgebra::{Cholesky, DMatrix, DVector};
 
