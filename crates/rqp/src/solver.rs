@@ -138,6 +138,8 @@ struct Run<'s> {
     nu_c: Vec<f64>,
     nu_g: Vec<f64>,
     rho: f64,
+    /// Whether the previous QP was elastic.
+    was_elastic: bool,
     iterations: usize,
 }
 
@@ -209,6 +211,7 @@ impl<'s> Run<'s> {
             nu_c: vec![s.min_penalty; dims.n_eq],
             nu_g: vec![s.min_penalty; dims.n_ineq],
             rho: s.elastic_weight,
+            was_elastic: false,
             iterations: 0,
         }
     }
@@ -341,7 +344,10 @@ impl<'s> Run<'s> {
             y.gemv_tr(1.0, &self.cur.sc.jac_c, &lam, 1.0);
             y.gemv_tr(-1.0, &self.trial.sc.jac_g, &mu, 1.0);
             y.gemv_tr(1.0, &self.cur.sc.jac_g, &mu, 1.0);
-            let damped = self.bfgs.update(&s_vec, &y, self.s.bfgs_damping) == Some(true);
+            // Elastic-mode multipliers are bounded by the elastic weight, not estimates of
+            // the true ones: an update with them would inflate B, so it is skipped.
+            let damped =
+                !elastic && self.bfgs.update(&s_vec, &y, self.s.bfgs_damping) == Some(true);
             // 6. Accept.
             let phi1 = self.trial.sc.f + self.weighted(&self.trial.sc.c, &self.trial.sc.g);
             let step_norm = s_vec.amax();
@@ -403,7 +409,13 @@ impl<'s> Run<'s> {
                     if amax(&sol.lambda).max(amax(&sol.mu)) > self.s.elastic_multiplier_limit {
                         break;
                     }
-                    // Out of elastic mode: the weights follow the multipliers down again.
+                    if self.was_elastic {
+                        // Out of elastic mode: the weights restart from the multipliers
+                        // (the elastic weight says nothing about the true ones).
+                        self.was_elastic = false;
+                        self.nu_c.fill(0.0);
+                        self.nu_g.fill(0.0);
+                    }
                     self.rho = self.s.elastic_weight;
                     return Ok((sol, false));
                 }
@@ -417,21 +429,45 @@ impl<'s> Run<'s> {
                 Err(_) => return Err(Status::Stalled),
             }
         }
-        // Elastic mode: raise the weight until the step reduces the linearized violation.
-        loop {
-            ev.counts.qp_solves += 1;
-            let sol = match self.sub.solve_elastic(&self.bfgs.b, &self.cur.sc, self.rho) {
-                Ok(sol) => sol,
-                Err(_) => return Err(Status::Stalled),
-            };
-            ev.counts.qp_iterations += sol.iterations;
-            let d = DVector::from_column_slice(&sol.x);
-            let pred = self.cur.theta - self.linearized_violation(&d);
-            if pred >= 0.1 * self.cur.theta || self.rho >= self.s.max_elastic_weight {
-                return Ok((sol, true));
-            }
-            self.rho = (self.rho * 10.0).min(self.s.max_elastic_weight);
+        self.was_elastic = true;
+        // Elastic mode with the steering rule (Byrd, Nocedal, Waltz 2008): raise the
+        // weight until the step achieves a tenth of the largest reduction of the
+        // linearized violation that any weight can achieve (the one at the largest weight).
+        let sol = self.elastic_qp(ev, self.rho)?;
+        let pred = self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&sol.x));
+        if pred >= 0.1 * self.cur.theta || self.rho >= self.s.max_elastic_weight {
+            return Ok((sol, true));
         }
+        let best = self.elastic_qp(ev, self.s.max_elastic_weight)?;
+        let pred_best =
+            self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&best.x));
+        if pred_best <= 1e-10 * self.cur.theta.max(1.0) {
+            // No weight reduces the linearized violation: stationary for the violation.
+            self.rho = self.s.max_elastic_weight;
+            return Ok((best, true));
+        }
+        let mut sol = sol;
+        let mut pred = pred;
+        while pred < 0.1 * pred_best && self.rho < self.s.max_elastic_weight {
+            self.rho = (self.rho * 10.0).min(self.s.max_elastic_weight);
+            sol = self.elastic_qp(ev, self.rho)?;
+            pred = self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&sol.x));
+        }
+        Ok((sol, true))
+    }
+
+    fn elastic_qp<P: Problem + ?Sized>(
+        &mut self,
+        ev: &mut Evaluator<'_, P>,
+        rho: f64,
+    ) -> Result<crate::qp::QpSolution, Status> {
+        ev.counts.qp_solves += 1;
+        let sol = self
+            .sub
+            .solve_elastic(&self.bfgs.b, &self.cur.sc, rho)
+            .map_err(|_| Status::Stalled)?;
+        ev.counts.qp_iterations += sol.iterations;
+        Ok(sol)
     }
 
     fn max_penalty(&self) -> f64 {

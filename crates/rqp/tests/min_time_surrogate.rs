@@ -195,3 +195,50 @@ fn min_time_surrogate_survives_sporadic_simulation_failures() {
         sol.x[0], sol.iterations, sol.counts.values, sol.counts.failures
     );
 }
+
+#[test]
+fn min_time_surrogate_converges_from_six_starts_with_knot_step_limits() {
+    // Without step limits on the knots the start (1, 0, 0) gets trapped in elastic mode
+    // (the knots saturate at +-pi/2, where their columns of the Jacobian vanish); a limit
+    // of 0.5 rad per iteration keeps the linearization honest.
+    let mut t_ref = None;
+    for (tf, a1, a2) in [
+        (1.0, 0.0, 0.0),
+        (1.5, 0.3, 0.15),
+        (5.0, 0.0, 0.0),
+        (2.0, 1.0, 1.0),
+        (3.0, 0.1, -0.1),
+        (8.0, 1.5, 0.5),
+    ] {
+        let mut x = vec![tf; N];
+        for k in 0..K {
+            let sign = if k < K / 2 { 1.0 } else { -1.0 };
+            x[1 + k] = a1 * sign;
+            x[1 + K + k] = a2 * sign;
+        }
+        let mut p = Slew {
+            knot_step: 0.5,
+            fail_below: 0.0,
+            fail_every: 0,
+            calls: 0,
+            simulations: 0,
+        };
+        let sol = rqp::solve(&mut p, &x, &Settings::default()).unwrap();
+        assert_eq!(sol.status, Status::Converged, "start ({tf}, {a1}, {a2})");
+        assert!(
+            sol.iterations <= 150,
+            "start ({tf}, {a1}, {a2}): {} iterations",
+            sol.iterations
+        );
+        let t = *t_ref.get_or_insert(sol.x[0]);
+        assert!(
+            (sol.x[0] - t).abs() <= 1e-6,
+            "start ({tf}, {a1}, {a2}): t_f {} vs {t}",
+            sol.x[0]
+        );
+        eprintln!(
+            "start ({tf}, {a1}, {a2}): t_f {:.6}, {} iterations, {} simulations",
+            sol.x[0], sol.iterations, sol.counts.values
+        );
+    }
+}
