@@ -28,6 +28,8 @@ struct Slew {
     fail_every: usize,
     calls: usize,
     simulations: usize,
+    /// Distance of axis 1 (axis 2 moves half as far, on the line q_2 = q_1 / 2).
+    distance: f64,
 }
 
 /// Values and exact gradients (forward sensitivities of the integration) in one pass.
@@ -108,7 +110,7 @@ impl Problem for Slew {
         e.grad_f.fill(0.0);
         e.grad_f[0] = 1.0;
         e.jac_c.fill(0.0);
-        let targets = [1.0, 0.5];
+        let targets = [self.distance, 0.5 * self.distance];
         for ax in 0..2 {
             e.c[2 * ax] = q[ax] - targets[ax];
             e.c[2 * ax + 1] = v[ax];
@@ -162,6 +164,7 @@ fn min_time_surrogate_converges_near_the_bang_bang_time() {
         fail_every: 0,
         calls: 0,
         simulations: 0,
+        distance: 1.0,
     };
     let sol = rqp::solve(&mut p, &start(), &Settings::default()).unwrap();
     check(&sol);
@@ -182,6 +185,7 @@ fn min_time_surrogate_survives_sporadic_simulation_failures() {
         fail_every: 5,
         calls: 0,
         simulations: 0,
+        distance: 1.0,
     };
     let sol = rqp::solve(&mut p, &start(), &Settings::default()).unwrap();
     check(&sol);
@@ -222,6 +226,7 @@ fn min_time_surrogate_converges_from_six_starts_with_knot_step_limits() {
             fail_every: 0,
             calls: 0,
             simulations: 0,
+            distance: 1.0,
         };
         let sol = rqp::solve(&mut p, &x, &Settings::default()).unwrap();
         assert_eq!(sol.status, Status::Converged, "start ({tf}, {a1}, {a2})");
@@ -241,4 +246,30 @@ fn min_time_surrogate_converges_from_six_starts_with_knot_step_limits() {
             sol.x[0], sol.iterations, sol.counts.values
         );
     }
+}
+
+#[test]
+fn continuation_step_from_the_previous_solution_is_quick() {
+    let slew = |distance| Slew {
+        knot_step: 0.5,
+        fail_below: 0.0,
+        fail_every: 0,
+        calls: 0,
+        simulations: 0,
+        distance,
+    };
+    let s = Settings::default();
+    let first = rqp::solve(&mut slew(1.0), &start(), &s).unwrap();
+    assert_eq!(first.status, Status::Converged);
+    // Next continuation step: 10 % farther, from the previous solution.
+    let next = rqp::solve(&mut slew(1.1), &first.x, &s).unwrap();
+    assert_eq!(next.status, Status::Converged);
+    // Bang-bang scaling: t_f grows with sqrt(distance).
+    let ratio = next.x[0] / first.x[0];
+    assert!((ratio - 1.1f64.sqrt()).abs() < 1e-2, "t_f ratio {ratio}");
+    assert!(next.iterations <= 10, "{} iterations", next.iterations);
+    eprintln!(
+        "continuation step: {} iterations, {} simulations",
+        next.iterations, next.counts.values
+    );
 }
