@@ -269,7 +269,7 @@ fn continuation_step_from_the_previous_solution_is_quick() {
     assert!((ratio - 1.1f64.sqrt()).abs() < 1e-2, "t_f ratio {ratio}");
     assert!(next.iterations <= 10, "{} iterations", next.iterations);
     eprintln!(
-        "continuation step: {} iterations, {} simulations",
-        next.iterations, next.counts.values
+        "continuation step: t_f {:.6} -> {:.6}, {} iterations, {} simulations",
+        first.x[0], next.x[0], next.iterations, next.counts.values
     );
 }
