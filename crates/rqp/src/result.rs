@@ -65,7 +65,9 @@ pub struct Solution {
     pub c: Vec<f64>,
     /// Inequality constraint values `g(x)` (feasible when `>= 0`).
     pub g: Vec<f64>,
-    /// Multipliers of `c(x) = 0` (Lagrangian `f - lambda^T c - mu^T g - z^T x`).
+    /// Multipliers of `c(x) = 0` (Lagrangian `f - lambda^T c - mu^T g - z^T x`), from the
+    /// QP solved at `x`. After elastic iterations (e.g. `LocallyInfeasible`) they are the
+    /// elastic QP's, bounded by the elastic weight, not estimates of true multipliers.
     pub lambda: Vec<f64>,
     /// Multipliers of `g(x) >= 0`, all `>= 0`.
     pub mu: Vec<f64>,

@@ -115,8 +115,8 @@ impl Run<'_> {
                             if let Some(r) = self.second_order_correction(ev, d, dphi, phi0) {
                                 return Ok((1.0, r));
                             }
-                            // The SOC trial overwrote `trial`; re-evaluate the full step's
-                            // merit from the stored value is not possible: take a fixed cut.
+                            // The correction was rejected; it overwrote the full step's trial
+                            // values, so the next cut is a fixed halving, not interpolated.
                             alpha *= 0.5;
                         } else {
                             let denom = 2.0 * (phi - phi0 - alpha * dphi);
