@@ -1,1 +1,193 @@
-//! (to be written)
+//! The report: the paper's figures (Figs. 3–12: optimal torques τ*(t) of Eq. 2 and angles
+//! q*(t), Fig. 7's straight-line tracking of strategies A, B, C, the identified hub operator
+//! of Eq. 7/8, the precompensated commands of the inverse operator and Eq. 9, and joint
+//! tracking), mode shapes, residual vibration, the paper's Tables 2 and 3 beside ours, and
+//! an animation of the arm, written as PNG and SVG figures and one self-contained
+//! `report.html` (no network, no server, no external scripts).
+//!
+//! The report reads an output folder (layout of `flexslew run`) and renders whatever is
+//! there: a missing or unreadable file replaces the figures that need it with a note.
+//!
+//! ```no_run
+//! use flexslew::report::{write_report, ReportSettings};
+//! let outcome = write_report("flexslew-out".as_ref(), &ReportSettings::default()).unwrap();
+//! println!("{}", outcome.html.display());
+//! ```
+
+mod data;
+mod figures;
+mod font;
+mod html;
+mod nodes;
+mod plot;
+mod summary;
+mod tf;
+
+pub use data::{
+    perpendicular_deviation, ElbowOp, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
+    Summary, TestbedLog, STRATEGIES,
+};
+pub use nodes::{write_nodes_csv, NodeFrames};
+pub use summary::{summary_table, PAPER_HUB_TF};
+
+use std::path::{Path, PathBuf};
+
+/// Errors of the report. Missing or malformed input files are not errors (they become
+/// notes in the report); these are failures to read the folder or write the output.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}, line {line}: {message}")]
+    Invalid {
+        path: String,
+        line: usize,
+        message: String,
+    },
+    #[error("figure {figure}: {message}")]
+    Plot { figure: String, message: String },
+}
+
+/// How the report is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportSettings {
+    /// Output folder for `report.html` and `figures/`; `None` (the default): the input folder.
+    pub out_dir: Option<PathBuf>,
+    /// Write `figures/*.png` (default true).
+    pub png: bool,
+    /// Write `figures/*.svg` (default true). The HTML inlines SVG either way.
+    pub svg: bool,
+    /// Initial factor by which the animation magnifies link bending (default 10; the page
+    /// has a selector, and labels the factor).
+    pub deformation_factor: f64,
+    /// The robot the run used, for the robot table; `None` (the default): the embedded
+    /// Sandia arm, and the page says so.
+    pub robot: Option<crate::Robot>,
+}
+
+impl Default for ReportSettings {
+    fn default() -> Self {
+        ReportSettings {
+            out_dir: None,
+            png: true,
+            svg: true,
+            deformation_factor: 10.0,
+            robot: None,
+        }
+    }
+}
+
+/// One figure of the report as written.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FigureOutcome {
+    /// File stem, e.g. `fig03_hub_torque`.
+    pub name: String,
+    pub title: String,
+    pub png: Option<PathBuf>,
+    pub svg: Option<PathBuf>,
+    /// Why the figure is missing (`None` if it was drawn).
+    pub note: Option<String>,
+}
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReportOutcome {
+    pub html: PathBuf,
+    pub figures: Vec<FigureOutcome>,
+    /// Animations on the page (names of the `nodes_<name>.csv` files used).
+    pub animations: Vec<String>,
+    /// Notes about missing or unreadable inputs.
+    pub notes: Vec<String>,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Read the output folder `dir` and write `report.html` and `figures/` (into
+/// `settings.out_dir`, default `dir`).
+pub fn write_report(dir: &Path, settings: &ReportSettings) -> Result<ReportOutcome, ReportError> {
+    let data = RunData::load(dir)?;
+    let out = settings
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| dir.to_path_buf());
+    let fig_dir = out.join("figures");
+    std::fs::create_dir_all(&fig_dir).map_err(io_err(&fig_dir))?;
+    let default_robot;
+    let robot = match &settings.robot {
+        Some(r) => r,
+        None => {
+            default_robot = crate::Robot::sandia();
+            &default_robot
+        }
+    };
+    let made = figures::all(&data, robot);
+    let mut outcomes = Vec::new();
+    let mut rendered = Vec::new();
+    for m in &made {
+        match m {
+            figures::Made::Fig(f) => {
+                let plot_err = |message: String| ReportError::Plot {
+                    figure: f.name.clone(),
+                    message,
+                };
+                let svg = plot::render_svg(f).map_err(plot_err)?;
+                let svg_path = settings
+                    .svg
+                    .then(|| fig_dir.join(format!("{}.svg", f.name)));
+                if let Some(p) = &svg_path {
+                    crate::io::write_atomic(p, svg.as_bytes()).map_err(io_err(p))?;
+                }
+                let png_path = settings
+                    .png
+                    .then(|| fig_dir.join(format!("{}.png", f.name)));
+                if let Some(p) = &png_path {
+                    plot::render_png(f, p).map_err(plot_err)?;
+                }
+                outcomes.push(FigureOutcome {
+                    name: f.name.clone(),
+                    title: f.title.clone(),
+                    png: png_path,
+                    svg: svg_path,
+                    note: None,
+                });
+                rendered.push(html::Rendered::Figure {
+                    name: f.name.clone(),
+                    title: f.title.clone(),
+                    caption: f.caption.clone(),
+                    svg,
+                });
+            }
+            figures::Made::Missing { name, title, note } => {
+                outcomes.push(FigureOutcome {
+                    name: name.clone(),
+                    title: title.clone(),
+                    png: None,
+                    svg: None,
+                    note: Some(note.clone()),
+                });
+                rendered.push(html::Rendered::Missing {
+                    name: name.clone(),
+                    title: title.clone(),
+                    note: note.clone(),
+                });
+            }
+        }
+    }
+    let page = html::page(&data, robot, settings, &rendered);
+    let html_path = out.join("report.html");
+    crate::io::write_atomic(&html_path, page.html.as_bytes()).map_err(io_err(&html_path))?;
+    Ok(ReportOutcome {
+        html: html_path,
+        figures: outcomes,
+        animations: page.animations,
+        notes: page.notes,
+    })
+}

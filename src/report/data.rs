@@ -1,0 +1,370 @@
+//! Reading an output folder (the files of the layout: trajectory, testbed logs, commands,
+//! nodes, `summary.json`, `modes.json`, `optimize.json`). Every file is optional: a
+//! missing or unreadable one becomes a note in the report, never a failure.
+
+use super::nodes::NodeFrames;
+use super::ReportError;
+use crate::commands::JointCommands;
+use crate::trajectory::Trajectory;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One row of a testbed / servo log (1 kHz; SI units, angles in rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LogSample {
+    pub t: f64,
+    pub q1c: f64,
+    pub q1cdot: f64,
+    pub q2c: f64,
+    pub q2cdot: f64,
+    pub q1_enc: f64,
+    pub q2_enc: f64,
+    pub q1dot_tach: f64,
+    pub q2dot_tach: f64,
+    pub tau1: f64,
+    pub tau2: f64,
+    pub q1_true: f64,
+    pub q2_true: f64,
+    pub tip_x: f64,
+    pub tip_y: f64,
+}
+
+/// A testbed log, `testbed_<strategy>.csv`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TestbedLog {
+    pub samples: Vec<LogSample>,
+}
+
+impl TestbedLog {
+    /// Parse log CSV text (columns found by name); checks finite values and increasing time.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<TestbedLog, ReportError> {
+        let invalid = |line: usize, message: String| ReportError::Invalid {
+            path: origin.into(),
+            line,
+            message,
+        };
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut samples: Vec<LogSample> = Vec::new();
+        for rec in r.deserialize::<LogSample>() {
+            let line = samples.len() + 2;
+            let s = rec.map_err(|e| {
+                invalid(
+                    e.position().map_or(line, |p| p.line() as usize),
+                    format!(
+                        "{e} (expected columns t,q1c,q1cdot,q2c,q2cdot,q1_enc,q2_enc,\
+                         q1dot_tach,q2dot_tach,tau1,tau2,q1_true,q2_true,tip_x,tip_y)"
+                    ),
+                )
+            })?;
+            let v = [
+                s.t,
+                s.q1c,
+                s.q1cdot,
+                s.q2c,
+                s.q2cdot,
+                s.q1_enc,
+                s.q2_enc,
+                s.q1dot_tach,
+                s.q2dot_tach,
+                s.tau1,
+                s.tau2,
+                s.q1_true,
+                s.q2_true,
+                s.tip_x,
+                s.tip_y,
+            ];
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(line, "non-finite value (NaN or inf)".into()));
+            }
+            if let Some(p) = samples.last() {
+                if s.t <= p.t {
+                    return Err(invalid(
+                        line,
+                        format!("time {} s is not after the previous {} s", s.t, p.t),
+                    ));
+                }
+            }
+            samples.push(s);
+        }
+        if samples.len() < 2 {
+            return Err(invalid(
+                1,
+                format!("{} data rows; at least 2", samples.len()),
+            ));
+        }
+        Ok(TestbedLog { samples })
+    }
+}
+
+/// Per-strategy figures of `summary.json` (all optional).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StrategyMetrics {
+    pub max_tip_deviation_m: Option<f64>,
+    pub rms_tip_deviation_m: Option<f64>,
+    pub final_tip_error_m: Option<f64>,
+    pub residual_vibration_m: Option<f64>,
+    pub max_joint_error_deg: Option<[f64; 2]>,
+    pub saturation_s: Option<[f64; 2]>,
+}
+
+/// The identified hub operator of Eq. (7): K (s + n0) / (s² + d1 s + d0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HubTf {
+    #[serde(rename = "K")]
+    pub k: f64,
+    pub n0: f64,
+    pub d1: f64,
+    pub d0: f64,
+}
+
+/// The elbow's precompensation (Eq. 9) and its active window.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ElbowOp {
+    pub window_s: Option<[f64; 2]>,
+    #[serde(rename = "K2")]
+    pub k2: Option<f64>,
+    #[serde(rename = "Omega")]
+    pub omega: Option<f64>,
+    pub t0: Option<f64>,
+}
+
+/// `summary.json` of an output folder (fields beyond these are kept in `extra`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Summary {
+    pub t_f: Option<f64>,
+    pub rigid_bound_t_f: Option<f64>,
+    pub strategies: BTreeMap<String, StrategyMetrics>,
+    pub hub_tf: Option<HubTf>,
+    pub elbow: Option<ElbowOp>,
+    #[serde(flatten)]
+    pub extra: BTreeMap<String, serde_json::Value>,
+}
+
+/// `modes.json`: natural frequencies and nodal mode shapes.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Modes {
+    pub frequencies_hz: Vec<f64>,
+    pub shapes: Vec<Vec<f64>>,
+    pub node_s: Vec<f64>,
+    /// Boundary conditions, if the writer says (e.g. "hub clamped, elbow locked").
+    pub condition: Option<String>,
+}
+
+/// What became of one input file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Loaded<T> {
+    /// Not in the folder.
+    Absent,
+    /// Present but unreadable: the reason.
+    Bad(String),
+    Ok(T),
+}
+
+impl<T> Loaded<T> {
+    pub fn get(&self) -> Option<&T> {
+        match self {
+            Loaded::Ok(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// A sentence for the report when the file is not usable (`None` when it is).
+    pub fn problem(&self, file: &str) -> Option<String> {
+        match self {
+            Loaded::Ok(_) => None,
+            Loaded::Absent => Some(format!("{file} is not in the folder")),
+            Loaded::Bad(why) => Some(format!("{file} could not be read: {why}")),
+        }
+    }
+}
+
+/// Everything the report found in an output folder.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    pub dir: PathBuf,
+    pub trajectory: Loaded<Trajectory>,
+    /// Keyed by strategy letter "A", "B", "C".
+    pub testbed: BTreeMap<String, Loaded<TestbedLog>>,
+    pub commands_c: Loaded<JointCommands>,
+    /// `nodes_<name>.csv` files, `optimal` first, then A, B, C, then others by name.
+    pub nodes: Vec<(String, Loaded<NodeFrames>)>,
+    pub summary: Loaded<Summary>,
+    pub modes: Loaded<Modes>,
+    pub optimize: Loaded<serde_json::Value>,
+}
+
+/// The strategies of Fig. 7.
+pub const STRATEGIES: [&str; 3] = ["A", "B", "C"];
+
+fn load<T>(path: &Path, parse: impl FnOnce(&str, &str) -> Result<T, String>) -> Loaded<T> {
+    match std::fs::read_to_string(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Loaded::Absent,
+        Err(e) => Loaded::Bad(e.to_string()),
+        Ok(text) => match parse(&text, &path.display().to_string()) {
+            Ok(v) => Loaded::Ok(v),
+            Err(e) => Loaded::Bad(e),
+        },
+    }
+}
+
+fn json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    serde_json::from_str(text).map_err(|e| e.to_string())
+}
+
+fn file_name_only(msg: String, path: &Path) -> String {
+    // Messages name the file, not the folder it sits in.
+    let full = path.display().to_string();
+    let name = path
+        .file_name()
+        .map_or(full.clone(), |n| n.to_string_lossy().into_owned());
+    msg.replace(&full, &name)
+}
+
+fn order(name: &str) -> (usize, String) {
+    let rank = match name {
+        "optimal" => 0,
+        "A" => 1,
+        "B" => 2,
+        "C" => 3,
+        _ => 4,
+    };
+    (rank, name.to_string())
+}
+
+impl RunData {
+    /// Read whatever the folder holds. Fails only if `dir` is not a readable folder.
+    pub fn load(dir: &Path) -> Result<RunData, ReportError> {
+        let entries = std::fs::read_dir(dir).map_err(|source| ReportError::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
+        let f = |name: &str| dir.join(name);
+        let trajectory = load(&f("trajectory.csv"), |t, o| {
+            Trajectory::from_csv_str(t, o)
+                .map_err(|e| file_name_only(e.to_string(), &f("trajectory.csv")))
+        });
+        let testbed = STRATEGIES
+            .iter()
+            .map(|s| {
+                let p = f(&format!("testbed_{s}.csv"));
+                let l = load(&p, |t, o| {
+                    TestbedLog::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &p))
+                });
+                (s.to_string(), l)
+            })
+            .collect();
+        let pc = f("commands_C.csv");
+        let commands_c = load(&pc, |t, o| {
+            JointCommands::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &pc))
+        });
+        let mut names: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let n = e.file_name().to_string_lossy().into_owned();
+                n.strip_prefix("nodes_")
+                    .and_then(|r| r.strip_suffix(".csv"))
+                    .filter(|r| !r.is_empty())
+                    .map(str::to_string)
+            })
+            .collect();
+        names.sort_by_key(|n| order(n));
+        let nodes = names
+            .into_iter()
+            .map(|n| {
+                let p = f(&format!("nodes_{n}.csv"));
+                let l = load(&p, |t, o| {
+                    NodeFrames::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &p))
+                });
+                (n, l)
+            })
+            .collect();
+        Ok(RunData {
+            dir: dir.to_path_buf(),
+            trajectory,
+            testbed,
+            commands_c,
+            nodes,
+            summary: load(&f("summary.json"), |t, _| json(t)),
+            modes: load(&f("modes.json"), |t, _| json(t)),
+            optimize: load(&f("optimize.json"), |t, _| json(t)),
+        })
+    }
+
+    /// The testbed log of a strategy, if it was read.
+    pub fn log(&self, strategy: &str) -> Option<&TestbedLog> {
+        self.testbed.get(strategy).and_then(Loaded::get)
+    }
+
+    /// Optimal final time: `summary.json`'s `t_f`, else the trajectory's duration.
+    pub fn t_f(&self) -> Option<f64> {
+        self.summary
+            .get()
+            .and_then(|s| s.t_f)
+            .or_else(|| self.trajectory.get().map(Trajectory::duration))
+    }
+
+    /// The straight line A→B of the maneuver: the optimal trajectory's first and last tip
+    /// positions, else `fallback` (the robot's maneuver).
+    pub fn line(&self, fallback: ([f64; 2], [f64; 2])) -> ([f64; 2], [f64; 2]) {
+        match self.trajectory.get() {
+            Some(tr) => {
+                let (a, b) = (&tr.samples[0], &tr.samples[tr.samples.len() - 1]);
+                ([a.tip_x, a.tip_y], [b.tip_x, b.tip_y])
+            }
+            None => fallback,
+        }
+    }
+}
+
+/// Signed perpendicular distance of `p` from the line through `a` and `b`, m
+/// (positive to the left of a→b).
+pub fn perpendicular_deviation(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = dx.hypot(dy);
+    if len == 0.0 {
+        return (p[0] - a[0]).hypot(p[1] - a[1]);
+    }
+    (dx * (p[1] - a[1]) - dy * (p[0] - a[0])) / len
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deviation_from_a_vertical_line() {
+        let (a, b) = ([0.8, -0.5], [0.8, 0.5]);
+        assert!((perpendicular_deviation(a, b, [0.75, 0.1]) - 0.05).abs() < 1e-12);
+        assert!((perpendicular_deviation(a, b, [0.9, 0.3]) + 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn partial_summary_parses() {
+        let s: Summary = serde_json::from_str(
+            r#"{"t_f": 0.9, "strategies": {"C": {"max_tip_deviation_m": 0.02}},
+                "hub_tf": {"K": 1.0, "n0": 2.0, "d1": 3.0, "d0": 4.0}, "note": "x"}"#,
+        )
+        .unwrap();
+        assert_eq!(s.t_f, Some(0.9));
+        assert_eq!(s.strategies["C"].max_tip_deviation_m, Some(0.02));
+        assert_eq!(s.hub_tf.unwrap().d0, 4.0);
+        assert!(s.extra.contains_key("note"));
+    }
+
+    #[test]
+    fn log_errors_name_line_and_columns() {
+        let head = "t,q1c,q1cdot,q2c,q2cdot,q1_enc,q2_enc,q1dot_tach,q2dot_tach,tau1,tau2,q1_true,q2_true,tip_x,tip_y\n";
+        let row = "0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
+        let e = TestbedLog::from_csv_str(&format!("{head}{row}{row}"), "l").unwrap_err();
+        assert!(e.to_string().contains("line 3"), "{e}");
+        let e = TestbedLog::from_csv_str("t,q1c\n0,0\n", "l").unwrap_err();
+        assert!(e.to_string().contains("expected columns"), "{e}");
+    }
+}

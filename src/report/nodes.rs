@@ -1,0 +1,216 @@
+//! Node positions for the arm animation: `nodes_<name>.csv`, columns `t,x0,y0,x1,y1,...`
+//! (metres, seconds; one row per frame, 10 ms apart is enough).
+
+use super::ReportError;
+use std::path::Path;
+
+/// Frames of nodal positions: `positions[k][n]` is node n at `times[k]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NodeFrames {
+    pub times: Vec<f64>,
+    pub positions: Vec<Vec<[f64; 2]>>,
+}
+
+fn invalid(path: &str, line: usize, message: String) -> ReportError {
+    ReportError::Invalid {
+        path: path.into(),
+        line,
+        message,
+    }
+}
+
+/// Write `nodes_<name>.csv` (header `t,x0,y0,...`) atomically. Every frame must have the
+/// same number (≥ 2) of nodes, times must increase and every value be finite.
+pub fn write_nodes_csv(
+    path: &Path,
+    times: &[f64],
+    positions: &[Vec<[f64; 2]>],
+) -> Result<(), ReportError> {
+    let p = path.display().to_string();
+    if times.len() != positions.len() {
+        return Err(invalid(
+            &p,
+            0,
+            format!(
+                "{} times but {} frames of positions (one frame per time is needed)",
+                times.len(),
+                positions.len()
+            ),
+        ));
+    }
+    let nodes = positions.first().map_or(0, Vec::len);
+    if nodes < 2 {
+        return Err(invalid(
+            &p,
+            0,
+            format!("{nodes} nodes per frame; at least 2"),
+        ));
+    }
+    let mut out = String::from("t");
+    for n in 0..nodes {
+        out.push_str(&format!(",x{n},y{n}"));
+    }
+    out.push('\n');
+    for (k, (t, frame)) in times.iter().zip(positions).enumerate() {
+        if frame.len() != nodes {
+            return Err(invalid(
+                &p,
+                k + 2,
+                format!("frame {k} has {} nodes, frame 0 has {nodes}", frame.len()),
+            ));
+        }
+        if !t.is_finite() || frame.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(invalid(&p, k + 2, format!("frame {k}: non-finite value")));
+        }
+        if k > 0 && *t <= times[k - 1] {
+            return Err(invalid(
+                &p,
+                k + 2,
+                format!("time {t} s is not after the previous {} s", times[k - 1]),
+            ));
+        }
+        out.push_str(&format!("{t}"));
+        for [x, y] in frame {
+            out.push_str(&format!(",{x},{y}"));
+        }
+        out.push('\n');
+    }
+    crate::io::write_atomic(path, out.as_bytes())
+        .map_err(|source| ReportError::Io { path: p, source })
+}
+
+impl NodeFrames {
+    /// Read a nodes file; checks the header, column counts, finite values, increasing time.
+    pub fn read_csv(path: &Path) -> Result<NodeFrames, ReportError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_csv_str(&text, &p)
+    }
+
+    /// Parse nodes CSV text; `origin` names the source in messages.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<NodeFrames, ReportError> {
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let (_, head) = lines
+            .next()
+            .ok_or_else(|| invalid(origin, 1, "empty file (expected header t,x0,y0,...)".into()))?;
+        let cols: Vec<&str> = head.split(',').map(str::trim).collect();
+        let ok_head = cols.len() >= 5
+            && cols.len() % 2 == 1
+            && cols[0] == "t"
+            && (1..cols.len()).all(|i| {
+                let want = format!("{}{}", if i % 2 == 1 { "x" } else { "y" }, (i - 1) / 2);
+                cols[i] == want
+            });
+        if !ok_head {
+            return Err(invalid(
+                origin,
+                1,
+                format!("header `{head}` (expected t,x0,y0,x1,y1,... with at least 2 nodes)"),
+            ));
+        }
+        let nodes = (cols.len() - 1) / 2;
+        let mut f = NodeFrames::default();
+        for (i, line) in lines {
+            let ln = i + 1;
+            let vals: Result<Vec<f64>, _> =
+                line.split(',').map(|v| v.trim().parse::<f64>()).collect();
+            let vals = vals.map_err(|e| invalid(origin, ln, format!("not a number: {e}")))?;
+            if vals.len() != cols.len() {
+                return Err(invalid(
+                    origin,
+                    ln,
+                    format!("{} values, the header has {}", vals.len(), cols.len()),
+                ));
+            }
+            if vals.iter().any(|v| !v.is_finite()) {
+                return Err(invalid(origin, ln, "non-finite value (NaN or inf)".into()));
+            }
+            if let Some(prev) = f.times.last() {
+                if vals[0] <= *prev {
+                    return Err(invalid(
+                        origin,
+                        ln,
+                        format!("time {} s is not after the previous {prev} s", vals[0]),
+                    ));
+                }
+            }
+            f.times.push(vals[0]);
+            f.positions.push(
+                (0..nodes)
+                    .map(|n| [vals[1 + 2 * n], vals[2 + 2 * n]])
+                    .collect(),
+            );
+        }
+        if f.times.is_empty() {
+            return Err(invalid(origin, 2, "no data rows".into()));
+        }
+        Ok(f)
+    }
+
+    /// Index j of the inboard elbow node: the first pair of consecutive nodes that coincide
+    /// in the first frame (the elbow is two collocated nodes); `None` if there is none.
+    pub fn elbow_index(&self) -> Option<usize> {
+        let f = self.positions.first()?;
+        let scale = f
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .fold(0.0, f64::max);
+        f.windows(2)
+            .position(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) <= 1e-6 * scale.max(1e-12))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_elbow() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("nodes_x.csv");
+        let times = vec![0.0, 0.01, 0.02];
+        let frame = |a: f64| {
+            vec![
+                [0.0, 0.0],
+                [0.5 * a.cos(), 0.5 * a.sin()],
+                [0.5 * a.cos(), 0.5 * a.sin()],
+                [1.0, a],
+            ]
+        };
+        let pos: Vec<_> = times.iter().map(|t| frame(*t)).collect();
+        write_nodes_csv(&p, &times, &pos).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with("t,x0,y0,x1,y1,x2,y2,x3,y3\n"), "{text}");
+        let back = NodeFrames::read_csv(&p).unwrap();
+        assert_eq!(back.times, times);
+        assert_eq!(back.positions, pos);
+        assert_eq!(back.elbow_index(), Some(1));
+    }
+
+    #[test]
+    fn bad_input_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("n.csv");
+        let e = write_nodes_csv(&p, &[0.0], &[vec![[0.0, 0.0]]]).unwrap_err();
+        assert!(e.to_string().contains("at least 2"), "{e}");
+        let e = write_nodes_csv(&p, &[0.0, 0.0], &[vec![[0.0, 0.0]; 2], vec![[0.0, 0.0]; 2]])
+            .unwrap_err();
+        assert!(e.to_string().contains("line 3"), "{e}");
+        let e = NodeFrames::from_csv_str("t,x0,y0,x1\n", "n").unwrap_err();
+        assert!(e.to_string().contains("header"), "{e}");
+        let e =
+            NodeFrames::from_csv_str("t,x0,y0,x1,y1\n0,0,0,1,0\n0.01,0,0,1\n", "n").unwrap_err();
+        assert!(
+            e.to_string().contains("line 3") && e.to_string().contains("4 values"),
+            "{e}"
+        );
+        let e = NodeFrames::from_csv_str("t,x0,y0,x1,y1\n0,0,0,1,NaN\n", "n").unwrap_err();
+        assert!(e.to_string().contains("non-finite"), "{e}");
+    }
+}

@@ -1,0 +1,399 @@
+//! A small description of line figures (panels of series, shaded bands, marker lines) and
+//! their rendering with plotters to SVG text and PNG files.
+
+use super::font::FAMILY;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Colours used across the report (colour-blind-safe qualitative palette).
+pub(crate) mod palette {
+    use plotters::style::RGBColor;
+    pub const BLUE: RGBColor = RGBColor(0, 114, 178);
+    pub const ORANGE: RGBColor = RGBColor(230, 120, 0);
+    pub const GREEN: RGBColor = RGBColor(0, 150, 110);
+    pub const RED: RGBColor = RGBColor(200, 40, 40);
+    pub const PURPLE: RGBColor = RGBColor(140, 80, 170);
+    pub const GRAY: RGBColor = RGBColor(110, 110, 110);
+    pub const BLACK: RGBColor = RGBColor(20, 20, 20);
+}
+
+/// How a series' line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Stroke {
+    Solid,
+    Dashed,
+}
+
+/// One named curve.
+#[derive(Debug, Clone)]
+pub(crate) struct Series {
+    pub name: String,
+    pub color: RGBColor,
+    pub points: Vec<(f64, f64)>,
+    pub stroke: Stroke,
+    pub width: u32,
+}
+
+impl Series {
+    pub fn line(name: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            name: name.into(),
+            color,
+            points,
+            stroke: Stroke::Solid,
+            width: 2,
+        }
+    }
+    pub fn dashed(mut self) -> Series {
+        self.stroke = Stroke::Dashed;
+        self
+    }
+    pub fn width(mut self, w: u32) -> Series {
+        self.width = w;
+        self
+    }
+}
+
+/// A shaded interval of the x axis (e.g. the elbow's active window).
+#[derive(Debug, Clone)]
+pub(crate) struct Band {
+    pub x0: f64,
+    pub x1: f64,
+    pub label: String,
+    pub color: RGBColor,
+}
+
+/// A horizontal (or vertical) reference line; a labelled one enters the legend.
+#[derive(Debug, Clone)]
+pub(crate) struct Mark {
+    pub value: f64,
+    pub label: Option<String>,
+    pub color: RGBColor,
+}
+
+impl Mark {
+    pub fn new(value: f64, label: Option<&str>, color: RGBColor) -> Mark {
+        Mark {
+            value,
+            label: label.map(str::to_string),
+            color,
+        }
+    }
+}
+
+/// One chart: axes with units, its curves and references.
+#[derive(Debug, Clone)]
+pub(crate) struct Panel {
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub bands: Vec<Band>,
+    pub hlines: Vec<Mark>,
+    pub vlines: Vec<Mark>,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    pub legend: SeriesLabelPosition,
+}
+
+impl Panel {
+    pub fn new(x_label: &str, y_label: &str) -> Panel {
+        Panel {
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            bands: Vec::new(),
+            hlines: Vec::new(),
+            vlines: Vec::new(),
+            x_range: None,
+            y_range: None,
+            legend: SeriesLabelPosition::UpperRight,
+        }
+    }
+}
+
+/// A figure: a title over one or more panels stacked vertically.
+#[derive(Debug, Clone)]
+pub(crate) struct Figure {
+    /// File stem, e.g. `fig03_hub_torque`.
+    pub name: String,
+    pub title: String,
+    /// One or two sentences for the HTML page.
+    pub caption: String,
+    pub panels: Vec<Panel>,
+    /// Relative heights of the panels (same length as `panels`; empty: equal).
+    pub heights: Vec<u32>,
+    pub size: (u32, u32),
+}
+
+/// Largest number of points drawn per series (longer series are thinned evenly).
+const MAX_POINTS: usize = 1500;
+
+fn thin(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    if pts.len() <= MAX_POINTS {
+        return pts;
+    }
+    let step = pts.len().div_ceil(MAX_POINTS);
+    let mut out: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
+    if let Some(last) = pts.last() {
+        if out.last() != Some(last) {
+            out.push(*last);
+        }
+    }
+    out
+}
+
+fn span(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+fn widen((lo, hi): (f64, f64), pad: f64) -> (f64, f64) {
+    let w = hi - lo;
+    if w <= 1e-12 * (1.0 + lo.abs().max(hi.abs())) {
+        let d = if lo.abs() > 0.0 { 0.1 * lo.abs() } else { 1.0 };
+        return (lo - d, hi + d);
+    }
+    (lo - pad * w, hi + pad * w)
+}
+
+fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
+    let x = p.x_range.unwrap_or_else(|| {
+        let xs = p
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.0))
+            .chain(p.bands.iter().flat_map(|b| [b.x0, b.x1]));
+        widen(span(xs).unwrap_or((0.0, 1.0)), 0.0)
+    });
+    let y = p.y_range.unwrap_or_else(|| {
+        let ys = p
+            .series
+            .iter()
+            .flat_map(|s| {
+                s.points
+                    .iter()
+                    .filter(|q| q.0 >= x.0 && q.0 <= x.1)
+                    .map(|q| q.1)
+            })
+            .chain(p.hlines.iter().map(|m| m.value));
+        widen(span(ys).unwrap_or((0.0, 1.0)), 0.06)
+    });
+    (x, y)
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
+
+fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    let ((x0, x1), (y0, y1)) = ranges(p);
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(8)
+        .margin_bottom(6)
+        .margin_left(10)
+        .margin_right(28)
+        .x_label_area_size(52)
+        .y_label_area_size(78)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(p.x_label.as_str())
+        .y_desc(p.y_label.as_str())
+        .label_style((FAMILY, 15).into_font().color(&palette::BLACK))
+        .axis_desc_style((FAMILY, 17).into_font().color(&palette::BLACK))
+        .bold_line_style(RGBColor(218, 218, 218))
+        .light_line_style(RGBColor(240, 240, 240))
+        .axis_style(RGBColor(90, 90, 90))
+        .x_labels(9)
+        .y_labels(7)
+        .draw()
+        .map_err(err)?;
+    let mut legend = false;
+    for b in &p.bands {
+        let c = b.color;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(b.x0.max(x0), y0), (b.x1.min(x1), y1)],
+                c.mix(0.16).filled(),
+            )))
+            .map_err(err)?
+            .label(b.label.as_str())
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 7), (x + 22, y + 7)], c.mix(0.3).filled())
+            });
+        legend = true;
+    }
+    for (marks, horizontal) in [(&p.hlines, true), (&p.vlines, false)] {
+        for m in marks.iter() {
+            let pts = if horizontal {
+                vec![(x0, m.value), (x1, m.value)]
+            } else {
+                vec![(m.value, y0), (m.value, y1)]
+            };
+            let style = ShapeStyle::from(&m.color).stroke_width(1);
+            let drawn = chart
+                .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                .map_err(err)?;
+            if let Some(l) = &m.label {
+                let c = m.color;
+                drawn.label(l.as_str()).legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 22, y)],
+                        ShapeStyle::from(&c).stroke_width(1),
+                    )
+                });
+                legend = true;
+            }
+        }
+    }
+    for s in &p.series {
+        let pts = thin(&s.points);
+        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let drawn = match s.stroke {
+            Stroke::Solid => chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(err)?,
+            Stroke::Dashed => chart
+                .draw_series(DashedLineSeries::new(pts, 9, 5, style))
+                .map_err(err)?,
+        };
+        if !s.name.is_empty() {
+            drawn
+                .label(s.name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+            legend = true;
+        }
+    }
+    if legend {
+        chart
+            .configure_series_labels()
+            .position(p.legend.clone())
+            .margin(10)
+            .background_style(WHITE.mix(0.88))
+            .border_style(RGBColor(170, 170, 170))
+            .label_font((FAMILY, 15).into_font().color(&palette::BLACK))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+fn draw_figure<DB: DrawingBackend>(
+    fig: &Figure,
+    root: &DrawingArea<DB, Shift>,
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(err)?;
+    let title = (FAMILY, 22)
+        .into_font()
+        .style(FontStyle::Bold)
+        .color(&palette::BLACK);
+    let body = root.titled(&fig.title, title).map_err(err)?;
+    let n = fig.panels.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let weights: Vec<u32> = if fig.heights.len() == n {
+        fig.heights.iter().map(|h| (*h).max(1)).collect()
+    } else {
+        vec![1; n]
+    };
+    let total: u32 = weights.iter().sum();
+    let (_, h) = body.dim_in_pixel();
+    let mut rest = body;
+    for (i, p) in fig.panels.iter().enumerate() {
+        if i + 1 == n {
+            draw_panel(p, &rest)?;
+        } else {
+            let px = (h as u64 * weights[i] as u64 / total as u64) as i32;
+            let (top, bottom) = rest.split_vertically(px);
+            draw_panel(p, &top)?;
+            rest = bottom;
+        }
+    }
+    Ok(())
+}
+
+/// The figure as SVG text.
+pub(crate) fn render_svg(fig: &Figure) -> Result<String, String> {
+    super::font::ensure_registered()?;
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, fig.size).into_drawing_area();
+        draw_figure(fig, &root)?;
+        root.present().map_err(err)?;
+    }
+    Ok(s)
+}
+
+/// Write the figure as a PNG file (rendered beside `path`, then renamed into place).
+pub(crate) fn render_png(fig: &Figure, path: &Path) -> Result<(), String> {
+    super::font::ensure_registered()?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(".{}.partial.png", fig.name));
+    {
+        let root = BitMapBackend::new(&tmp, fig.size).into_drawing_area();
+        draw_figure(fig, &root)?;
+        root.present().map_err(err)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thinning_keeps_ends_and_bounds_count() {
+        let pts: Vec<(f64, f64)> = (0..10_001).map(|i| (i as f64, (i as f64).sin())).collect();
+        let t = thin(&pts);
+        assert!(t.len() <= MAX_POINTS + 1, "{}", t.len());
+        assert_eq!(t.first(), pts.first());
+        assert_eq!(t.last(), pts.last());
+    }
+
+    #[test]
+    fn flat_data_gets_a_nonzero_range() {
+        let (lo, hi) = widen((2.0, 2.0), 0.05);
+        assert!(hi - lo > 0.3, "{lo} {hi}");
+        let (lo, hi) = widen((0.0, 0.0), 0.05);
+        assert_eq!((lo, hi), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn svg_has_title_axes_and_curve() {
+        let mut p = Panel::new("time t, s", "torque τ, N·m");
+        p.series.push(Series::line(
+            "hub",
+            palette::BLUE,
+            (0..100)
+                .map(|i| (i as f64 / 100.0, (i as f64 / 10.0).sin()))
+                .collect(),
+        ));
+        p.hlines.push(Mark::new(0.5, Some("limit"), palette::RED));
+        let fig = Figure {
+            name: "t".into(),
+            title: "A test figure".into(),
+            caption: String::new(),
+            panels: vec![p],
+            heights: vec![],
+            size: (640, 400),
+        };
+        let svg = render_svg(&fig).unwrap();
+        assert!(
+            svg.contains("A test figure") && svg.contains("time t, s") && svg.contains("limit")
+        );
+        assert!(svg.matches("<polyline").count() >= 2, "{svg}");
+    }
+}

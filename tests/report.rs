@@ -1,0 +1,236 @@
+//! The report on a synthetic output folder: every figure drawn (PNG and SVG, non-blank),
+//! the page self-contained with the tables beside the paper's, and missing or bad inputs
+//! turned into notes rather than failures.
+#![cfg(feature = "plot")]
+
+mod report_support;
+
+use flexslew::report::{summary_table, write_report, Loaded, ReportSettings, RunData};
+use std::path::Path;
+
+const FIGURES: [&str; 13] = [
+    "fig03_hub_torque",
+    "fig04_elbow_torque",
+    "fig05_hub_angle",
+    "fig06_elbow_angle",
+    "fig07_tip_deviation",
+    "fig07b_tip_paths",
+    "fig08_hub_identification",
+    "fig09_hub_precompensated",
+    "fig10_elbow_precompensated",
+    "fig11_hub_tracking_C",
+    "fig12_elbow_tracking_C",
+    "modes",
+    "residual_vibration",
+];
+
+/// Standard deviation of the luminance of an RGB(A) PNG, and the fraction of non-white pixels.
+fn png_stats(path: &Path) -> (u32, u32, f64, f64) {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let ch = info.color_type.samples();
+    let px: Vec<f64> = buf[..info.buffer_size()]
+        .chunks(ch)
+        .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+        .collect();
+    let mean = px.iter().sum::<f64>() / px.len() as f64;
+    let var = px.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / px.len() as f64;
+    let ink = px.iter().filter(|v| **v < 250.0).count() as f64 / px.len() as f64;
+    (info.width, info.height, var.sqrt(), ink)
+}
+
+/// With FLEXSLEW_REPORT_KEEP=DIR set, copy the rendered folder there to look at.
+fn keep(src: &Path) {
+    let Ok(dst) = std::env::var("FLEXSLEW_REPORT_KEEP") else {
+        return;
+    };
+    let dst = Path::new(&dst);
+    std::fs::create_dir_all(dst.join("figures")).unwrap();
+    for sub in ["", "figures"] {
+        for e in std::fs::read_dir(src.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, dst.join(sub).join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+}
+
+#[test]
+fn full_folder_renders_every_figure_and_table() {
+    let dir = tempfile::tempdir().unwrap();
+    report_support::write_folder(dir.path());
+    let out = write_report(dir.path(), &ReportSettings::default()).unwrap();
+    keep(dir.path());
+    assert!(out.notes.is_empty(), "{:?}", out.notes);
+    assert_eq!(out.animations, vec!["optimal".to_string(), "C".to_string()]);
+    let names: Vec<&str> = out.figures.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, FIGURES);
+    for f in &out.figures {
+        assert!(f.note.is_none(), "{}: {:?}", f.name, f.note);
+        let png = f.png.as_ref().unwrap();
+        let (w, h, sd, ink) = png_stats(png);
+        assert!(w >= 900 && h >= 500, "{}: {w}x{h}", f.name);
+        // A blank or single-colour image has sd 0 and no ink; a chart has axes, text, curves.
+        assert!(
+            sd > 15.0 && ink > 0.02 && ink < 0.6,
+            "{}: sd {sd:.1}, ink {ink:.3}",
+            f.name
+        );
+        let svg = std::fs::read_to_string(f.svg.as_ref().unwrap()).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains(&f.title.replace('—', "—")),
+            "{}",
+            f.name
+        );
+        assert!(
+            svg.contains("time t, s")
+                || svg.contains("tip x, m")
+                || svg.contains("arc length")
+                || svg.contains("t − t_f, s"),
+            "{}",
+            f.name
+        );
+    }
+    let html = std::fs::read_to_string(&out.html).unwrap();
+    // Self-contained: no external resources, one inline script.
+    for bad in ["src=\"http", "href=\"http", "<link", "src=\"//", "@import"] {
+        assert!(!html.contains(bad), "page refers outside itself: {bad}");
+    }
+    assert_eq!(html.matches("<figure id=").count(), 13);
+    assert_eq!(html.matches("class=plot").count(), 13);
+    assert_eq!(html.matches("<svg class=arm").count(), 2);
+    // Tables beside the paper's numbers.
+    for s in [
+        "1.7211",
+        "2583.3",
+        "2081.5",
+        "4476.8",
+        "0.006",
+        "&gt; 11 cm",
+        "13 cm",
+        "&lt; 2.5 cm",
+        "within 1.0°",
+    ] {
+        assert!(html.contains(s), "missing paper value {s}");
+    }
+    assert!(
+        html.contains("0.8850") && html.contains("0.8702"),
+        "t_f and rigid bound"
+    );
+    assert!(
+        html.contains("12.00") && html.contains("2.00"),
+        "our max deviations in cm"
+    );
+    assert!(html.contains("1.850"), "mode table");
+    // The animation payload has the frames: 89 for the optimal trajectory.
+    let payload = html
+        .split("id=\"anim-data\">")
+        .nth(1)
+        .unwrap()
+        .split("</script>")
+        .next()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_str(payload).unwrap();
+    assert_eq!(v[0]["t"].as_array().unwrap().len(), 89);
+    assert_eq!(v[0]["elbow"], 5);
+    assert_eq!(v[0]["frames"][0].as_array().unwrap().len(), 22);
+}
+
+#[test]
+fn summary_table_of_the_folder_fits_80_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    report_support::write_folder(dir.path());
+    let data = RunData::load(dir.path()).unwrap();
+    let Loaded::Ok(s) = &data.summary else {
+        panic!("summary.json not read")
+    };
+    let text = summary_table(s);
+    for l in text.lines() {
+        assert!(l.chars().count() <= 80, "{l}");
+    }
+    assert!(
+        text.contains("0.8850") && text.contains("12.00") && text.contains("1.7211"),
+        "{text}"
+    );
+}
+
+#[test]
+fn missing_stages_become_notes() {
+    // Only the optimizer ran.
+    let full = tempfile::tempdir().unwrap();
+    report_support::write_folder(full.path());
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        full.path().join("trajectory.csv"),
+        dir.path().join("trajectory.csv"),
+    )
+    .unwrap();
+    let out_dir = tempfile::tempdir().unwrap();
+    let settings = ReportSettings {
+        out_dir: Some(out_dir.path().to_path_buf()),
+        png: false,
+        ..ReportSettings::default()
+    };
+    let out = write_report(dir.path(), &settings).unwrap();
+    assert!(out.html.starts_with(out_dir.path()));
+    let drawn: Vec<&str> = out
+        .figures
+        .iter()
+        .filter(|f| f.note.is_none())
+        .map(|f| f.name.as_str())
+        .collect();
+    assert_eq!(
+        drawn,
+        [
+            "fig03_hub_torque",
+            "fig04_elbow_torque",
+            "fig05_hub_angle",
+            "fig06_elbow_angle",
+            "fig07b_tip_paths"
+        ]
+    );
+    let fig11 = out
+        .figures
+        .iter()
+        .find(|f| f.name == "fig11_hub_tracking_C")
+        .unwrap();
+    assert!(
+        fig11
+            .note
+            .as_ref()
+            .unwrap()
+            .contains("testbed_C.csv is not in the folder"),
+        "{fig11:?}"
+    );
+    assert!(out.figures.iter().all(|f| f.png.is_none()));
+    let html = std::fs::read_to_string(&out.html).unwrap();
+    assert!(html.contains("class=missing") && html.contains("Not available"));
+    assert!(html.contains("No animation of the optimal trajectory"));
+
+    // An empty folder still gives a page; a garbled log is named with its line.
+    let empty = tempfile::tempdir().unwrap();
+    std::fs::write(empty.path().join("testbed_A.csv"), "t,q1c\n0,zero\n").unwrap();
+    std::fs::write(empty.path().join("summary.json"), "{not json").unwrap();
+    let out = write_report(empty.path(), &ReportSettings::default()).unwrap();
+    assert!(out.figures.iter().all(|f| f.note.is_some()));
+    let notes = out.notes.join("\n");
+    assert!(
+        notes.contains("testbed_A.csv could not be read") && notes.contains("line 2"),
+        "{notes}"
+    );
+    assert!(notes.contains("summary.json could not be read"), "{notes}");
+    assert!(
+        !notes.contains(&empty.path().display().to_string()),
+        "notes name files, not folders"
+    );
+    assert!(std::fs::read_to_string(&out.html)
+        .unwrap()
+        .contains("Missing or unreadable inputs"));
+
+    // Not a folder: an error naming it.
+    let e = write_report(&empty.path().join("nope"), &ReportSettings::default()).unwrap_err();
+    assert!(e.to_string().contains("nope"), "{e}");
+}
