@@ -81,7 +81,7 @@ fn full_folder_renders_every_figure_and_table() {
         );
         let svg = std::fs::read_to_string(f.svg.as_ref().unwrap()).unwrap();
         assert!(
-            svg.starts_with("<svg") && svg.contains(&f.title.replace('—', "—")),
+            svg.starts_with("<svg") && svg.contains(&f.title),
             "{}",
             f.name
         );

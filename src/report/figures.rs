@@ -14,7 +14,7 @@ const TALL: (u32, u32) = (1000, 760);
 /// A figure, or the note that replaces it.
 #[derive(Debug, Clone)]
 pub(crate) enum Made {
-    Fig(Figure),
+    Fig(Box<Figure>),
     Missing {
         name: String,
         title: String,
@@ -125,14 +125,14 @@ fn fig(
     heights: Vec<u32>,
     size: (u32, u32),
 ) -> Made {
-    Made::Fig(Figure {
+    Made::Fig(Box::new(Figure {
         name: name.into(),
         title: title.into(),
         caption,
         panels,
         heights,
         size,
-    })
+    }))
 }
 
 fn fig_torque(d: &RunData, robot: &Robot, joint: usize) -> Made {
@@ -296,7 +296,7 @@ fn fig_deviation(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
             palette::GRAY,
         ));
     }
-    p.legend = SeriesLabelPosition::LowerLeft;
+    p.legend = SeriesLabelPosition::UpperRight;
     let missing_logs: Vec<&str> = STRATEGIES
         .iter()
         .copied()
@@ -397,18 +397,17 @@ fn fig_identification(d: &RunData) -> Made {
     let tf = d.summary.get().and_then(|s| s.hub_tf);
     let model = tf.and_then(|h| super::tf::filtered_command(h.k, h.n0, h.d1, h.d0, &t, &u));
     let mut panels = vec![p];
-    let caption;
-    match (tf, model) {
+    let caption = match (tf, model) {
         (Some(h), Some(y)) => {
             panels[0].series.push(
                 Series::line(
-                    "model θ̃_m, Eq. (8)",
+                    "model output, Eq. (8)",
                     palette::ORANGE,
                     t.iter().copied().zip(y.iter().map(|v| DEG * v)).collect(),
                 )
                 .dashed(),
             );
-            let mut e = Panel::new("time t, s", "θ_m − θ̃_m, deg");
+            let mut e = Panel::new("time t, s", "encoder − model, deg");
             e.series.push(Series::line(
                 "encoder − model",
                 palette::RED,
@@ -419,19 +418,17 @@ fn fig_identification(d: &RunData) -> Made {
                     .collect(),
             ));
             panels.push(e);
-            caption = format!(
+            format!(
                 "Strategy B's hub command, the encoder angle, and the command filtered by the \
                  identified operator K(s + n₀)/(s² + d₁s + d₀) with K = {:.4}, n₀ = {:.1}, \
                  d₁ = {:.1}, d₀ = {:.1} (lower panel: the fit residual).",
                 h.k, h.n0, h.d1, h.d0
-            );
+            )
         }
-        _ => {
-            caption = "Strategy B's hub command and encoder angle. The identified model is not \
-                       shown: summary.json has no usable hub_tf."
-                .into();
-        }
-    }
+        _ => "Strategy B's hub command and encoder angle. The identified model is not shown: \
+              summary.json has no usable hub_tf."
+            .into(),
+    };
     let heights = if panels.len() == 2 {
         vec![3, 2]
     } else {

@@ -56,6 +56,21 @@ fn fmt(v: Option<f64>, scale: f64, decimals: usize) -> String {
     }
 }
 
+/// A number with about four significant digits, without trailing zeros past the point.
+fn sig(v: f64) -> String {
+    let a = v.abs();
+    let d = if a >= 1000.0 {
+        0
+    } else if a >= 10.0 {
+        2
+    } else if a >= 1.0 {
+        3
+    } else {
+        4
+    };
+    format!("{v:.d$}")
+}
+
 /// A compact JSON number (enough digits for 10 µm at arm scale).
 fn jnum(x: f64) -> String {
     let s = format!("{x:.6}");
@@ -81,7 +96,8 @@ table{border-collapse:collapse;margin:8px 0 12px;font-size:14px}
 th,td{border-bottom:1px solid #e4e6ee;padding:5px 10px;text-align:right}
 th{background:#f0f2f7;font-weight:600}
 td.l,th.l{text-align:left}
-td.paper{color:#7a3b00;background:#fff8ef}
+td.paper{color:#7a3b00;background:#fff8ef;white-space:nowrap}
+section{scroll-margin-top:48px}
 .notes{background:#fff6e5;border:1px solid #f0c36d;border-radius:6px;padding:8px 16px}
 figure{margin:18px 0;padding:0}
 figure .svgwrap svg{width:100%;height:auto;max-width:1000px;display:block;margin:0 auto}
@@ -89,7 +105,8 @@ figcaption{font-size:14px;color:#444;margin-top:6px}
 figure.missing{border:2px dashed #d39b3a;background:#fffaf0;border-radius:8px;padding:10px 16px}
 figure.missing h3{margin:2px 0 6px;font-size:16px}
 .note{color:#8a4b00}
-.anim{display:inline-block;vertical-align:top;margin:0 18px 12px 0;width:100%;max-width:660px}
+.anims{display:flex;flex-wrap:wrap;gap:18px}
+.anim{flex:1 1 440px;max-width:660px}
 .anim svg.arm{width:100%;height:auto;border:1px solid #dde;border-radius:6px;background:#fbfbfd}
 .controls{display:flex;gap:10px;align-items:center;margin:6px 0;font-size:14px}
 .controls input.slider{flex:1}
@@ -125,17 +142,18 @@ fn robot_section(o: &mut String, robot: &Robot, given: bool) {
             SegmentKind::Link => "link",
             SegmentKind::Bracket => "bracket",
         };
-        let elbow = if i == robot.elbow {
-            " (elbow before)"
-        } else {
-            ""
-        };
+        if i == robot.elbow {
+            let _ = writeln!(
+                o,
+                "<tr><td class=l colspan=6><i>elbow joint (q₂)</i></td></tr>"
+            );
+        }
         let _ = writeln!(
             o,
-            "<tr><td class=l>{}{elbow}</td><td class=l>{kind}</td><td>{:.3}</td><td>{:.4}</td><td>{:.3}</td><td>{}</td></tr>",
+            "<tr><td class=l>{}</td><td class=l>{kind}</td><td>{:.3}</td><td>{}</td><td>{:.3}</td><td>{}</td></tr>",
             esc(&s.name),
             s.length,
-            s.ei,
+            sig(s.ei),
             s.mass_per_length,
             s.elements
         );
@@ -448,6 +466,7 @@ fn animation_section(
     );
     let mut names = Vec::new();
     let mut payload = Vec::new();
+    let _ = writeln!(o, "<div class=anims>");
     for (name, l) in &d.nodes {
         match l {
             Loaded::Ok(f) => {
@@ -478,6 +497,7 @@ fn animation_section(
             }
         }
     }
+    let _ = writeln!(o, "</div>");
     for want in ["optimal", "C"] {
         if !names.iter().any(|n| n == want) && !d.nodes.iter().any(|(n, _)| n == want) {
             let _ = writeln!(

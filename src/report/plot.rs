@@ -192,6 +192,23 @@ fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
     (x, y)
 }
 
+/// A tick label with as many decimals as the axis span needs, and no "-0".
+fn tick(v: f64, span: f64) -> String {
+    let step = (span.abs() / 8.0).max(1e-12);
+    let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+    let v = if v.abs() < 1e-9 * span.abs().max(1e-300) {
+        0.0
+    } else {
+        v
+    };
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
@@ -218,6 +235,8 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
         .axis_style(RGBColor(90, 90, 90))
         .x_labels(9)
         .y_labels(7)
+        .x_label_formatter(&|v| tick(*v, x1 - x0))
+        .y_label_formatter(&|v| tick(*v, y1 - y0))
         .draw()
         .map_err(err)?;
     let mut legend = false;
@@ -234,6 +253,24 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
                 Rectangle::new([(x, y - 7), (x + 22, y + 7)], c.mix(0.3).filled())
             });
         legend = true;
+    }
+    for s in &p.series {
+        let pts = thin(&s.points);
+        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let drawn = match s.stroke {
+            Stroke::Solid => chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(err)?,
+            Stroke::Dashed => chart
+                .draw_series(DashedLineSeries::new(pts, 9, 5, style))
+                .map_err(err)?,
+        };
+        if !s.name.is_empty() {
+            drawn
+                .label(s.name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+            legend = true;
+        }
     }
     for (marks, horizontal) in [(&p.hlines, true), (&p.vlines, false)] {
         for m in marks.iter() {
@@ -256,24 +293,6 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
                 });
                 legend = true;
             }
-        }
-    }
-    for s in &p.series {
-        let pts = thin(&s.points);
-        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
-        let drawn = match s.stroke {
-            Stroke::Solid => chart
-                .draw_series(LineSeries::new(pts, style))
-                .map_err(err)?,
-            Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 9, 5, style))
-                .map_err(err)?,
-        };
-        if !s.name.is_empty() {
-            drawn
-                .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
-            legend = true;
         }
     }
     if legend {
@@ -361,6 +380,15 @@ mod tests {
         assert!(t.len() <= MAX_POINTS + 1, "{}", t.len());
         assert_eq!(t.first(), pts.first());
         assert_eq!(t.last(), pts.last());
+    }
+
+    #[test]
+    fn tick_labels() {
+        assert_eq!(tick(-1e-17, 1.0), "0.0");
+        assert_eq!(tick(0.65, 0.3), "0.65");
+        assert_eq!(tick(0.7, 0.3), "0.70");
+        assert_eq!(tick(-40.0, 70.0), "-40");
+        assert_eq!(tick(-0.004, 1.0), "0.0");
     }
 
     #[test]

@@ -60,7 +60,7 @@ mod tests {
         // Paper's Table 2 operator; poles p₁,p₂ real. Step of 1 from rest at 0.
         let (k, n0, d1, d0) = (1.7211, 2583.3, 2081.5, 4476.8);
         let dt = 1e-3;
-        let t: Vec<f64> = (0..2001).map(|i| i as f64 * dt).collect();
+        let t: Vec<f64> = (0..6001).map(|i| i as f64 * dt).collect();
         let mut u = vec![1.0; t.len()];
         u[0] = 0.0;
         let y = filtered_command(k, n0, d1, d0, &t, &u).unwrap();
@@ -75,7 +75,7 @@ mod tests {
             let r2 = k * (p2 + n0) / (p2 * (p2 - p1));
             k * n0 / d0 + r1 * (p1 * tau).exp() + r2 * (p2 * tau).exp()
         };
-        for i in [0, 2, 10, 100, 500, 2000] {
+        for i in [0, 2, 10, 100, 500, 2000, 6000] {
             assert!(
                 (y[i] - step(t[i] - dt)).abs() < 1e-9,
                 "i {i}: {} vs {}",
@@ -83,7 +83,7 @@ mod tests {
                 step(t[i] - dt)
             );
         }
-        assert!((y[2000] - k * n0 / d0).abs() < 1e-3);
+        assert!((y[6000] - k * n0 / d0).abs() < 1e-4);
         assert!(filtered_command(k, n0, d1, 0.0, &t, &u).is_none());
     }
 }

@@ -258,7 +258,7 @@ pub fn write_folder(dir: &Path) {
             "B": m(DEV[1], 0.004, [2.0, 1.0], [0.12, 0.03]),
             "C": m(DEV[2], 0.0015, [0.6, 0.3], [0.10, 0.02]),
         },
-        "hub_tf": {"K": 1.02, "n0": 30.0, "d1": 40.0, "d0": 30.6},
+        "hub_tf": {"K": 1.0, "n0": 1800.0, "d1": 90.0, "d0": 1800.0},
         "elbow": {"window_s": [0.62, 0.80], "K2": 0.006, "Omega": 5.0, "t0": 0.62},
     });
     std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
