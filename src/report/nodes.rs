@@ -80,6 +80,27 @@ pub fn write_nodes_csv(
 }
 
 impl NodeFrames {
+    /// Write as `nodes_<name>.csv` (see [`write_nodes_csv`]).
+    pub fn write_csv(&self, path: &Path) -> Result<(), ReportError> {
+        write_nodes_csv(path, &self.times, &self.positions)
+    }
+
+    /// The frames at least `interval` seconds apart (the first always kept, the last
+    /// kept too), e.g. 0.01 to cut a 1 kHz history down for the animation.
+    pub fn thinned(&self, interval: f64) -> NodeFrames {
+        let mut out = NodeFrames::default();
+        let mut next = f64::NEG_INFINITY;
+        let last = self.times.len().saturating_sub(1);
+        for (k, (t, p)) in self.times.iter().zip(&self.positions).enumerate() {
+            if *t >= next - 1e-9 * interval.abs() || k == last {
+                out.times.push(*t);
+                out.positions.push(p.clone());
+                next = t + interval;
+            }
+        }
+        out
+    }
+
     /// Read a nodes file; checks the header, column counts, finite values, increasing time.
     pub fn read_csv(path: &Path) -> Result<NodeFrames, ReportError> {
         let p = path.display().to_string();
@@ -191,6 +212,19 @@ mod tests {
         assert_eq!(back.times, times);
         assert_eq!(back.positions, pos);
         assert_eq!(back.elbow_index(), Some(1));
+    }
+
+    #[test]
+    fn thinning_to_10_ms() {
+        let times: Vec<f64> = (0..=1000).map(|i| i as f64 * 1e-3).collect();
+        let f = NodeFrames {
+            positions: times.iter().map(|t| vec![[0.0, 0.0], [1.0, *t]]).collect(),
+            times,
+        };
+        let g = f.thinned(0.01);
+        assert_eq!(g.times.len(), 101);
+        assert!((g.times[37] - 0.37).abs() < 1e-12);
+        assert_eq!(g.positions[100], vec![[0.0, 0.0], [1.0, 1.0]]);
     }
 
     #[test]
