@@ -58,6 +58,9 @@ pub struct ReportSettings {
     pub out_dir: Option<PathBuf>,
     /// Write `figures/*.png` (default true).
     pub png: bool,
+    /// PNG pixels per figure unit (default 2: 2000×1120 for a 1000×560 figure, sharp on
+    /// high-density screens and in a README); 1 to 4.
+    pub png_scale: u32,
     /// Write `figures/*.svg` (default true). The HTML inlines SVG either way.
     pub svg: bool,
     /// Initial factor by which the animation magnifies link bending (default 10; the page
@@ -73,6 +76,7 @@ impl Default for ReportSettings {
         ReportSettings {
             out_dir: None,
             png: true,
+            png_scale: 2,
             svg: true,
             deformation_factor: 10.0,
             robot: None,
@@ -149,7 +153,7 @@ pub fn write_report(dir: &Path, settings: &ReportSettings) -> Result<ReportOutco
                     .png
                     .then(|| fig_dir.join(format!("{}.png", f.name)));
                 if let Some(p) = &png_path {
-                    plot::render_png(f, p).map_err(plot_err)?;
+                    plot::render_png(f, p, settings.png_scale).map_err(plot_err)?;
                 }
                 outcomes.push(FigureOutcome {
                     name: f.name.clone(),

@@ -213,23 +213,29 @@ fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
 
-fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+fn draw_panel<DB: DrawingBackend>(
+    p: &Panel,
+    area: &DrawingArea<DB, Shift>,
+    k: u32,
+) -> Result<(), String> {
+    let z = |v: u32| v * k;
+    let zi = |v: i32| v * k as i32;
     let ((x0, x1), (y0, y1)) = ranges(p);
     let mut chart = ChartBuilder::on(area)
-        .margin_top(8)
-        .margin_bottom(6)
-        .margin_left(10)
-        .margin_right(28)
-        .x_label_area_size(52)
-        .y_label_area_size(78)
+        .margin_top(z(8))
+        .margin_bottom(z(6))
+        .margin_left(z(10))
+        .margin_right(z(28))
+        .x_label_area_size(z(52))
+        .y_label_area_size(z(78))
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .label_style((FAMILY, 15).into_font().color(&palette::BLACK))
-        .axis_desc_style((FAMILY, 17).into_font().color(&palette::BLACK))
+        .label_style((FAMILY, z(15)).into_font().color(&palette::BLACK))
+        .axis_desc_style((FAMILY, z(17)).into_font().color(&palette::BLACK))
         .bold_line_style(RGBColor(218, 218, 218))
         .light_line_style(RGBColor(240, 240, 240))
         .axis_style(RGBColor(90, 90, 90))
@@ -250,25 +256,28 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
             .map_err(err)?
             .label(b.label.as_str())
             .legend(move |(x, y)| {
-                Rectangle::new([(x, y - 7), (x + 22, y + 7)], c.mix(0.3).filled())
+                Rectangle::new(
+                    [(x, y - zi(7)), (x + zi(22), y + zi(7))],
+                    c.mix(0.3).filled(),
+                )
             });
         legend = true;
     }
     for s in &p.series {
         let pts = thin(&s.points);
-        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let style = ShapeStyle::from(&s.color).stroke_width(z(s.width));
         let drawn = match s.stroke {
             Stroke::Solid => chart
                 .draw_series(LineSeries::new(pts, style))
                 .map_err(err)?,
             Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 9, 5, style))
+                .draw_series(DashedLineSeries::new(pts, z(9), z(5), style))
                 .map_err(err)?,
         };
         if !s.name.is_empty() {
             drawn
                 .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + zi(22), y)], style));
             legend = true;
         }
     }
@@ -279,16 +288,16 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
             } else {
                 vec![(m.value, y0), (m.value, y1)]
             };
-            let style = ShapeStyle::from(&m.color).stroke_width(1);
+            let style = ShapeStyle::from(&m.color).stroke_width(k);
             let drawn = chart
-                .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                .draw_series(DashedLineSeries::new(pts, z(7), z(5), style))
                 .map_err(err)?;
             if let Some(l) = &m.label {
                 let c = m.color;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
                     PathElement::new(
-                        vec![(x, y), (x + 22, y)],
-                        ShapeStyle::from(&c).stroke_width(1),
+                        vec![(x, y), (x + zi(22), y)],
+                        ShapeStyle::from(&c).stroke_width(k),
                     )
                 });
                 legend = true;
@@ -299,10 +308,11 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
         chart
             .configure_series_labels()
             .position(p.legend.clone())
-            .margin(10)
+            .margin(z(10))
+            .legend_area_size(z(32))
             .background_style(WHITE.mix(0.88))
             .border_style(RGBColor(170, 170, 170))
-            .label_font((FAMILY, 15).into_font().color(&palette::BLACK))
+            .label_font((FAMILY, z(15)).into_font().color(&palette::BLACK))
             .draw()
             .map_err(err)?;
     }
@@ -312,13 +322,17 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
 fn draw_figure<DB: DrawingBackend>(
     fig: &Figure,
     root: &DrawingArea<DB, Shift>,
+    k: u32,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
-    let title = (FAMILY, 22)
+    let title = (FAMILY, 22 * k)
         .into_font()
         .style(FontStyle::Bold)
         .color(&palette::BLACK);
-    let body = root.titled(&fig.title, title).map_err(err)?;
+    let body = root
+        .margin(10 * k, 0, 0, 0)
+        .titled(&fig.title, title)
+        .map_err(err)?;
     let n = fig.panels.len();
     if n == 0 {
         return Ok(());
@@ -333,11 +347,11 @@ fn draw_figure<DB: DrawingBackend>(
     let mut rest = body;
     for (i, p) in fig.panels.iter().enumerate() {
         if i + 1 == n {
-            draw_panel(p, &rest)?;
+            draw_panel(p, &rest, k)?;
         } else {
             let px = (h as u64 * weights[i] as u64 / total as u64) as i32;
             let (top, bottom) = rest.split_vertically(px);
-            draw_panel(p, &top)?;
+            draw_panel(p, &top, k)?;
             rest = bottom;
         }
     }
@@ -350,20 +364,22 @@ pub(crate) fn render_svg(fig: &Figure) -> Result<String, String> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, fig.size).into_drawing_area();
-        draw_figure(fig, &root)?;
+        draw_figure(fig, &root, 1)?;
         root.present().map_err(err)?;
     }
     Ok(s)
 }
 
-/// Write the figure as a PNG file (rendered beside `path`, then renamed into place).
-pub(crate) fn render_png(fig: &Figure, path: &Path) -> Result<(), String> {
+/// Write the figure as a PNG file `scale` times the figure size (1–4; fonts and lines
+/// scale with it), rendered beside `path` and then renamed into place.
+pub(crate) fn render_png(fig: &Figure, path: &Path, scale: u32) -> Result<(), String> {
+    let k = scale.clamp(1, 4);
     super::font::ensure_registered()?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let tmp = dir.join(format!(".{}.partial.png", fig.name));
     {
-        let root = BitMapBackend::new(&tmp, fig.size).into_drawing_area();
-        draw_figure(fig, &root)?;
+        let root = BitMapBackend::new(&tmp, (fig.size.0 * k, fig.size.1 * k)).into_drawing_area();
+        draw_figure(fig, &root, k)?;
         root.present().map_err(err)?;
     }
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
