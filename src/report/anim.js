@@ -93,14 +93,16 @@
       return [a0[0] + u * dx, a0[1] + u * dy];
     }
     function shape(f, k) {
-      var out = [], j = a.elbow, last = nn - 1;
-      var parts = (j === null || j === undefined) ? [[0, last]] : [[0, j], [j + 1, last]];
+      var out = [], prevEnd = -1;
+      var parts = (a.parts && a.parts.length) ? a.parts : [[0, nn - 1]];
       parts.forEach(function (r) {
         var p0 = node(f, r[0]), p1 = node(f, r[1]);
         for (var i = r[0]; i <= r[1]; i++) {
+          if (i === prevEnd) { continue; }
           var p = node(f, i), c = chord(p, p0, p1);
           out.push([c[0] + k * (p[0] - c[0]), c[1] + k * (p[1] - c[1])]);
         }
+        prevEnd = r[1];
       });
       return out;
     }

@@ -639,7 +639,19 @@ fn fig_modes(d: &RunData) -> Made {
         "shape (normalized to max |φ| = 1)",
     );
     p.legend = SeriesLabelPosition::LowerLeft;
-    for (k, shape) in m.shapes.iter().take(4).enumerate() {
+    // Shapes are one vector per mode; a node-major table (one row per node) is transposed.
+    let node_major = !m.shapes.is_empty()
+        && m.shapes.len() == m.node_s.len()
+        && m.shapes.len() != m.frequencies_hz.len()
+        && m.shapes.iter().all(|r| r.len() == m.frequencies_hz.len());
+    let shapes: Vec<Vec<f64>> = if node_major {
+        (0..m.frequencies_hz.len())
+            .map(|k| m.shapes.iter().map(|r| r[k]).collect())
+            .collect()
+    } else {
+        m.shapes.clone()
+    };
+    for (k, shape) in shapes.iter().take(4).enumerate() {
         let peak = shape.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if peak == 0.0 || !peak.is_finite() {
             continue;

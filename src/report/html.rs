@@ -409,8 +409,12 @@ fn anim_json(
     );
     let _ = write!(
         s,
-        "\"elbow\":{},\"tf\":{},",
-        f.elbow_index().map_or("null".into(), |j| j.to_string()),
+        "\"parts\":{},\"elbow\":{},\"tf\":{},",
+        serde_json::to_string(&f.link_ranges()).unwrap_or_else(|_| "[]".into()),
+        match f.link_ranges().as_slice() {
+            [first, _, ..] => first[1].to_string(),
+            _ => "null".into(),
+        },
         tf.map_or("null".into(), jnum)
     );
     let _ = write!(

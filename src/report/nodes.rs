@@ -187,6 +187,39 @@ impl NodeFrames {
     }
 }
 
+impl NodeFrames {
+    /// The node where the arm turns most sharply in the first frame (the elbow of a file
+    /// that does not repeat the elbow node); `None` with fewer than 3 nodes.
+    pub fn sharpest_turn(&self) -> Option<usize> {
+        let f = self.positions.first()?;
+        let dir = |a: [f64; 2], b: [f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
+        (1..f.len().saturating_sub(1))
+            .filter(|&i| f[i] != f[i - 1] && f[i] != f[i + 1])
+            .map(|i| {
+                let mut d = dir(f[i], f[i + 1]) - dir(f[i - 1], f[i]);
+                d = (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI;
+                (i, d.abs())
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// Node index ranges of the two links' chords for the animation: with a repeated
+    /// elbow node j, `[0, j]` and `[j+1, last]`; else split at the sharpest turn.
+    pub fn link_ranges(&self) -> Vec<[usize; 2]> {
+        let last = self
+            .positions
+            .first()
+            .map_or(0, |f| f.len().saturating_sub(1));
+        match (self.elbow_index(), self.sharpest_turn()) {
+            (Some(j), _) => vec![[0, j], [j + 1, last]],
+            (None, Some(j)) => vec![[0, j], [j, last]],
+            _ => vec![[0, last]],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +245,20 @@ mod tests {
         assert_eq!(back.times, times);
         assert_eq!(back.positions, pos);
         assert_eq!(back.elbow_index(), Some(1));
+        assert_eq!(back.link_ranges(), vec![[0, 1], [2, 3]]);
+        // Without the repeated node the elbow is found as the sharpest turn.
+        let single = NodeFrames {
+            times: vec![0.0],
+            positions: vec![vec![
+                [0.0, 0.0],
+                [0.3, 0.01],
+                [0.6, 0.0],
+                [0.8, 0.4],
+                [1.0, 0.8],
+            ]],
+        };
+        assert_eq!(single.elbow_index(), None);
+        assert_eq!(single.link_ranges(), vec![[0, 2], [2, 4]]);
     }
 
     #[test]
