@@ -125,6 +125,10 @@ fn full_folder_renders_every_figure_and_table() {
         "our max deviations in cm"
     );
     assert!(html.contains("1.850"), "mode table");
+    assert!(
+        html.contains("hub clamped, elbow locked"),
+        "mode conditions"
+    );
     // The animation payload has the frames: 89 for the optimal trajectory.
     let payload = html
         .split("id=\"anim-data\">")

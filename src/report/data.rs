@@ -153,8 +153,34 @@ pub struct Modes {
     pub frequencies_hz: Vec<f64>,
     pub shapes: Vec<Vec<f64>>,
     pub node_s: Vec<f64>,
-    /// Boundary conditions, if the writer says (e.g. "hub clamped, elbow locked").
+    /// Boundary conditions in words, if the writer gives them.
     pub condition: Option<String>,
+    /// Hub boundary as `flexslew modes --json` writes it ("clamped" or "free").
+    pub hub: Option<String>,
+    /// Elbow joint as `flexslew modes --json` writes it ("locked" or "free").
+    pub elbow: Option<String>,
+    /// Elbow angle of the undeformed configuration, degrees.
+    pub elbow_deg: Option<f64>,
+}
+
+impl Modes {
+    /// The boundary conditions in words ("hub clamped, elbow locked at 0.0°"), if known.
+    pub fn describe(&self) -> Option<String> {
+        if let Some(c) = &self.condition {
+            return Some(c.clone());
+        }
+        let mut parts = Vec::new();
+        if let Some(h) = &self.hub {
+            parts.push(format!("hub {h}"));
+        }
+        if let Some(e) = &self.elbow {
+            parts.push(format!("elbow {e}"));
+        }
+        if let Some(a) = self.elbow_deg {
+            parts.push(format!("elbow angle {a:.1}°"));
+        }
+        (!parts.is_empty()).then(|| parts.join(", "))
+    }
 }
 
 /// What became of one input file.

@@ -99,6 +99,13 @@ fn need_log<'a>(d: &'a RunData, s: &str, name: &str, title: &str) -> Result<&'a 
     })
 }
 
+/// The time axis of the servo figures: the maneuver and one second after it.
+fn maneuver_window(d: &RunData, log: &TestbedLog) -> Option<(f64, f64)> {
+    let tf = d.t_f()?;
+    let end = log.samples.last()?.t;
+    (end > tf + 1.0).then_some((log.samples[0].t.min(0.0), tf + 1.0))
+}
+
 fn torque_limit_marks(limit: f64) -> Vec<Mark> {
     let label = format!("motor limit ±{limit:.2} N·m");
     vec![
@@ -396,6 +403,7 @@ fn fig_identification(d: &RunData) -> Made {
     ));
     let tf = d.summary.get().and_then(|s| s.hub_tf);
     let model = tf.and_then(|h| super::tf::filtered_command(h.k, h.n0, h.d1, h.d0, &t, &u));
+    p.x_range = maneuver_window(d, log);
     let mut panels = vec![p];
     let caption = match (tf, model) {
         (Some(h), Some(y)) => {
@@ -408,6 +416,7 @@ fn fig_identification(d: &RunData) -> Made {
                 .dashed(),
             );
             let mut e = Panel::new("time t, s", "encoder − model, deg");
+            e.x_range = maneuver_window(d, log);
             e.series.push(Series::line(
                 "encoder − model",
                 palette::RED,
@@ -582,7 +591,9 @@ fn fig_tracking(d: &RunData, joint: usize) -> Made {
         .dashed(),
     );
     let tf = tr.duration();
+    p.x_range = maneuver_window(d, log);
     let mut e = Panel::new("time t, s", "encoder − q*, deg");
+    e.x_range = p.x_range;
     e.series.push(Series::line(
         "tracking error",
         palette::RED,
@@ -630,15 +641,6 @@ fn fig_modes(d: &RunData) -> Made {
         palette::GREEN,
         palette::PURPLE,
     ];
-    let mut p = Panel::new(
-        if m.node_s.is_empty() {
-            "node index"
-        } else {
-            "arc length s from the hub, m"
-        },
-        "shape (normalized to max |φ| = 1)",
-    );
-    p.legend = SeriesLabelPosition::LowerLeft;
     // Shapes are one vector per mode; a node-major table (one row per node) is transposed.
     let node_major = !m.shapes.is_empty()
         && m.shapes.len() == m.node_s.len()
@@ -651,27 +653,41 @@ fn fig_modes(d: &RunData) -> Made {
     } else {
         m.shapes.clone()
     };
+    let mut p = Panel::new(
+        if m.node_s.is_empty() {
+            "node index"
+        } else {
+            "arc length s from the hub, m"
+        },
+        "transverse displacement (max |w| = 1)",
+    );
+    p.legend = SeriesLabelPosition::LowerLeft;
     for (k, shape) in shapes.iter().take(4).enumerate() {
-        let peak = shape.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        // The shapes are nodal tangent angles; the straight arm's transverse displacement
+        // follows from r_b = r_a + (l/2)(β_a + β_b): w_b = w_a + (l/2)(φ_a + φ_b).
+        let with_s = m.node_s.len() == shape.len();
+        let mut w = vec![0.0; shape.len()];
+        for i in 1..shape.len() {
+            let ds = if with_s {
+                m.node_s[i] - m.node_s[i - 1]
+            } else {
+                1.0
+            };
+            w[i] = w[i - 1] + 0.5 * ds * (shape[i - 1] + shape[i]);
+        }
+        let peak = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if peak == 0.0 || !peak.is_finite() {
             continue;
         }
-        let sign = if shape.last().copied().unwrap_or(1.0) < 0.0 {
+        let sign = if w.last().copied().unwrap_or(1.0) < 0.0 {
             -1.0
         } else {
             1.0
         };
-        let pts: Vec<(f64, f64)> = shape
+        let pts: Vec<(f64, f64)> = w
             .iter()
             .enumerate()
-            .map(|(i, v)| {
-                let x = if m.node_s.len() == shape.len() {
-                    m.node_s[i]
-                } else {
-                    i as f64
-                };
-                (x, sign * v / peak)
-            })
+            .map(|(i, v)| (if with_s { m.node_s[i] } else { i as f64 }, sign * v / peak))
             .collect();
         let f = m
             .frequencies_hz
@@ -691,7 +707,10 @@ fn fig_modes(d: &RunData) -> Made {
     fig(
         name,
         title,
-        format!("Nodal mode shapes of the linearized model ({cond}), each scaled to unit peak."),
+        format!(
+            "Mode shapes of the linearized model ({cond}): transverse displacement of the \
+             straight arm integrated from the nodal slope shapes, each scaled to unit peak."
+        ),
         vec![p],
         vec![],
         WIDE,

@@ -360,7 +360,7 @@ fn modes_section(o: &mut String, d: &RunData) {
     let _ = writeln!(o, "<section id=\"modes\"><h2>Modes</h2>");
     match d.modes.get() {
         Some(m) if !m.frequencies_hz.is_empty() => {
-            if let Some(c) = &m.condition {
+            if let Some(c) = &m.describe() {
                 let _ = writeln!(o, "<p class=small>{}</p>", esc(c));
             }
             let _ = writeln!(o, "<table><tr><th>mode</th><th>frequency, Hz</th></tr>");

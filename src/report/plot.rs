@@ -192,6 +192,37 @@ fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
     (x, y)
 }
 
+/// The legend corner that covers the fewest data points (the panel's preference wins ties).
+fn legend_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    use SeriesLabelPosition::*;
+    let corners = [UpperRight, UpperLeft, LowerRight, LowerLeft];
+    let labels = p.series.len() + p.bands.len() + p.hlines.len() + p.vlines.len();
+    let h = (0.09 * labels as f64 + 0.06).min(0.6);
+    let count = |c: &SeriesLabelPosition| -> usize {
+        let (left, upper) = match c {
+            UpperLeft => (true, true),
+            LowerRight => (false, false),
+            LowerLeft => (true, false),
+            _ => (false, true),
+        };
+        p.series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(x, y)| {
+                let u = (x - x0) / (x1 - x0);
+                let v = (y - y0) / (y1 - y0);
+                let in_x = if left { u <= 0.42 } else { u >= 0.58 };
+                let in_y = if upper { v >= 1.0 - h } else { v <= h };
+                in_x && in_y
+            })
+            .count()
+    };
+    let preferred = corners.iter().position(|c| *c == p.legend).unwrap_or(0);
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by_key(|&i| (count(&corners[i]), usize::from(i != preferred)));
+    corners[order[0]].clone()
+}
+
 /// A tick label with as many decimals as the axis span needs, and no "-0".
 fn tick(v: f64, span: f64) -> String {
     let step = (span.abs() / 8.0).max(1e-12);
@@ -263,8 +294,15 @@ fn draw_panel<DB: DrawingBackend>(
             });
         legend = true;
     }
+    let pad = 0.01 * (x1 - x0);
     for s in &p.series {
-        let pts = thin(&s.points);
+        let visible: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|q| q.0 >= x0 - pad && q.0 <= x1 + pad)
+            .collect();
+        let pts = thin(&visible);
         let style = ShapeStyle::from(&s.color).stroke_width(z(s.width));
         let drawn = match s.stroke {
             Stroke::Solid => chart
@@ -307,7 +345,7 @@ fn draw_panel<DB: DrawingBackend>(
     if legend {
         chart
             .configure_series_labels()
-            .position(p.legend.clone())
+            .position(legend_corner(p, (x0, x1), (y0, y1)))
             .margin(z(10))
             .legend_area_size(z(32))
             .background_style(WHITE.mix(0.88))

@@ -242,7 +242,8 @@ pub fn write_folder(dir: &Path) {
         "frequencies_hz": [1.85, 5.1, 21.7, 48.2],
         "shapes": shapes,
         "node_s": node_s,
-        "condition": "hub clamped, elbow locked, straight arm"
+        "robot": "Sandia two-link flexible arm", "elbow_deg": 0.0,
+        "hub": "clamped", "elbow": "locked", "nodes": 11
     });
     std::fs::write(dir.join("modes.json"), modes.to_string()).unwrap();
     let m = |d: f64, r: f64, j: [f64; 2], sat: [f64; 2]| {
