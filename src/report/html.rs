@@ -348,9 +348,10 @@ fn operators_section(o: &mut String, d: &RunData) {
         fmt(e.omega, 1.0, 3),
         fmt(e.t0, 1.0, 3),
         w(e.window_s),
-        PAPER_ELBOW[0],
-        PAPER_ELBOW[1],
-        PAPER_ELBOW[2],
+        // As printed in the paper's Table 3.
+        format!("{}", PAPER_ELBOW[0]),
+        format!("{:.1}", PAPER_ELBOW[1]),
+        format!("{}", PAPER_ELBOW[2]),
         w(Some(PAPER_ELBOW_WINDOW))
     );
     let _ = writeln!(o, "</section>");

@@ -8,6 +8,20 @@
 //! The report reads an output folder (layout of `flexslew run`) and renders whatever is
 //! there: a missing or unreadable file replaces the figures that need it with a note.
 //!
+//! What it writes (into the output folder, or `ReportSettings::out_dir`):
+//! - `figures/<name>.png` and `.svg` for `fig03_hub_torque`, `fig04_elbow_torque`,
+//!   `fig05_hub_angle`, `fig06_elbow_angle`, `fig07_tip_deviation`, `fig07b_tip_paths`,
+//!   `fig08_hub_identification`, `fig09_hub_precompensated`, `fig10_elbow_precompensated`,
+//!   `fig11_hub_tracking_C`, `fig12_elbow_tracking_C`, `modes`, `residual_vibration`;
+//! - `report.html`, whose arm animations (from `nodes_<name>.csv`) open at a given time
+//!   with the address fragment `#t=SECONDS` (and bending factor `&f=FACTOR`) and expose
+//!   the drawn state as `data-t`, `data-frame`, `data-tip-x`, `data-tip-y` on each
+//!   `<svg class="arm">`.
+//!
+//! The figures for a README come from a real run:
+//! `flexslew run --out flexslew-out` (or `flexslew report --from flexslew-out` to redraw),
+//! then copy `flexslew-out/figures/{fig07_tip_deviation,fig03_hub_torque,fig11_hub_tracking_C}.png`.
+//!
 //! ```no_run
 //! use flexslew::report::{write_report, ReportSettings};
 //! let outcome = write_report("flexslew-out".as_ref(), &ReportSettings::default()).unwrap();
