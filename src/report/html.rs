@@ -336,6 +336,12 @@ fn operators_section(o: &mut String, d: &RunData) {
         PAPER_HUB_TF.d0
     );
     let e = s.and_then(|s| s.elbow.clone()).unwrap_or_default();
+    // As printed in the paper's Table 3.
+    let paper = [
+        PAPER_ELBOW[0].to_string(),
+        format!("{:.1}", PAPER_ELBOW[1]),
+        PAPER_ELBOW[2].to_string(),
+    ];
     let w = |w: Option<[f64; 2]>| w.map_or("—".into(), |[a, b]| format!("{a:.3}–{b:.3}"));
     let _ = writeln!(
         o,
@@ -348,10 +354,9 @@ fn operators_section(o: &mut String, d: &RunData) {
         fmt(e.omega, 1.0, 3),
         fmt(e.t0, 1.0, 3),
         w(e.window_s),
-        // As printed in the paper's Table 3.
-        format!("{}", PAPER_ELBOW[0]),
-        format!("{:.1}", PAPER_ELBOW[1]),
-        format!("{}", PAPER_ELBOW[2]),
+        paper[0],
+        paper[1],
+        paper[2],
         w(Some(PAPER_ELBOW_WINDOW))
     );
     let _ = writeln!(o, "</section>");
