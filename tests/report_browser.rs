@@ -177,6 +177,19 @@ fn report_renders_in_headless_chromium() {
     let arm2 = attr(&dom2, "class=\"arm-links\"", "points").unwrap();
     assert_ne!(arm1, arm2);
 
+    // The bending factor magnifies the links' deflection, not the tip's position.
+    let dom_f1 = run_chromium(&bin, &format!("{url}#t=0.2&f=1"), &["--dump-dom".into()]);
+    assert_eq!(
+        attr(&dom_f1, "id=\"arm-optimal\"", "data-factor").as_deref(),
+        Some("1")
+    );
+    assert_eq!(tip(&dom_f1, "data-tip-x"), tip(&dom1, "data-tip-x"));
+    assert_ne!(
+        attr(&dom_f1, "class=\"arm-links\"", "points").unwrap(),
+        arm1,
+        "factor had no effect"
+    );
+
     // Screenshot: not blank, and the animation area (near the top) drawn.
     let shot_dir = tempfile::tempdir().unwrap();
     let shot = shot_dir.path().join("page.png");
