@@ -1,1 +1,279 @@
-//! (to be written)
+//! Precompensated joint commands (DESIGN.md section 7): the inverse of Eq. (7) for the hub,
+//! Eq. (9) or the windowed inverse of Eq. (7) for the elbow.
+//!
+//! [`precompensate`] turns a 1 kHz [`Trajectory`] (q_1, q̇_1, q̈_1, q_2, q̇_2, q̈_2, τ_2) into
+//! [`JointCommands`] (θ_c, θ̇_c per joint) on the same time grid:
+//! - hub, [`HubMethod::Inverse`]: θ_c = G⁻¹θ_d ([`hub::inverse`]), exact θ̇_c;
+//! - elbow, in the active window found from τ_2 only ([`elbow`]): [`ElbowMethod::Versine`]
+//!   (Eq. 9) or [`ElbowMethod::WindowInverse`], blended at the window edges; θ_c = θ_d
+//!   elsewhere.
+//!
+//! After the trajectory ends (θ_d held at rest), the hub inverse's filter is still settling
+//! (its error decays as e^{−n_0 t}); a tail of commands follows the end until θ_c is within
+//! `tail_tolerance` of the motion of its final value θ_d,end/G(0), at most `tail_max_s`.
+//! Holding the last command instead would leave the joint at G(0)·θ_c(t_f) ≠ θ_d(t_f).
+//!
+//! The order of the paper: precompensate the hub first, re-run the testbed, then fit the
+//! elbow ([`search::search_versine`] over a closure that runs the testbed) on data in
+//! which the hub commands are already precompensated.
+
+pub mod elbow;
+pub mod hub;
+pub mod search;
+
+pub use elbow::{active_window, blend, Versine, PAPER_VERSINE};
+pub use search::{search_versine, SearchResult, SearchStatus, VersineSearch};
+
+use crate::commands::{CommandSample, JointCommands};
+use crate::identify::{TfError, TransferFunction};
+use crate::trajectory::Trajectory;
+
+/// Accepted deviation of a trajectory time step from the first step, relative.
+pub const UNIFORM_TIME_TOLERANCE: f64 = 1e-6;
+
+/// The hub command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HubMethod {
+    /// θ_c = q_1*, θ̇_c = q̇_1* (strategy B).
+    Optimal,
+    /// θ_c = G⁻¹ q_1* with the identified hub operator.
+    Inverse(TransferFunction),
+}
+
+/// The elbow command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ElbowMethod {
+    /// θ_c = q_2*, θ̇_c = q̇_2* everywhere.
+    Optimal,
+    /// Eq. (9) inside the active window.
+    Versine(Versine),
+    /// The inverse of an Eq. (7) operator identified on the elbow, inside the active window.
+    WindowInverse(TransferFunction),
+}
+
+/// Settings of [`precompensate`]; defaults documented per field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrecompSettings {
+    /// Elbow active where |τ_2| ≥ `elbow_threshold` · τ_2,max. Default 0.1.
+    pub elbow_threshold: f64,
+    /// τ_2,max, N·m. Default `None`: the largest |τ_2| of the trajectory (pass the elbow
+    /// motor's peak torque, `Robot::motors[1].torque_max`, to use the paper's Eq. 2 limit).
+    pub tau2_max: Option<f64>,
+    /// Width of each blending ramp outside the window edges, s. Default 0.05.
+    pub blend_s: f64,
+    /// The tail ends when the hub command is within this fraction of the hub's motion
+    /// (peak-to-peak of q_1) of its final value. Default 1e-6.
+    pub tail_tolerance: f64,
+    /// Longest tail, s. Default 2.0.
+    pub tail_max_s: f64,
+}
+
+impl Default for PrecompSettings {
+    fn default() -> Self {
+        PrecompSettings {
+            elbow_threshold: 0.1,
+            tau2_max: None,
+            blend_s: 0.05,
+            tail_tolerance: 1e-6,
+            tail_max_s: 2.0,
+        }
+    }
+}
+
+/// The commands and what was decided on the way.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Precompensated {
+    pub commands: JointCommands,
+    /// The elbow's active window, s (`None`: no sample above the threshold, or the elbow
+    /// method is [`ElbowMethod::Optimal`] and no threshold was needed).
+    pub elbow_window: Option<(f64, f64)>,
+    /// The τ_2,max used for the window, N·m.
+    pub tau2_max: f64,
+    /// Length of the tail after the trajectory's end, s.
+    pub tail_s: f64,
+    /// Samples from the trajectory (the rest are the tail).
+    pub trajectory_samples: usize,
+}
+
+/// What cannot be precompensated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PrecompError {
+    #[error("{which} operator: {source}")]
+    Tf {
+        which: &'static str,
+        source: TfError,
+    },
+    #[error("trajectory row {row} (line {line}): time step {dt} s differs from the first step {h} s; a uniform grid is needed")]
+    NonUniform {
+        row: usize,
+        line: usize,
+        dt: f64,
+        h: f64,
+    },
+    #[error("trajectory has {0} samples; at least 2 are needed")]
+    TooShort(usize),
+    #[error("setting {field} = {value} is not accepted ({expected})")]
+    Setting {
+        field: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+}
+
+/// Precompensated commands for `tr` (see the module doc).
+pub fn precompensate(
+    tr: &Trajectory,
+    hub: &HubMethod,
+    elbow_method: &ElbowMethod,
+    s: &PrecompSettings,
+) -> Result<Precompensated, PrecompError> {
+    check_settings(s)?;
+    let n = tr.samples.len();
+    if n < 2 {
+        return Err(PrecompError::TooShort(n));
+    }
+    let h = tr.samples[1].t - tr.samples[0].t;
+    for (i, w) in tr.samples.windows(2).enumerate() {
+        let dt = w[1].t - w[0].t;
+        if (dt - h).abs() > UNIFORM_TIME_TOLERANCE * h {
+            return Err(PrecompError::NonUniform {
+                row: i + 1,
+                line: i + 3,
+                dt,
+                h,
+            });
+        }
+    }
+    let col = |f: fn(&crate::trajectory::TrajectorySample) -> f64| -> Vec<f64> {
+        tr.samples.iter().map(f).collect()
+    };
+    let (mut t, mut q1, mut q1d, mut q1dd) = (
+        col(|s| s.t),
+        col(|s| s.q1),
+        col(|s| s.q1dot),
+        col(|s| s.q1ddot),
+    );
+    let (mut q2, mut q2d, mut q2dd, tau2) = (
+        col(|s| s.q2),
+        col(|s| s.q2dot),
+        col(|s| s.q2ddot),
+        col(|s| s.tau2),
+    );
+    let tau2_max = s
+        .tau2_max
+        .unwrap_or_else(|| tau2.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
+    let hub_err = |source| PrecompError::Tf {
+        which: "hub",
+        source,
+    };
+    // The tail: θ_d held at its final value, at rest.
+    let mut tail_s = 0.0;
+    if let HubMethod::Inverse(tf) = hub {
+        let (qc, _) = hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
+        let (mn, mx) = q1
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let tol = s.tail_tolerance * (mx - mn).max(f64::MIN_POSITIVE);
+        let end = q1[n - 1] / tf.dc_gain();
+        let needed = hub::settling_time(tf, qc[n - 1] - end, tol).min(s.tail_max_s);
+        let extra = (needed / h).ceil() as usize;
+        tail_s = extra as f64 * h;
+        let t_end = t[n - 1];
+        for j in 1..=extra {
+            t.push(t_end + j as f64 * h);
+            q1.push(q1[n - 1]);
+            q2.push(q2[n - 1]);
+            for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd] {
+                v.push(0.0);
+            }
+        }
+    }
+    let (q1c, q1cd) = match hub {
+        HubMethod::Optimal => (q1.clone(), q1d.clone()),
+        HubMethod::Inverse(tf) => hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?,
+    };
+    let window = match elbow_method {
+        ElbowMethod::Optimal => None,
+        _ => active_window(&t[..n], &tau2, s.elbow_threshold, tau2_max),
+    };
+    let (mut q2c, mut q2cd) = (q2.clone(), q2d.clone());
+    if let Some(win) = window {
+        let inverse = match elbow_method {
+            ElbowMethod::WindowInverse(tf) => Some(hub::inverse(tf, h, &q2, &q2d, &q2dd).map_err(
+                |source| PrecompError::Tf {
+                    which: "elbow",
+                    source,
+                },
+            )?),
+            _ => None,
+        };
+        for i in 0..t.len() {
+            let (b, bd) = blend(t[i], win, s.blend_s);
+            if b == 0.0 && bd == 0.0 {
+                continue;
+            }
+            match (elbow_method, &inverse) {
+                (ElbowMethod::Versine(v), _) => {
+                    let (g, gd) = v.gain(t[i]);
+                    q2c[i] = q2[i] * (1.0 + b * g);
+                    q2cd[i] = q2d[i] * (1.0 + b * g) + q2[i] * (bd * g + b * gd);
+                }
+                (_, Some((c, cd))) => {
+                    q2c[i] = q2[i] + b * (c[i] - q2[i]);
+                    q2cd[i] = q2d[i] + bd * (c[i] - q2[i]) + b * (cd[i] - q2d[i]);
+                }
+                _ => {}
+            }
+        }
+    }
+    let samples = (0..t.len())
+        .map(|i| CommandSample {
+            t: t[i],
+            q1c: q1c[i],
+            q1cdot: q1cd[i],
+            q2c: q2c[i],
+            q2cdot: q2cd[i],
+        })
+        .collect();
+    Ok(Precompensated {
+        commands: JointCommands { samples },
+        elbow_window: window,
+        tau2_max,
+        tail_s,
+        trajectory_samples: n,
+    })
+}
+
+fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
+    let bad = |field, value, expected| {
+        Err(PrecompError::Setting {
+            field,
+            value,
+            expected,
+        })
+    };
+    if !(s.elbow_threshold > 0.0 && s.elbow_threshold <= 1.0) {
+        return bad(
+            "elbow_threshold",
+            s.elbow_threshold,
+            "0 < threshold ≤ 1, a fraction of τ2,max",
+        );
+    }
+    if let Some(m) = s.tau2_max {
+        if !(m.is_finite() && m > 0.0) {
+            return bad("tau2_max", m, "a finite torque > 0, N·m");
+        }
+    }
+    if !(s.blend_s.is_finite() && s.blend_s > 0.0) {
+        return bad("blend_s", s.blend_s, "a finite ramp width > 0, s");
+    }
+    if !(s.tail_tolerance.is_finite() && s.tail_tolerance > 0.0) {
+        return bad("tail_tolerance", s.tail_tolerance, "a finite fraction > 0");
+    }
+    if !(s.tail_max_s.is_finite() && s.tail_max_s >= 0.0) {
+        return bad("tail_max_s", s.tail_max_s, "a finite duration ≥ 0, s");
+    }
+    Ok(())
+}
