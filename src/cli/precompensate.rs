@@ -1,15 +1,140 @@
-//! `flexslew precompensate` (to be written).
+//! `flexslew precompensate`: the 1 kHz command file (t, q1c, q1cdot, q2c, q2cdot) from a
+//! trajectory, the identified hub operator and, for the elbow, Eq. (9) or an Eq. (7)
+//! inverse applied in its active window.
+
+use anyhow::Context;
+use flexslew::identify::TransferFunction;
+use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings, Versine};
+use flexslew::trajectory::Trajectory;
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Robot file (TOML); default: the embedded Sandia arm.
+    /// Robot file (TOML); default: the embedded Sandia arm (gives the elbow's τ2,max).
     #[arg(long)]
-    pub robot: Option<std::path::PathBuf>,
+    pub robot: Option<PathBuf>,
+    /// Optimal trajectory CSV (t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y).
+    #[arg(long)]
+    pub trajectory: PathBuf,
+    /// Hub operator of Eq. (7): K,n0,d1,d0.
+    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true)]
+    pub hub_tf: TransferFunction,
+    /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
+    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
+    pub elbow_tf: Option<TransferFunction>,
+    /// Eq. (9) inside the elbow's active window: K2,Omega,t0 (the paper: 0.006,5.0,0.25).
+    #[arg(long, value_parser = parse_versine, allow_hyphen_values = true)]
+    pub elbow_versine: Option<Versine>,
+    /// Elbow active where |τ2| ≥ X · τ2,max (τ2,max the elbow motor's peak torque).
+    #[arg(long, default_value_t = PrecompSettings::default().elbow_threshold)]
+    pub elbow_threshold: f64,
+    /// Output command CSV.
+    #[arg(long, default_value = "commands.csv")]
+    pub out: PathBuf,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`precompensate` is not implemented yet")
+/// `n` comma-separated finite numbers.
+pub fn parse_numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("`{s}`: {e}; expected {what}"))?;
+    if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("`{s}`: expected {n} finite numbers {what}"));
+    }
+    Ok(v)
+}
+
+/// `K,n0,d1,d0` → a valid transfer function with n0 > 0 (invertible).
+pub fn parse_tf(s: &str) -> Result<TransferFunction, String> {
+    let v = parse_numbers(s, 4, "K,n0,d1,d0")?;
+    let tf = TransferFunction {
+        k: v[0],
+        n0: v[1],
+        d1: v[2],
+        d0: v[3],
+    };
+    tf.validate().map_err(|e| format!("`{s}`: {e}"))?;
+    if tf.n0 <= 0.0 {
+        return Err(format!(
+            "`{s}`: n0 must be > 0 (a zero in the left half plane) to invert"
+        ));
+    }
+    Ok(tf)
+}
+
+/// `K2,Omega,t0` → Eq. (9)'s parameters.
+pub fn parse_versine(s: &str) -> Result<Versine, String> {
+    let v = parse_numbers(s, 3, "K2,Omega,t0")?;
+    Ok(Versine {
+        k2: v[0],
+        omega: v[1],
+        t0: v[2],
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = super::common::load_robot(args.robot.as_deref())?;
+    let tr = Trajectory::read_csv(&args.trajectory)?;
+    let elbow = match (args.elbow_tf, args.elbow_versine) {
+        (Some(tf), _) => ElbowMethod::WindowInverse(tf),
+        (None, Some(v)) => ElbowMethod::Versine(v),
+        (None, None) => ElbowMethod::Optimal,
+    };
+    let settings = PrecompSettings {
+        elbow_threshold: args.elbow_threshold,
+        tau2_max: Some(robot.motors[1].torque_max),
+        ..Default::default()
+    };
+    let p = precompensate(&tr, &HubMethod::Inverse(args.hub_tf), &elbow, &settings)
+        .with_context(|| format!("precompensating {}", args.trajectory.display()))?;
+    p.commands
+        .write_csv(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let elbow_json = match elbow {
+        ElbowMethod::Optimal => serde_json::json!({"method": "optimal"}),
+        ElbowMethod::Versine(v) => {
+            serde_json::json!({"method": "versine", "K2": v.k2, "Omega": v.omega, "t0": v.t0})
+        }
+        ElbowMethod::WindowInverse(tf) => serde_json::json!({"method": "window_inverse", "tf": tf}),
+    };
+    if args.json {
+        super::common::print_json(&serde_json::json!({
+            "out": args.out.display().to_string(),
+            "samples": p.commands.samples.len(),
+            "trajectory_samples": p.trajectory_samples,
+            "tail_s": p.tail_s,
+            "hub_tf": args.hub_tf,
+            "elbow": elbow_json,
+            "elbow_window_s": p.elbow_window.map(|(a, b)| [a, b]),
+            "elbow_threshold": settings.elbow_threshold,
+            "tau2_max": p.tau2_max,
+        }))?;
+    } else {
+        println!(
+            "wrote {} ({} samples: {} from the trajectory, then a {:.3} s tail while the hub inverse settles)",
+            args.out.display(),
+            p.commands.samples.len(),
+            p.trajectory_samples,
+            p.tail_s
+        );
+        match p.elbow_window {
+            Some((a, b)) => println!(
+                "elbow active window {a:.3}–{b:.3} s (|τ2| ≥ {} × {} N·m; the paper's: 0.8–1.0 s)",
+                settings.elbow_threshold, p.tau2_max
+            ),
+            None if matches!(elbow, ElbowMethod::Optimal) => {
+                println!("elbow: optimal command (no precompensation)")
+            }
+            None => println!(
+                "elbow: no sample with |τ2| ≥ {} × {} N·m; elbow command left at the optimal one",
+                settings.elbow_threshold, p.tau2_max
+            ),
+        }
+    }
+    Ok(())
 }
