@@ -161,3 +161,50 @@ fn bad_requests_are_errors() {
         .to_string();
     assert!(e.contains("command does not move"), "{e}");
 }
+
+/// The paper's operator seen through a 4096-count encoder (quantization, ~0.44 mrad RMS):
+/// the fast pole/zero pair (−2079, −2583) has no visible effect on a 0.9 s slew, so n0, d1
+/// and d0 are not identifiable (reported: relative standard errors above 50 %, corr(n0, d1)
+/// near 1), while what the data do determine, the DC gain and the slow pole (−2.153), is
+/// recovered to 0.1 % and 2 %.
+#[test]
+fn reports_what_quantized_data_cannot_identify() {
+    let (t, u) = slew(-1.0212, 0.35, 0.9);
+    let q = 2.0 * std::f64::consts::PI / 4096.0;
+    let y: Vec<f64> = PAPER_HUB_TF
+        .simulate(1e-3, &u)
+        .unwrap()
+        .iter()
+        .map(|v| (v / q).round() * q)
+        .collect();
+    let fit = identify(
+        &ServoLog::new(t, u, y, "quantized").unwrap(),
+        &IdentifySettings::default(),
+    )
+    .unwrap();
+    assert!(
+        rel(fit.dc_gain, PAPER_HUB_TF.dc_gain()) < 1e-3,
+        "DC gain {}",
+        fit.dc_gain
+    );
+    let slow = |tf: &TransferFunction| {
+        tf.poles()
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (s_fit, s_true) = (
+        fit.poles
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max),
+        slow(&PAPER_HUB_TF),
+    );
+    assert!(rel(s_fit, s_true) < 0.02, "slow pole {s_fit} vs {s_true}");
+    let sd = fit.relative_std.unwrap();
+    assert!(
+        sd[1] > 0.5 && sd[2] > 0.5 && sd[3] > 0.5,
+        "relative std {sd:?}"
+    );
+    assert!(fit.r2 > 0.99999, "R² {}", fit.r2);
+}

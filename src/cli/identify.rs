@@ -108,7 +108,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
     };
     let pp = p.poles();
     println!(
-        "{:<10} {:>14} {:>27}",
+        "{:<10} {:>34} {:>34}",
         "poles",
         format!("{}, {}", fmt_pole(&fit.poles[0]), fmt_pole(&fit.poles[1])),
         format!("{}, {}", fmt_pole(&pp[0]), fmt_pole(&pp[1]))
@@ -121,7 +121,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
         p.dc_gain()
     );
     println!(
-        "fit: RMS error {:.3e} rad, normalized RMS error {:.3e}, R² {:.6}",
+        "fit: RMS error {:.3e} rad, normalized RMS error {:.3e}, R² {:.9}",
         fit.rms_error, fit.nrmse, fit.r2
     );
     if let Some(c) = fit.correlation {

@@ -11,7 +11,8 @@
 //! boundary, for a 4-parameter problem that needs ~100 lines. Writing it here keeps one
 //! nalgebra, gives the JᵀJ at the optimum for the parameter correlations, and lets a
 //! residual evaluation report "outside the model's domain" (unstable denominator) as a
-//! failed step. The crate's algorithm (MINPACK's) is the natural oracle in tests.
+//! failed step. The crate (MINPACK's algorithm) is the oracle in `tests/identify_oracle.rs`:
+//! from the same start both reach the same minimum of a noisy fit of Eq. (8).
 
 use nalgebra::{DMatrix, SMatrix, SVector};
 

@@ -16,6 +16,23 @@
 //! The order of the paper: precompensate the hub first, re-run the testbed, then fit the
 //! elbow ([`search::search_versine`] over a closure that runs the testbed) on data in
 //! which the hub commands are already precompensated.
+//!
+//! ```
+//! use flexslew::identify::TransferFunction;
+//! use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings, PAPER_VERSINE};
+//! use flexslew::trajectory::{Trajectory, TrajectorySample};
+//! let samples = (0..=900).map(|i| {
+//!     let t = i as f64 * 1e-3;
+//!     let tau2 = if (0.6..0.8).contains(&t) { 1.0 } else { 0.0 };
+//!     TrajectorySample { t, tau1: 0.0, tau2, q1: 0.1 * t * t, q2: 1.0, q1dot: 0.2 * t,
+//!                        q2dot: 0.0, q1ddot: 0.2, q2ddot: 0.0, tip_x: 0.8, tip_y: 0.0 }
+//! }).collect();
+//! let hub = TransferFunction { k: 2.19, n0: 10.0, d1: 2.23, d0: 21.9 };
+//! let p = precompensate(&Trajectory { samples }, &HubMethod::Inverse(hub),
+//!                       &ElbowMethod::Versine(PAPER_VERSINE), &PrecompSettings::default()).unwrap();
+//! assert_eq!(p.elbow_window, Some((0.6, 0.799)));
+//! assert!(p.tail_s > 0.0); // the hub inverse's filter settles after the end
+//! ```
 
 pub mod elbow;
 pub mod hub;
