@@ -87,7 +87,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
         "{:<10} {:>14} {:>12} {:>14}",
         "", "identified", "rel. std", "paper Table 2"
     );
-    let sd = fit.relative_std.unwrap_or([f64::NAN; 4]);
+    let sd = fit.relative_std.map(|v| v.map(|x| format!("{x:.2e}")));
     for (i, (name, a, b)) in [
         ("K", fit.tf.k, p.k),
         ("n0", fit.tf.n0, p.n0),
@@ -97,7 +97,8 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
     .into_iter()
     .enumerate()
     {
-        println!("{name:<10} {a:>14.6} {:>12.2e} {b:>14.4}", sd[i]);
+        let s = sd.as_ref().map_or("-", |v| v[i].as_str());
+        println!("{name:<10} {a:>14.6} {s:>12} {b:>14.4}");
     }
     let fmt_pole = |c: &nalgebra::Complex<f64>| {
         if c.im == 0.0 {

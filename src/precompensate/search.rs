@@ -68,11 +68,28 @@ pub struct SearchResult {
 }
 
 /// Minimize `objective(K_2, Ω, t_0)` over the box of `s` (see the module doc).
+///
+/// # Panics
+/// On misuse of the settings: bounds not finite with lower < upper, or a non-finite or
+/// non-positive initial step.
 pub fn search_versine<E, F>(mut objective: F, s: &VersineSearch) -> Result<SearchResult, E>
 where
     F: FnMut(f64, f64, f64) -> Result<f64, E>,
 {
-    let scale: [f64; 3] = std::array::from_fn(|i| (s.upper[i] - s.lower[i]).max(f64::MIN_POSITIVE));
+    for i in 0..3 {
+        assert!(
+            s.lower[i].is_finite() && s.upper[i].is_finite() && s.lower[i] < s.upper[i],
+            "VersineSearch: bounds of coordinate {i} must be finite with lower < upper, got [{}, {}]",
+            s.lower[i],
+            s.upper[i]
+        );
+        assert!(
+            s.initial_step[i].is_finite() && s.initial_step[i] > 0.0,
+            "VersineSearch: initial_step[{i}] must be finite and > 0, got {}",
+            s.initial_step[i]
+        );
+    }
+    let scale: [f64; 3] = std::array::from_fn(|i| s.upper[i] - s.lower[i]);
     // Scaled coordinates u ∈ [0, 1]³.
     let to_x = |u: &[f64; 3]| -> [f64; 3] { std::array::from_fn(|i| s.lower[i] + u[i] * scale[i]) };
     let clamp = |u: [f64; 3]| -> [f64; 3] { u.map(|v| v.clamp(0.0, 1.0)) };
