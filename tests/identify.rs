@@ -105,9 +105,9 @@ fn converges_from_a_far_start_and_inside_a_window() {
 }
 
 /// White noise σ = 1 mrad (about one encoder count of 4096/rev) on a 1.37 rad slew.
-/// Bound: every coefficient within 4 of its reported standard errors and within 5 %,
-/// the DC gain within 0.5 %, and the RMS error within 5 % of σ (the fit absorbs noise
-/// only through 4 parameters).
+/// Bound: every coefficient within 4 of its reported standard errors and within 1 %
+/// (measured: at most 0.26 %, standard errors 0.04–0.12 %), the DC gain within 0.1 %,
+/// and the RMS error within 5 % of σ (the fit absorbs noise only through 4 parameters).
 #[test]
 fn degrades_gracefully_with_noise() {
     let sigma = 1e-3;
@@ -126,12 +126,12 @@ fn degrades_gracefully_with_noise() {
         {
             let e = rel(a, b);
             assert!(
-                e < 4.0 * sd[i] && e < 0.05,
+                e < 4.0 * sd[i] && e < 0.01,
                 "seed {seed}, parameter {i}: {e} vs σ {}",
                 sd[i]
             );
         }
-        assert!(rel(fit.dc_gain, SERVO.dc_gain()) < 5e-3, "{}", fit.dc_gain);
+        assert!(rel(fit.dc_gain, SERVO.dc_gain()) < 1e-3, "{}", fit.dc_gain);
         assert!(rel(fit.rms_error, sigma) < 0.05, "rms {}", fit.rms_error);
     }
 }
