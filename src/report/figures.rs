@@ -402,7 +402,15 @@ fn fig_identification(d: &RunData) -> Made {
         log_pts(log, |s| DEG * s.q1_enc),
     ));
     let tf = d.summary.get().and_then(|s| s.hub_tf);
-    let model = tf.and_then(|h| super::tf::filtered_command(h.k, h.n0, h.d1, h.d0, &t, &u));
+    let model = tf.and_then(|h| {
+        let op = crate::identify::TransferFunction {
+            k: h.k,
+            n0: h.n0,
+            d1: h.d1,
+            d0: h.d0,
+        };
+        op.simulate(t.get(1)? - t[0], &u).ok()
+    });
     p.x_range = maneuver_window(d, log);
     let mut panels = vec![p];
     let caption = match (tf, model) {

@@ -35,7 +35,6 @@ mod html;
 mod nodes;
 mod plot;
 mod summary;
-mod tf;
 
 pub use data::{
     perpendicular_deviation, ElbowOp, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
