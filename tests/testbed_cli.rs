@@ -125,3 +125,40 @@ fn testbed_cli_robot_file_matches_default() {
     assert_eq!(a["strategy"], "B");
     assert_eq!(a, b);
 }
+
+/// The strategy-B log is what `flexslew identify` reads by default (columns `t`, `q1c`,
+/// `q1_enc`): the hub fit of Eq. (7) on it succeeds and explains the encoder angle well.
+#[test]
+fn testbed_log_feeds_identify() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("trajectory.csv");
+    straight_line_quintic(&Robot::sandia(), 1.2, 1000.0)
+        .unwrap()
+        .write_csv(&traj)
+        .unwrap();
+    let o = flexslew()
+        .args([
+            "testbed",
+            "--strategy",
+            "B",
+            "--settle",
+            "0.5",
+            "--trajectory",
+        ])
+        .arg(&traj)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = flexslew()
+        .args(["identify", "--joint", "1", "--json", "--log"])
+        .arg(dir.path().join("testbed_B.csv"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r2 = v["r2"].as_f64().unwrap();
+    println!("hub fit on the testbed log: R² {r2}, tf {}", v["tf"]);
+    assert!(r2 > 0.9, "{v}");
+}
