@@ -1,13 +1,205 @@
 //! Minimum-time straight-line trajectories (Eq. 2, 3), DESIGN.md section 4.
 //!
-//! - [`controls`]: τ_i = τ_i,max sin α_i(σ) (Eq. 2) on a knot grid in σ = t/t_f;
+//! Controls τ_i = τ_i,max sin α_i(σ) (Eq. 2), α_i on a knot grid in normalized time
+//! σ = t/t_f; decision vector x = (t_f, free knots); N fixed Newmark steps of Eq. (1) over
+//! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
+//! ∫ d² dt ≤ ε (Eq. 3), solved by recursive quadratic programming ([`rqp`]) with exact
+//! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
+//! solution along the line, followed by a continuation in the path tolerance.
+//!
+//! - [`controls`]: Eq. (2) on the knot grid;
 //! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;
-//! - [`topp`]: the rigid-arm time-optimal bound along the line and the initial guess.
+//! - [`topp`]: the rigid-arm time-optimal bound along the line and the initial guess;
+//! - [`sim`]: the transcription (Newmark steps) and its forward sensitivities;
+//! - [`rest`]: the rest conditions at t_f;
+//! - [`problem`]: Eq. (3) as an [`rqp::Problem`];
+//! - [`solve`]: [`optimize`], the continuation driver, and its result;
+//! - [`output`]: 1 kHz trajectory, residual vibration, summary.
+//!
+//! ```no_run
+//! use flexslew::plan::{optimize, OptimizeSettings};
+//! let robot = flexslew::Robot::sandia();
+//! let result = optimize(&robot, &OptimizeSettings::default(), &mut |_| rqp::Action::Continue).unwrap();
+//! println!("t_f = {:.4} s (rigid bound {:.4} s)", result.t_f, result.rigid_bound_t_f);
+//! ```
 
 pub mod controls;
+pub mod output;
+pub mod problem;
+pub mod rest;
 pub mod rigid;
+pub mod sim;
+pub mod solve;
 pub mod topp;
 
 pub use controls::{Controls, Interpolation};
+pub use problem::{PathTolerance, SlewProblem};
+pub use rest::{RestCondition, RestRows};
 pub use rigid::{inverse_kinematics, RigidArm};
+pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
+pub use solve::{optimize, OptimizeResult, Progress, Shape, StageSummary, WorkCounts};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
+
+use crate::dynamics::NewmarkSettings;
+
+/// Settings of [`optimize`]; every default is here, once.
+#[derive(Debug, Clone)]
+pub struct OptimizeSettings {
+    /// Knots per joint on σ ∈ [0, 1], including the two fixed at α = 0. Default 21.
+    pub knots: usize,
+    /// Interpolation of α between knots. Default piecewise linear.
+    pub interpolation: Interpolation,
+    /// Newmark steps over [0, t_f]. Default 200.
+    pub steps: usize,
+    /// Rest condition at t_f. Default modal.
+    pub rest: RestCondition,
+    /// Modal rest: flexible modes (hub and elbow free) below this frequency are brought to
+    /// rest, Hz. Default 25.
+    pub cutoff_hz: f64,
+    /// Path tracking tolerance. Default RMS 1 mm, ε = (1e-3 m)² t_f.
+    pub path: PathTolerance,
+    /// Continuation in the path tolerance: the problem is solved with the tolerance
+    /// loosened (RMS) by each factor in turn, each solve starting from the previous one;
+    /// the last factor should be 1. Default [10, 1].
+    pub continuation: Vec<f64>,
+    /// The initial guesses tried in turn until one converges: the rigid-arm time-optimal
+    /// solution under this fraction of the torque limits (below 1 keeps α off ±π/2, where
+    /// ∂τ/∂α = 0). Default [0.9, 0.75].
+    pub guess_torque_fractions: Vec<f64>,
+    /// Intervals of the rigid-arm time-optimal path parametrization. Default 2000.
+    pub rigid_grid: usize,
+    /// The longest maneuver accepted, s: a rigid-arm bound above it means the torque
+    /// limits are too small for the line. Default 20.
+    pub max_final_time: f64,
+    /// Largest change of t_f per solver iteration, s. Default 0.05.
+    pub t_step: f64,
+    /// Window after t_f, simulated with zero torque, for the residual vibration, s.
+    /// Default 2.
+    pub vibration_window: f64,
+    /// Sample rate of the output trajectory, Hz. Default 1000.
+    pub output_rate_hz: f64,
+    /// Integrator settings of the design model. Default [`NewmarkSettings::default`].
+    pub newmark: NewmarkSettings,
+    /// Solver settings. Default [`rqp::Settings::default`].
+    pub solver: rqp::Settings,
+}
+
+impl Default for OptimizeSettings {
+    fn default() -> Self {
+        OptimizeSettings {
+            knots: 21,
+            interpolation: Interpolation::Linear,
+            steps: 200,
+            rest: RestCondition::Modal,
+            cutoff_hz: 25.0,
+            path: PathTolerance::Rms(1e-3),
+            continuation: vec![10.0, 1.0],
+            guess_torque_fractions: vec![0.9, 0.75],
+            rigid_grid: 2000,
+            max_final_time: 20.0,
+            t_step: 0.05,
+            vibration_window: 2.0,
+            output_rate_hz: 1000.0,
+            newmark: NewmarkSettings::default(),
+            solver: rqp::Settings::default(),
+        }
+    }
+}
+
+/// Why [`optimize`] could not run (a solve that ran but did not converge is an
+/// [`OptimizeResult`] with `converged == false`).
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("maneuver {which} point ({x}, {y}) m is outside the workspace of the undeformed arm: it is {r:.4} m from the hub, the arm reaches {inner:.4} m to {outer:.4} m")]
+    Unreachable {
+        which: &'static str,
+        x: f64,
+        y: f64,
+        r: f64,
+        inner: f64,
+        outer: f64,
+    },
+    #[error("maneuver line: {0}")]
+    Path(#[from] ToppError),
+    #[error("torque limits ({tau_max:?} N·m) are too small for this maneuver: even the rigid arm needs {rigid_bound:.3} s, more than max_final_time = {max_final_time} s")]
+    TorqueLimits {
+        tau_max: [f64; 2],
+        rigid_bound: f64,
+        max_final_time: f64,
+    },
+    #[error("setting `{field}` = {value}: expected {expected}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("rest condition: {0}")]
+    Rest(#[from] rest::RestError),
+    #[error("simulation failed: {0}")]
+    Simulation(#[from] SimError),
+    #[error("solver: {0}")]
+    Solver(#[from] rqp::SolveError),
+}
+
+impl OptimizeSettings {
+    /// Check every field; the first bad one is named in the error.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let bad = |field, value: String, expected| {
+            Err(PlanError::Setting {
+                field,
+                value,
+                expected,
+            })
+        };
+        if self.knots < 3 || self.knots > 1000 {
+            return bad("knots", self.knots.to_string(), "an integer from 3 to 1000");
+        }
+        if self.steps < 10 || self.steps > 100_000 {
+            return bad("steps", self.steps.to_string(), "an integer from 10 to 100000");
+        }
+        if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
+            return bad("cutoff_hz", self.cutoff_hz.to_string(), "a positive frequency in Hz");
+        }
+        let tol = match self.path {
+            PathTolerance::Rms(v) | PathTolerance::Integral(v) => v,
+        };
+        if !(tol.is_finite() && tol > 0.0) {
+            return bad("path", format!("{:?}", self.path), "a positive, finite tolerance");
+        }
+        if self.continuation.is_empty()
+            || self.continuation.iter().any(|f| !(f.is_finite() && *f > 0.0))
+        {
+            return bad(
+                "continuation",
+                format!("{:?}", self.continuation),
+                "a non-empty list of positive factors",
+            );
+        }
+        if self.guess_torque_fractions.is_empty()
+            || self
+                .guess_torque_fractions
+                .iter()
+                .any(|f| !(*f > 0.0 && *f <= 1.0))
+        {
+            return bad(
+                "guess_torque_fractions",
+                format!("{:?}", self.guess_torque_fractions),
+                "a non-empty list of fractions in (0, 1]",
+            );
+        }
+        if self.rigid_grid < 10 {
+            return bad("rigid_grid", self.rigid_grid.to_string(), "at least 10 intervals");
+        }
+        for (field, v) in [
+            ("max_final_time", self.max_final_time),
+            ("t_step", self.t_step),
+            ("vibration_window", self.vibration_window),
+            ("output_rate_hz", self.output_rate_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v.to_string(), "a positive, finite number");
+            }
+        }
+        Ok(())
+    }
+}
