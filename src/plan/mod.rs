@@ -32,6 +32,9 @@ pub mod sim;
 pub mod solve;
 pub mod topp;
 
+#[cfg(test)]
+mod tests;
+
 pub use controls::{Controls, Interpolation};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
@@ -155,19 +158,34 @@ impl OptimizeSettings {
             return bad("knots", self.knots.to_string(), "an integer from 3 to 1000");
         }
         if self.steps < 10 || self.steps > 100_000 {
-            return bad("steps", self.steps.to_string(), "an integer from 10 to 100000");
+            return bad(
+                "steps",
+                self.steps.to_string(),
+                "an integer from 10 to 100000",
+            );
         }
         if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
-            return bad("cutoff_hz", self.cutoff_hz.to_string(), "a positive frequency in Hz");
+            return bad(
+                "cutoff_hz",
+                self.cutoff_hz.to_string(),
+                "a positive frequency in Hz",
+            );
         }
         let tol = match self.path {
             PathTolerance::Rms(v) | PathTolerance::Integral(v) => v,
         };
         if !(tol.is_finite() && tol > 0.0) {
-            return bad("path", format!("{:?}", self.path), "a positive, finite tolerance");
+            return bad(
+                "path",
+                format!("{:?}", self.path),
+                "a positive, finite tolerance",
+            );
         }
         if self.continuation.is_empty()
-            || self.continuation.iter().any(|f| !(f.is_finite() && *f > 0.0))
+            || self
+                .continuation
+                .iter()
+                .any(|f| !(f.is_finite() && *f > 0.0))
         {
             return bad(
                 "continuation",
@@ -188,7 +206,11 @@ impl OptimizeSettings {
             );
         }
         if self.rigid_grid < 10 {
-            return bad("rigid_grid", self.rigid_grid.to_string(), "at least 10 intervals");
+            return bad(
+                "rigid_grid",
+                self.rigid_grid.to_string(),
+                "at least 10 intervals",
+            );
         }
         for (field, v) in [
             ("max_final_time", self.max_final_time),

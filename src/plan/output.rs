@@ -31,7 +31,11 @@ pub(crate) struct Meta {
 
 /// The torque law of Eq. (2) for full knot vectors `knots` and final time `t_f`:
 /// τ_i(t) = τ_i,max sin α_i(t/t_f) on [0, t_f], zero outside.
-pub fn torque_law(controls: &Controls, knots: &[Vec<f64>; 2], t_f: f64) -> impl Fn(f64) -> [f64; 2] + '_ {
+pub fn torque_law<'a>(
+    controls: &'a Controls,
+    knots: &[Vec<f64>; 2],
+    t_f: f64,
+) -> impl Fn(f64) -> [f64; 2] + 'a {
     let knots = knots.clone();
     move |t: f64| {
         if !(0.0..=t_f).contains(&t) {
@@ -69,8 +73,14 @@ pub fn residual_vibration(
     window: f64,
 ) -> Result<f64, crate::dynamics::DynamicsError> {
     let model = &problem.sim.model;
-    let mut nm = Newmark::new(model, settings.newmark.clone());
-    let mut st = nm.start(model, state.t, state.theta.clone(), state.rate.clone(), [0.0, 0.0])?;
+    let mut nm = Newmark::new(model, settings.newmark);
+    let mut st = nm.start(
+        model,
+        state.t,
+        state.theta.clone(),
+        state.rate.clone(),
+        [0.0, 0.0],
+    )?;
     let steps = (window / dt).ceil() as usize;
     let mut worst = dist(model.tip(&st.theta), problem.target);
     for _ in 0..steps {
@@ -125,9 +135,21 @@ fn shape(traj: &Trajectory, t_f: f64, tau_max: [f64; 2]) -> Shape {
         hub_switch_times: switch_times(&t, &tau1, 0.05 * tau_max[0]),
         elbow_active_fraction: act,
         elbow_switch_times: switch_times(&t, &tau2, 0.05 * tau_max[1]),
-        q2_min_deg: q2.iter().cloned().fold(f64::INFINITY, f64::min).to_degrees(),
-        q2_max_deg: q2.iter().cloned().fold(f64::NEG_INFINITY, f64::max).to_degrees(),
-        q2_versine_r2: if ss_tot > 0.0 { 1.0 - ss_res / ss_tot } else { 1.0 },
+        q2_min_deg: q2
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min)
+            .to_degrees(),
+        q2_max_deg: q2
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .to_degrees(),
+        q2_versine_r2: if ss_tot > 0.0 {
+            1.0 - ss_res / ss_tot
+        } else {
+            1.0
+        },
     }
 }
 
@@ -173,15 +195,21 @@ pub(crate) fn finish(
         accel: pass.accel.clone(),
     };
     let dt = t_f / settings.steps as f64;
-    let vib = residual_vibration(problem, settings, &final_state, dt, settings.vibration_window)
-        .map_err(super::SimError::from)?;
+    let vib = residual_vibration(
+        problem,
+        settings,
+        &final_state,
+        dt,
+        settings.vibration_window,
+    )
+    .map_err(super::SimError::from)?;
     // 1 kHz re-simulation.
     let controls = &problem.sim.controls;
     let knots = knots_of(controls, &x);
     let law = torque_law(controls, &knots, t_f);
     let h_out = 1.0 / settings.output_rate_hz;
     let model = &problem.sim.model;
-    let mut nm = Newmark::new(model, settings.newmark.clone());
+    let mut nm = Newmark::new(model, settings.newmark);
     let initial = nm
         .start(
             model,
@@ -198,7 +226,7 @@ pub(crate) fn finish(
         &law,
         h_out,
         duration + settings.vibration_window,
-        settings.newmark.clone(),
+        settings.newmark,
     )
     .map_err(super::SimError::from)?;
     let mut traj = trajectory_from_history(&hist, &law);

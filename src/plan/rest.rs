@@ -9,6 +9,7 @@
 //! - `joints`: the paper's Eq. (3) rows q̇_1 = q̇_2 = 0, q̈_1 = q̈_2 = 0.
 //! - `exact`: every nodal rate and every element deformation θ_b − θ_a zero.
 
+use crate::fem::residual::Trig;
 use crate::fem::FeModel;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -82,7 +83,7 @@ pub fn linearized(model: &FeModel, theta: &DVector<f64>) -> (DMatrix<f64>, DMatr
         DMatrix::zeros(n, n),
         DMatrix::zeros(n, n),
     );
-    model.residual_jacobians(theta, &z, &z, &mut jt, &mut jv, &mut ja);
+    model.residual_jacobians(&Trig::of(theta), &z, &z, &mut jt, &mut jv, &mut ja);
     let m = (&ja + ja.transpose()) * 0.5;
     let k = (&jt + jt.transpose()) * 0.5;
     (m, k)
@@ -236,7 +237,12 @@ impl RestRows {
     }
 
     /// Row values at a final state.
-    pub fn values(&self, theta: &DVector<f64>, rate: &DVector<f64>, accel: &DVector<f64>) -> DVector<f64> {
+    pub fn values(
+        &self,
+        theta: &DVector<f64>,
+        rate: &DVector<f64>,
+        accel: &DVector<f64>,
+    ) -> DVector<f64> {
         &self.theta * (theta - &self.theta_end) + &self.rate * rate + &self.accel * accel
     }
 

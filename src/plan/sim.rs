@@ -23,7 +23,9 @@
 //! ∫ d² dt is the trapezoid rule over the steps, d = n̂ · (r_tip − A).
 
 use super::controls::Controls;
+use crate::dynamics::lu::DenseLu;
 use crate::dynamics::{DynamicsError, Newmark, NewmarkSettings, State};
+use crate::fem::residual::Trig;
 use crate::fem::FeModel;
 use nalgebra::{DMatrix, DVector};
 use std::time::{Duration, Instant};
@@ -33,7 +35,7 @@ use std::time::{Duration, Instant};
 pub enum SimError {
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
-    #[error("the Newmark step Jacobian is singular at step {step} (t = {t:.6} s)")]
+    #[error("sensitivities: the Newmark step Jacobian is singular at step {step} (t = {t:.6} s)")]
     SingularJacobian { step: usize, t: f64 },
 }
 
@@ -116,7 +118,8 @@ pub struct Simulator {
     jv: DMatrix<f64>,
     ja: DMatrix<f64>,
     jeff: DMatrix<f64>,
-    piv: Vec<usize>,
+    lu: DenseLu,
+    trig: Trig,
     rhs: DMatrix<f64>,
     prev_rate: DVector<f64>,
     prev_accel: DVector<f64>,
@@ -147,9 +150,11 @@ impl Simulator {
         for (i, w) in weights.chunks_mut(k).enumerate() {
             controls.weights(i as f64 / steps as f64, w);
         }
-        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt().max(1e-300);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2))
+            .sqrt()
+            .max(1e-300);
         let u = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
-        let newmark = Newmark::new(&model, newmark_settings.clone());
+        let newmark = Newmark::new(&model, newmark_settings);
         let z = || DMatrix::zeros(n, n);
         let pass = Pass {
             theta: DVector::zeros(n),
@@ -177,7 +182,8 @@ impl Simulator {
             jv: z(),
             ja: z(),
             jeff: z(),
-            piv: vec![0; n],
+            lu: DenseLu::new(n),
+            trig: Trig::of(&DVector::zeros(n)),
             rhs: DMatrix::zeros(n, p),
             prev_rate: DVector::zeros(n),
             prev_accel: DVector::zeros(n),
@@ -317,8 +323,9 @@ impl Simulator {
         k: usize,
     ) -> Result<(), SimError> {
         let n = self.model.n;
+        self.trig.set(&state.theta);
         self.model.residual_jacobians(
-            &state.theta,
+            &self.trig,
             &state.rate,
             &state.accel,
             &mut self.jt,
@@ -326,11 +333,10 @@ impl Simulator {
             &mut self.ja,
         );
         self.jeff.copy_from(&self.ja);
-        self.jeff
-            .zip_apply(&self.jv, |e, v| *e += gamma * dt * v);
+        self.jeff.zip_apply(&self.jv, |e, v| *e += gamma * dt * v);
         self.jeff
             .zip_apply(&self.jt, |e, t| *e += beta * dt * dt * t);
-        if !lu_factor(&mut self.jeff, &mut self.piv) {
+        if !self.lu.factor(&self.jeff) {
             return Err(SimError::SingularJacobian {
                 step: k,
                 t: state.t,
@@ -340,12 +346,12 @@ impl Simulator {
         // Predictors, in place: S_θ ← S_θ + dt S_θ̇ + dt²(½ − β) S_θ̈, S_θ̇ ← S_θ̇ + dt(1 − γ) S_θ̈.
         let c_v = dt;
         let c_a = dt * dt * (0.5 - beta);
-        pass.s_theta.zip_zip_apply(&pass.s_rate, &pass.s_accel, |s, v, a| {
-            *s += c_v * v + c_a * a
-        });
+        pass.s_theta
+            .zip_zip_apply(&pass.s_rate, &pass.s_accel, |s, v, a| {
+                *s += c_v * v + c_a * a
+            });
         let c_va = dt * (1.0 - gamma);
-        pass.s_rate
-            .zip_apply(&pass.s_accel, |v, a| *v += c_va * a);
+        pass.s_rate.zip_apply(&pass.s_accel, |v, a| *v += c_va * a);
         // Explicit dependence on dt (t_f column).
         for i in 0..n {
             let (v0, a0, a1) = (self.prev_rate[i], self.prev_accel[i], state.accel[i]);
@@ -376,93 +382,11 @@ impl Simulator {
                 }
             }
         }
-        lu_solve(&self.jeff, &self.piv, &mut self.rhs);
+        self.lu.solve_columns_in_place(&mut self.rhs);
         pass.s_accel.copy_from(&self.rhs);
         let (cb, cg) = (beta * dt * dt, gamma * dt);
-        pass.s_theta
-            .zip_apply(&pass.s_accel, |s, a| *s += cb * a);
-        pass.s_rate
-            .zip_apply(&pass.s_accel, |s, a| *s += cg * a);
+        pass.s_theta.zip_apply(&pass.s_accel, |s, a| *s += cb * a);
+        pass.s_rate.zip_apply(&pass.s_accel, |s, a| *s += cg * a);
         Ok(())
-    }
-}
-
-/// In-place LU factorization with partial pivoting; `false` if singular.
-pub(crate) fn lu_factor(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
-    let n = a.nrows();
-    for k in 0..n {
-        let mut p = k;
-        let mut big = a[(k, k)].abs();
-        for i in k + 1..n {
-            if a[(i, k)].abs() > big {
-                big = a[(i, k)].abs();
-                p = i;
-            }
-        }
-        if !(big > 0.0 && big.is_finite()) {
-            return false;
-        }
-        piv[k] = p;
-        if p != k {
-            a.swap_rows(k, p);
-        }
-        let d = a[(k, k)];
-        for i in k + 1..n {
-            a[(i, k)] /= d;
-        }
-        for j in k + 1..n {
-            let akj = a[(k, j)];
-            if akj != 0.0 {
-                for i in k + 1..n {
-                    a[(i, j)] -= a[(i, k)] * akj;
-                }
-            }
-        }
-    }
-    true
-}
-
-/// Solve A X = B in place with the factors of [`lu_factor`].
-pub(crate) fn lu_solve(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) {
-    let n = lu.nrows();
-    for (k, &p) in piv.iter().enumerate().take(n) {
-        if p != k {
-            b.swap_rows(k, p);
-        }
-    }
-    for c in 0..b.ncols() {
-        for i in 0..n {
-            let mut s = b[(i, c)];
-            for j in 0..i {
-                s -= lu[(i, j)] * b[(j, c)];
-            }
-            b[(i, c)] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = b[(i, c)];
-            for j in i + 1..n {
-                s -= lu[(i, j)] * b[(j, c)];
-            }
-            b[(i, c)] = s / lu[(i, i)];
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn lu_solves_a_pivoting_system() {
-        let a = DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 4.0, -1.0, 3.0]);
-        let x = DMatrix::from_row_slice(3, 2, &[1.0, -2.0, 0.5, 3.0, -1.0, 0.25]);
-        let mut b = &a * &x;
-        let mut f = a.clone();
-        let mut piv = vec![0; 3];
-        assert!(lu_factor(&mut f, &mut piv));
-        lu_solve(&f, &piv, &mut b);
-        assert!((b - x).abs().max() < 1e-13);
-        let mut s = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
-        assert!(!lu_factor(&mut s, &mut [0, 0]));
     }
 }

@@ -182,7 +182,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         model,
         controls,
         settings.steps,
-        settings.newmark.clone(),
+        settings.newmark,
         theta0,
         man.start,
         man.end,
@@ -192,7 +192,10 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         rest,
         target: man.end,
         path: settings.path,
-        t_bounds: (0.25 * rigid.t_f, (4.0 * rigid.t_f).min(2.0 * settings.max_final_time)),
+        t_bounds: (
+            0.25 * rigid.t_f,
+            (4.0 * rigid.t_f).min(2.0 * settings.max_final_time),
+        ),
         t_step: settings.t_step.max(0.02 * rigid.t_f),
         failures: 0,
     };
@@ -215,7 +218,14 @@ pub(crate) fn initial_guess(
     let man = robot.maneuver;
     let tm = controls.torque_max;
     let limits = [tm[0] * fraction, tm[1] * fraction];
-    let rigid = time_optimal(&arm, limits, man.start, man.end, man.elbow, settings.rigid_grid)?;
+    let rigid = time_optimal(
+        &arm,
+        limits,
+        man.start,
+        man.end,
+        man.elbow,
+        settings.rigid_grid,
+    )?;
     let k = controls.knots();
     let mut x = vec![0.0; 1 + 2 * (k - 2)];
     x[0] = rigid.t_f;
@@ -249,9 +259,7 @@ pub fn optimize(
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
     let Setup {
-        mut problem,
-        rigid,
-        ..
+        mut problem, rigid, ..
     } = set_up(robot, settings)?;
     let mut stages = Vec::new();
     let mut iterations = 0;
@@ -277,10 +285,11 @@ pub fn optimize(
                     info,
                 })
             };
-            let sol = match rqp::solve_with_observer(&mut problem, &x, &settings.solver, &mut obs)
-            {
+            let sol = match rqp::solve_with_observer(&mut problem, &x, &settings.solver, &mut obs) {
                 Ok(s) => s,
-                Err(rqp::SolveError::StartEvaluation(msg)) if guess + 1 < settings.guess_torque_fractions.len() => {
+                Err(rqp::SolveError::StartEvaluation(msg))
+                    if guess + 1 < settings.guess_torque_fractions.len() =>
+                {
                     stages.push(StageSummary {
                         guess,
                         stage,
@@ -352,12 +361,20 @@ pub fn optimize(
         .violations(tol)
         .iter()
         .map(|v| {
-            let idx = if v.kind == "c" { v.index } else { problem.n_eq() + v.index };
+            let idx = if v.kind == "c" {
+                v.index
+            } else {
+                problem.n_eq() + v.index
+            };
             format!(
                 "{}: {:.3e} ({})",
                 names.get(idx).map(String::as_str).unwrap_or("?"),
                 v.value,
-                if v.kind == "c" { "should be 0" } else { "should be ≥ 0" }
+                if v.kind == "c" {
+                    "should be 0"
+                } else {
+                    "should be ≥ 0"
+                }
             )
         })
         .collect();

@@ -1,0 +1,79 @@
+//! Gradients of the transcription against central finite differences.
+
+use super::solve::{initial_guess, set_up};
+use super::{OptimizeSettings, RestCondition};
+use crate::Robot;
+use rqp::Problem;
+
+fn check_gradients(rest: RestCondition, interpolation: super::Interpolation) {
+    let robot = Robot::sandia();
+    let mut settings = OptimizeSettings {
+        rest,
+        interpolation,
+        steps: 120,
+        ..OptimizeSettings::default()
+    };
+    // Newton converged to round-off, so that differences of h = 1e-6 are clean.
+    settings.newmark.tolerance = 1e-15;
+    let mut setup = set_up(&robot, &settings).unwrap();
+    let p = &mut setup.problem;
+    let mut x = initial_guess(&robot, &settings, &p.sim.controls, 0.9).unwrap();
+    // Move off the rigid guess (deterministic pseudo-random perturbation).
+    for (i, v) in x.iter_mut().enumerate().skip(1) {
+        *v += 0.2 * ((i as f64) * 1.7).sin();
+    }
+    x[0] *= 1.03;
+    let d = p.dims();
+    let mut e = rqp::Evaluation::new(d);
+    p.evaluate(&x, rqp::Request::Values, &mut e).unwrap();
+    assert!(e.gradients_filled);
+    let rows = d.n_eq + d.n_ineq;
+    let analytic = |e: &rqp::Evaluation, r: usize, j: usize| {
+        if r < d.n_eq {
+            e.jac_c[(r, j)]
+        } else {
+            e.jac_g[(r - d.n_eq, j)]
+        }
+    };
+    let value = |e: &rqp::Evaluation, r: usize| if r < d.n_eq { e.c[r] } else { e.g[r - d.n_eq] };
+    let mut fd = nalgebra::DMatrix::zeros(rows, d.n);
+    let mut ep = rqp::Evaluation::new(d);
+    let mut em = rqp::Evaluation::new(d);
+    for j in 0..d.n {
+        let h = 1e-6 * x[j].abs().max(1.0);
+        let mut xp = x.clone();
+        xp[j] += h;
+        let mut xm = x.clone();
+        xm[j] -= h;
+        p.evaluate(&xp, rqp::Request::Values, &mut ep).unwrap();
+        p.evaluate(&xm, rqp::Request::Values, &mut em).unwrap();
+        for r in 0..rows {
+            fd[(r, j)] = (value(&ep, r) - value(&em, r)) / (2.0 * h);
+        }
+    }
+    let names = p.row_names();
+    for r in 0..rows {
+        let norm = (0..d.n).map(|j| fd[(r, j)].abs()).fold(0.0, f64::max);
+        assert!(norm > 0.0, "row {} has a zero gradient", names[r]);
+        for j in 0..d.n {
+            let err = (analytic(&e, r, j) - fd[(r, j)]).abs() / norm;
+            assert!(
+                err < 1e-5,
+                "{rest:?} row {} column {j}: analytic {} vs finite difference {} (relative {err:.2e})",
+                names[r],
+                analytic(&e, r, j),
+                fd[(r, j)]
+            );
+        }
+    }
+}
+
+#[test]
+fn gradients_match_central_differences_modal() {
+    check_gradients(RestCondition::Modal, super::Interpolation::Linear);
+}
+
+#[test]
+fn gradients_match_central_differences_joints_cubic() {
+    check_gradients(RestCondition::Joints, super::Interpolation::Cubic);
+}
