@@ -1,15 +1,175 @@
-//! `flexslew optimize` (to be written).
+//! `flexslew optimize`: the minimum-time straight-line trajectory (Eq. 2, 3) of the robot's
+//! maneuver. Writes `trajectory.csv` (1 kHz), `optimize.json` (summary) and `decision.json`
+//! (t_f and the α knots) into `--out`; prints the summary with `--json`.
+
+use super::common::{load_robot, print_json};
+use anyhow::Context;
+use flexslew::plan::{optimize, Interpolation, OptimizeSettings, PathTolerance, RestCondition};
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
-    pub robot: Option<std::path::PathBuf>,
-    /// Print one JSON object on stdout.
+    pub robot: Option<PathBuf>,
+    /// Knots per joint, ends included (default 21).
+    #[arg(long)]
+    pub knots: Option<usize>,
+    /// Newmark steps over [0, t_f] (default 200).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Rest condition at t_f: modal (default), joints (the paper's Eq. 3) or exact.
+    #[arg(long)]
+    pub rest: Option<RestCondition>,
+    /// Modal rest: flexible modes below this frequency are brought to rest, Hz (default 25).
+    #[arg(long)]
+    pub cutoff_hz: Option<f64>,
+    /// Path tolerance as the RMS tip distance from the line, mm (default 1).
+    #[arg(long)]
+    pub path_rms_mm: Option<f64>,
+    /// Interpolation of α between knots: linear (default) or cubic.
+    #[arg(long, value_parser = parse_interpolation)]
+    pub interpolation: Option<Interpolation>,
+    /// Output folder for trajectory.csv, optimize.json and decision.json.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Print the solver's iteration table on stderr.
+    #[arg(short, long)]
+    pub verbose: bool,
 }
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`optimize` is not implemented yet")
+fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
+    match s {
+        "linear" => Ok(Interpolation::Linear),
+        "cubic" => Ok(Interpolation::Cubic),
+        _ => Err(format!("`{s}`: expected linear or cubic")),
+    }
+}
+
+/// The settings from the defaults and the flags.
+pub fn settings(args: &Args) -> OptimizeSettings {
+    let mut s = OptimizeSettings::default();
+    if let Some(k) = args.knots {
+        s.knots = k;
+    }
+    if let Some(n) = args.steps {
+        s.steps = n;
+    }
+    if let Some(r) = args.rest {
+        s.rest = r;
+    }
+    if let Some(f) = args.cutoff_hz {
+        s.cutoff_hz = f;
+    }
+    if let Some(mm) = args.path_rms_mm {
+        s.path = PathTolerance::Rms(mm * 1e-3);
+    }
+    if let Some(i) = args.interpolation {
+        s.interpolation = i;
+    }
+    s
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = load_robot(args.robot.as_deref())?;
+    let settings = settings(&args);
+    let bar = (!args.verbose && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        b
+    });
+    let mut table = rqp::TablePrinter::stderr();
+    let mut current = (usize::MAX, usize::MAX);
+    let mut progress = |p: &flexslew::plan::Progress| {
+        if args.verbose {
+            if current != (p.guess, p.stage) {
+                current = (p.guess, p.stage);
+                eprintln!(
+                    "initial guess {}, stage {}/{}: path tolerance {:.3e}",
+                    p.guess + 1,
+                    p.stage + 1,
+                    p.stages,
+                    p.path_tolerance
+                );
+            }
+            rqp::Observer::iteration(&mut table, p.info);
+        } else if let Some(b) = &bar {
+            b.set_message(format!(
+                "guess {} stage {}/{} iteration {}: t_f {:.4} s, violation {:.1e}",
+                p.guess + 1,
+                p.stage + 1,
+                p.stages,
+                p.info.iteration,
+                p.info.f,
+                p.info.violation
+            ));
+            b.tick();
+        }
+        rqp::Action::Continue
+    };
+    let result = optimize(&robot, &settings, &mut progress)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let summary = result.summary_json();
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output folder {}", dir.display()))?;
+        let path = dir.join("trajectory.csv");
+        result
+            .trajectory
+            .write_csv(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        for (name, value) in [
+            ("optimize.json", &summary),
+            ("decision.json", &result.decision_json()),
+        ] {
+            let path = dir.join(name);
+            let text = serde_json::to_string_pretty(value)?;
+            flexslew::io::write_atomic(&path, text.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+    }
+    if args.json {
+        print_json(&summary)?;
+    } else {
+        eprintln!(
+            "{}: t_f = {:.4} s (rigid-arm bound {:.4} s), rest {}, {} iterations, {:.2} s",
+            if result.converged { "converged" } else { "NOT converged" },
+            result.t_f,
+            result.rigid_bound_t_f,
+            result.rest.name(),
+            result.iterations,
+            result.solve_seconds
+        );
+        eprintln!(
+            "final tip error {:.2e} m, joint rates [{:.1e}, {:.1e}] rad/s, path RMS {:.3} mm (max {:.3} mm), residual vibration {:.3} mm",
+            result.final_tip_error_m,
+            result.final_joint_rates[0],
+            result.final_joint_rates[1],
+            result.path_rms_m * 1e3,
+            result.path_max_m * 1e3,
+            result.residual_vibration_m * 1e3
+        );
+    }
+    if !result.converged {
+        anyhow::bail!(
+            "the optimizer did not converge (status {}); best point t_f = {:.4} s, violated constraints: {}",
+            result.status,
+            result.t_f,
+            if result.violations.is_empty() {
+                "none at the solver tolerance".to_string()
+            } else {
+                result.violations.join("; ")
+            }
+        );
+    }
+    Ok(())
 }

@@ -34,6 +34,8 @@ pub mod topp;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod scratch;
 
 pub use controls::{Controls, Interpolation};
 pub use problem::{PathTolerance, SlewProblem};

@@ -135,8 +135,6 @@ pub struct OptimizeResult {
 pub(crate) struct Setup {
     pub problem: SlewProblem,
     pub rigid: RigidOptimum,
-    pub q_start: [f64; 2],
-    pub q_end: [f64; 2],
 }
 
 pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup, PlanError> {
@@ -199,12 +197,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         t_step: settings.t_step.max(0.02 * rigid.t_f),
         failures: 0,
     };
-    Ok(Setup {
-        problem,
-        rigid,
-        q_start,
-        q_end,
-    })
+    Ok(Setup { problem, rigid })
 }
 
 /// The initial guess from the rigid-arm solution under `fraction` of the torque limits.
