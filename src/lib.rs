@@ -10,6 +10,8 @@ pub mod dynamics;
 pub mod fem;
 pub mod identify;
 pub mod io;
+#[cfg(feature = "plot")]
+pub mod pipeline;
 pub mod plan;
 pub mod precompensate;
 #[cfg(feature = "plot")]

@@ -1,15 +1,79 @@
-//! `flexslew run` (to be written).
+//! `flexslew run`: the whole pipeline on a robot and its maneuver, into an output folder.
+
+use super::common::{load_robot, print_json};
+use anyhow::Context;
+use flexslew::pipeline::{run_pipeline, summary_json, Event, PipelineSettings};
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
-    pub robot: Option<std::path::PathBuf>,
-    /// Print one JSON object on stdout.
+    pub robot: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "flexslew-out")]
+    pub out: PathBuf,
+    /// Skip the HTML report and figures.
+    #[arg(long)]
+    pub no_report: bool,
+    /// Go on with the optimizer's best point if it does not converge (the exit status is
+    /// still non-zero).
+    #[arg(long)]
+    pub keep_going: bool,
+    /// Print one JSON object (the summary) on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`run` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = load_robot(args.robot.as_deref())?;
+    let settings = PipelineSettings {
+        report: !args.no_report,
+        continue_unconverged: args.keep_going,
+        ..PipelineSettings::default()
+    };
+    // Progress on stderr; indicatif draws nothing when stderr is not a terminal.
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {elapsed:>4} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    let mut current = "";
+    let result = run_pipeline(&robot, &settings, &args.out, &mut |e| match e {
+        Event::Started(s) => {
+            current = s.label();
+            bar.set_message(current.to_string());
+            bar.tick();
+        }
+        Event::Tick(_, n) => bar.set_message(format!("{current} ({n})")),
+        Event::Finished(s, secs) => bar.println(format!("  {:<44} {:>7.2} s", s.label(), secs)),
+    });
+    bar.finish_and_clear();
+    let result = result.with_context(|| {
+        format!(
+            "the pipeline stopped (files so far are in {})",
+            args.out.display()
+        )
+    })?;
+    let summary = summary_json(&result);
+    if args.json {
+        print_json(&summary)?;
+    } else {
+        let parsed: flexslew::report::Summary =
+            serde_json::from_value(summary).context("summary")?;
+        print!("{}", flexslew::report::summary_table(&parsed));
+        println!(
+            "files in {} ({:.1} s in all); open {}/report.html",
+            args.out.display(),
+            result.total_seconds,
+            args.out.display()
+        );
+    }
+    anyhow::ensure!(
+        result.optimum.converged,
+        "the minimum-time problem did not converge ({}); every later stage ran on its best point (t_f = {:.4} s)",
+        result.optimum.status,
+        result.optimum.t_f
+    );
+    Ok(())
 }

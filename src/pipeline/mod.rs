@@ -1,0 +1,380 @@
+//! The whole pipeline of DESIGN.md section 1, in the paper's order:
+//! modes → minimum-time trajectory (Eq. 2, 3) → testbed strategies A and B → identify the
+//! hub operator on B's log (Eq. 7, 8) → precompensate the hub (inverse of Eq. 7) and re-run
+//! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
+//! and the windowed inverse of an Eq. 7 operator identified on the elbow; the better is
+//! kept) → strategy C → files, summary and report.
+//!
+//! [`run_pipeline`] writes every file of the output folder (see `write_outputs`); the CLI's
+//! `flexslew run` is a thin wrapper around it.
+
+mod outputs;
+
+pub use outputs::summary_json;
+
+use crate::commands::JointCommands;
+use crate::dynamics::{modes, ElbowJoint, HubBoundary, Modes};
+use crate::fem::{inverse_kinematics, FeModel};
+use crate::identify::{self, Fit, IdentifySettings};
+use crate::plan::{optimize, OptimizeResult, OptimizeSettings};
+use crate::precompensate::{
+    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult, Versine, VersineSearch,
+};
+use crate::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
+use crate::trajectory::Trajectory;
+use crate::Robot;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Settings of [`run_pipeline`]: the settings of each stage, with their own defaults.
+#[derive(Debug, Clone)]
+pub struct PipelineSettings {
+    /// The minimum-time problem. Default [`OptimizeSettings::default`].
+    pub optimize: OptimizeSettings,
+    /// The testbed runs. Default [`TestbedSettings::default`].
+    pub testbed: TestbedSettings,
+    /// Identification of the hub and elbow operators. Default: the whole maneuver [0, t_f]
+    /// for the hub, the elbow's active window for the elbow.
+    pub identify: IdentifySettings,
+    /// Precompensation. Default [`PrecompSettings::default`] with τ_2,max the elbow motor's
+    /// peak torque.
+    pub precompensate: Option<PrecompSettings>,
+    /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
+    /// (started from the paper's Table 3).
+    pub versine_search: VersineSearch,
+    /// Interval of the node-position frames written for the animations, s. Default 0.01.
+    pub frame_interval: f64,
+    /// Write the HTML report and figures. Default true.
+    pub report: bool,
+    /// Run the later stages on the optimizer's best point when it did not converge (the
+    /// summary says so). Default false: stop with the optimizer's report.
+    pub continue_unconverged: bool,
+}
+
+impl Default for PipelineSettings {
+    fn default() -> Self {
+        PipelineSettings {
+            optimize: OptimizeSettings::default(),
+            testbed: TestbedSettings::default(),
+            identify: IdentifySettings::default(),
+            precompensate: None,
+            versine_search: VersineSearch::default(),
+            frame_interval: 0.01,
+            report: true,
+            continue_unconverged: false,
+        }
+    }
+}
+
+/// A stage of the pipeline, for progress reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Modes,
+    Optimize,
+    TestbedA,
+    TestbedB,
+    IdentifyHub,
+    TestbedHub,
+    ElbowVersine,
+    ElbowInverse,
+    TestbedC,
+    Report,
+}
+
+impl Stage {
+    /// A short human-readable name.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Stage::Modes => "modes",
+            Stage::Optimize => "minimum-time trajectory (RQP)",
+            Stage::TestbedA => "testbed, strategy A (open loop)",
+            Stage::TestbedB => "testbed, strategy B (PD servos)",
+            Stage::IdentifyHub => "identify the hub operator",
+            Stage::TestbedHub => "testbed, hub precompensated",
+            Stage::ElbowVersine => "elbow: search K2, Omega, t0 of Eq. (9)",
+            Stage::ElbowInverse => "elbow: windowed inverse of Eq. (7)",
+            Stage::TestbedC => "testbed, strategy C (precompensated)",
+            Stage::Report => "report",
+        }
+    }
+
+    /// All stages in order.
+    pub const ALL: [Stage; 10] = [
+        Stage::Modes,
+        Stage::Optimize,
+        Stage::TestbedA,
+        Stage::TestbedB,
+        Stage::IdentifyHub,
+        Stage::TestbedHub,
+        Stage::ElbowVersine,
+        Stage::ElbowInverse,
+        Stage::TestbedC,
+        Stage::Report,
+    ];
+}
+
+/// What the progress callback is told.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// A stage begins.
+    Started(Stage),
+    /// Work inside a stage (e.g. a solver iteration or a search evaluation): a counter.
+    Tick(Stage, usize),
+    /// A stage ended after this many seconds.
+    Finished(Stage, f64),
+}
+
+/// One of the two elbow precompensations tried.
+#[derive(Debug, Clone)]
+pub struct ElbowCandidate {
+    /// "versine" (Eq. 9) or "window_inverse".
+    pub method: &'static str,
+    pub elbow: ElbowMethod,
+    /// Maximum elbow tracking error of the testbed run with it, degrees.
+    pub elbow_error_deg: f64,
+    /// Maximum tip deviation of that run, m.
+    pub max_tip_deviation_m: f64,
+}
+
+/// Everything the pipeline computed.
+#[derive(Debug, Clone)]
+pub struct PipelineResult {
+    pub robot: Robot,
+    pub modes: Modes,
+    /// Boundary conditions of `modes`.
+    pub modes_condition: String,
+    pub optimum: OptimizeResult,
+    pub a: TestbedRun,
+    pub b: TestbedRun,
+    /// The run with only the hub precompensated.
+    pub hub_only: TestbedRun,
+    pub c: TestbedRun,
+    pub hub_fit: Fit,
+    /// The elbow operator identified on the hub-precompensated run (if the fit succeeded).
+    pub elbow_fit: Option<Fit>,
+    pub versine: SearchResult,
+    pub elbow_candidates: Vec<ElbowCandidate>,
+    /// Index in `elbow_candidates` of the one used for strategy C.
+    pub elbow_choice: usize,
+    /// The elbow's active window, s.
+    pub elbow_window: Option<(f64, f64)>,
+    /// Strategy C's commands.
+    pub commands_c: JointCommands,
+    /// Wall time of each stage, s.
+    pub stage_seconds: Vec<(Stage, f64)>,
+    pub total_seconds: f64,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// A stage that failed, with what was done before it.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error("minimum-time trajectory: {0}")]
+    Plan(#[from] crate::plan::PlanError),
+    #[error("the minimum-time problem did not converge ({status}); best point t_f = {t_f:.4} s; violated: {violations}")]
+    NotConverged { status: String, t_f: f64, violations: String },
+    #[error("testbed ({stage}): {source}")]
+    Testbed { stage: &'static str, source: crate::testbed::TestbedError },
+    #[error("identification ({joint}): {source}")]
+    Identify { joint: &'static str, source: crate::identify::IdentifyError },
+    #[error("servo log ({joint}): {source}")]
+    Log { joint: &'static str, source: crate::identify::LogError },
+    #[error("precompensation: {0}")]
+    Precompensate(#[from] crate::precompensate::PrecompError),
+    #[error("modes: {0}")]
+    Dynamics(#[from] crate::dynamics::DynamicsError),
+    #[error("the maneuver's start point is outside the arm's workspace")]
+    Unreachable,
+    #[error("writing {path}: {source}")]
+    Write { path: String, source: std::io::Error },
+    #[error("report: {0}")]
+    Report(String),
+}
+
+/// Run the whole pipeline on `robot` and write the output folder `out`.
+pub fn run_pipeline(
+    robot: &Robot,
+    settings: &PipelineSettings,
+    out: &Path,
+    progress: &mut dyn FnMut(Event),
+) -> Result<PipelineResult, PipelineError> {
+    let start = Instant::now();
+    let mut stage_seconds = Vec::new();
+    let mut timed = |stage: Stage, progress: &mut dyn FnMut(Event), t0: Instant| {
+        let s = t0.elapsed().as_secs_f64();
+        stage_seconds.push((stage, s));
+        progress(Event::Finished(stage, s));
+    };
+
+    // Modes about the start configuration, hub clamped, elbow free (the servo-held hub).
+    progress(Event::Started(Stage::Modes));
+    let t0 = Instant::now();
+    let q_a = inverse_kinematics(robot, robot.maneuver.start, robot.maneuver.elbow).ok_or(PipelineError::Unreachable)?;
+    let model = FeModel::new(robot);
+    let md = modes(&model, q_a[1], HubBoundary::Clamped, ElbowJoint::Free)?;
+    let modes_condition = format!("hub clamped, elbow free, elbow angle {:.1}°", q_a[1].to_degrees());
+    timed(Stage::Modes, progress, t0);
+
+    progress(Event::Started(Stage::Optimize));
+    let t0 = Instant::now();
+    let mut iter = 0;
+    let optimum = optimize(robot, &settings.optimize, &mut |_p| {
+        iter += 1;
+        progress(Event::Tick(Stage::Optimize, iter));
+        rqp::Action::Continue
+    })?;
+    if !optimum.converged && !settings.continue_unconverged {
+        return Err(PipelineError::NotConverged {
+            status: optimum.status.clone(),
+            t_f: optimum.t_f,
+            violations: optimum.violations.join("; "),
+        });
+    }
+    timed(Stage::Optimize, progress, t0);
+    let tr = &optimum.trajectory;
+
+    let testbed = |stage: &'static str, strategy: Strategy, s: &TestbedSettings| {
+        run_testbed(robot, tr, strategy, s).map_err(|source| PipelineError::Testbed { stage, source })
+    };
+    progress(Event::Started(Stage::TestbedA));
+    let t0 = Instant::now();
+    let a = testbed("A", Strategy::A, &settings.testbed)?;
+    timed(Stage::TestbedA, progress, t0);
+    progress(Event::Started(Stage::TestbedB));
+    let t0 = Instant::now();
+    let b = testbed("B", Strategy::B, &settings.testbed)?;
+    timed(Stage::TestbedB, progress, t0);
+
+    // Hub: identify on B's encoder log over the maneuver, invert, re-run.
+    progress(Event::Started(Stage::IdentifyHub));
+    let t0 = Instant::now();
+    let t_f = optimum.t_f;
+    let mut hub_settings = settings.identify.clone();
+    hub_settings.window.get_or_insert((0.0, t_f));
+    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|source| PipelineError::Identify { joint: "hub", source })?;
+    let hub = HubMethod::Inverse(hub_fit.tf);
+    let precomp = settings
+        .precompensate
+        .unwrap_or(PrecompSettings { tau2_max: Some(robot.motors[1].torque_max), ..PrecompSettings::default() });
+    let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
+    timed(Stage::IdentifyHub, progress, t0);
+    progress(Event::Started(Stage::TestbedHub));
+    let t0 = Instant::now();
+    let hub_only = testbed("hub precompensated", Strategy::C(hub_cmd.commands.clone()), &settings.testbed)?;
+    timed(Stage::TestbedHub, progress, t0);
+
+    // Elbow, on data with the hub precompensated: Eq. (9) by a bounded search over short
+    // testbed runs (tracking only matters on [0, t_f]), and the windowed Eq. (7) inverse.
+    let window = precompensate(tr, &hub, &ElbowMethod::Versine(crate::precompensate::PAPER_VERSINE), &precomp)?.elbow_window;
+    let short = TestbedSettings { settle_time: 0.0, ..settings.testbed.clone() };
+    progress(Event::Started(Stage::ElbowVersine));
+    let t0 = Instant::now();
+    let mut evals = 0;
+    let versine = search_versine(
+        |k2, omega, t0| -> Result<f64, PipelineError> {
+            evals += 1;
+            progress(Event::Tick(Stage::ElbowVersine, evals));
+            let cmd = precompensate(tr, &hub, &ElbowMethod::Versine(Versine { k2, omega, t0 }), &precomp)?;
+            Ok(testbed("elbow search", Strategy::C(cmd.commands), &short)?.metrics.max_joint_error_deg[1])
+        },
+        &settings.versine_search,
+    )?;
+    timed(Stage::ElbowVersine, progress, t0);
+
+    progress(Event::Started(Stage::ElbowInverse));
+    let t0 = Instant::now();
+    let mut candidates = vec![];
+    let versine_elbow = ElbowMethod::Versine(versine.best);
+    candidates.push(evaluate_elbow(robot, tr, &hub, "versine", versine_elbow, &precomp, &short)?);
+    let mut elbow_fit = None;
+    if let Some(w) = window {
+        let mut es = settings.identify.clone();
+        es.window = Some(w);
+        // The elbow fit may fail where the elbow barely moves: then only Eq. (9) is offered.
+        if let Ok(fit) = identify::identify(&joint_log(&hub_only, 2)?, &es) {
+            let cand = evaluate_elbow(robot, tr, &hub, "window_inverse", ElbowMethod::WindowInverse(fit.tf), &precomp, &short);
+            if let Ok(c) = cand {
+                candidates.push(c);
+            }
+            elbow_fit = Some(fit);
+        }
+    }
+    let elbow_choice = (0..candidates.len())
+        .min_by(|&i, &j| candidates[i].elbow_error_deg.total_cmp(&candidates[j].elbow_error_deg))
+        .unwrap_or(0);
+    timed(Stage::ElbowInverse, progress, t0);
+
+    progress(Event::Started(Stage::TestbedC));
+    let t0 = Instant::now();
+    let c_cmd = precompensate(tr, &hub, &candidates[elbow_choice].elbow, &precomp)?;
+    let c = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
+    timed(Stage::TestbedC, progress, t0);
+
+    let mut result = PipelineResult {
+        robot: robot.clone(),
+        modes: md,
+        modes_condition,
+        optimum,
+        a,
+        b,
+        hub_only,
+        c,
+        hub_fit,
+        elbow_fit,
+        versine,
+        elbow_candidates: candidates,
+        elbow_choice,
+        elbow_window: window,
+        commands_c: c_cmd.commands,
+        stage_seconds: Vec::new(),
+        total_seconds: 0.0,
+        files: Vec::new(),
+    };
+    result.files = outputs::write_outputs(&result, settings, out)?;
+    if settings.report {
+        progress(Event::Started(Stage::Report));
+        let t0 = Instant::now();
+        let rs = crate::report::ReportSettings { robot: Some(robot.clone()), ..Default::default() };
+        let outcome = crate::report::write_report(out, &rs).map_err(|e| PipelineError::Report(e.to_string()))?;
+        result.files.push(outcome.html);
+        timed(Stage::Report, progress, t0);
+    }
+    result.stage_seconds = stage_seconds;
+    result.total_seconds = start.elapsed().as_secs_f64();
+    // The summary again, now with the stage times.
+    outputs::write_summary(&result, out)?;
+    Ok(result)
+}
+
+/// Joint `j`'s command and encoder angle from a testbed log, for identification.
+fn joint_log(run: &TestbedRun, j: u8) -> Result<identify::ServoLog, PipelineError> {
+    let rows = &run.log.rows;
+    let t = rows.iter().map(|r| r.t).collect();
+    let (c, m) = if j == 1 {
+        (rows.iter().map(|r| r.q1c).collect(), rows.iter().map(|r| r.q1_enc).collect())
+    } else {
+        (rows.iter().map(|r| r.q2c).collect(), rows.iter().map(|r| r.q2_enc).collect())
+    };
+    let joint = if j == 1 { "hub" } else { "elbow" };
+    identify::ServoLog::new(t, c, m, &format!("testbed {} log", run.strategy)).map_err(|source| PipelineError::Log { joint, source })
+}
+
+fn evaluate_elbow(
+    robot: &Robot,
+    tr: &Trajectory,
+    hub: &HubMethod,
+    method: &'static str,
+    elbow: ElbowMethod,
+    precomp: &PrecompSettings,
+    settings: &TestbedSettings,
+) -> Result<ElbowCandidate, PipelineError> {
+    let cmd = precompensate(tr, hub, &elbow, precomp)?;
+    let run = run_testbed(robot, tr, Strategy::C(cmd.commands), settings).map_err(|source| PipelineError::Testbed { stage: "elbow", source })?;
+    Ok(ElbowCandidate {
+        method,
+        elbow,
+        elbow_error_deg: run.metrics.max_joint_error_deg[1],
+        max_tip_deviation_m: run.metrics.max_tip_deviation_m,
+    })
+}

@@ -1,0 +1,156 @@
+//! The output folder of [`super::run_pipeline`] (every file written atomically):
+//! `modes.json`, `trajectory.csv`, `optimize.json`, `testbed_{A,B,C}.csv`, `testbed_hub.csv`,
+//! `commands_C.csv`, `nodes_optimal.csv`, `summary.json`.
+
+use super::{PipelineError, PipelineResult, PipelineSettings};
+use crate::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
+use crate::fem::{inverse_kinematics, FeModel};
+use crate::identify::Fit;
+use crate::io::write_atomic;
+use crate::testbed::TestbedRun;
+use nalgebra::DVector;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+fn write(path: PathBuf, bytes: &[u8], files: &mut Vec<PathBuf>) -> Result<(), PipelineError> {
+    write_atomic(&path, bytes).map_err(|source| PipelineError::Write { path: path.display().to_string(), source })?;
+    files.push(path);
+    Ok(())
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
+    move |source| PipelineError::Write { path: path.display().to_string(), source }
+}
+
+/// Write every data file of the folder; returns the paths written.
+pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out: &Path) -> Result<Vec<PathBuf>, PipelineError> {
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let mut files = Vec::new();
+    let model = FeModel::new(&r.robot);
+    let shapes: Vec<Vec<f64>> = (0..r.modes.frequencies_hz.len().min(8)).map(|c| r.modes.shapes.column(c).iter().copied().collect()).collect();
+    let modes = json!({
+        "frequencies_hz": &r.modes.frequencies_hz[..shapes.len()],
+        "shapes": shapes,
+        "node_s": model.node_s,
+        "condition": r.modes_condition,
+    });
+    write(out.join("modes.json"), &pretty(&modes), &mut files)?;
+
+    let p = out.join("trajectory.csv");
+    r.optimum.trajectory.write_csv(&p).map_err(io_err(&p))?;
+    files.push(p);
+    let mut opt = r.optimum.summary_json();
+    opt["decision"] = r.optimum.decision_json();
+    write(out.join("optimize.json"), &pretty(&opt), &mut files)?;
+
+    for (name, run) in [("A", &r.a), ("B", &r.b), ("C", &r.c), ("hub", &r.hub_only)] {
+        let p = out.join(format!("testbed_{name}.csv"));
+        run.log.write_csv(&p).map_err(io_err(&p))?;
+        files.push(p);
+    }
+    let p = out.join("commands_C.csv");
+    r.commands_c.write_csv(&p).map_err(io_err(&p))?;
+    files.push(p);
+
+    // The optimal motion's node positions (design model, optimal torques) for the animation.
+    let table = TorqueTable {
+        t: r.optimum.trajectory.samples.iter().map(|s| s.t).collect(),
+        tau: r.optimum.trajectory.samples.iter().map(|s| [s.tau1, s.tau2]).collect(),
+    };
+    let q0 = inverse_kinematics(&r.robot, r.robot.maneuver.start, r.robot.maneuver.elbow).ok_or(PipelineError::Unreachable)?;
+    let ns = NewmarkSettings::default();
+    let mut nm = Newmark::new(&model, ns);
+    let s0 = nm.start(&model, 0.0, model.undeformed(q0), DVector::zeros(model.n), table.at(0.0))?;
+    let h = simulate(&model, &s0, &|t| table.at(t), 1e-3, table.end(), ns)?;
+    let every = ((settings.frame_interval / 1e-3).round() as usize).max(1);
+    let (mut times, mut frames) = (Vec::new(), Vec::new());
+    for k in (0..h.len()).step_by(every) {
+        times.push(h.t[k]);
+        frames.push(model.node_positions(&h.theta.column(k).into_owned()));
+    }
+    let p = out.join("nodes_optimal.csv");
+    crate::report::write_nodes_csv(&p, &times, &frames).map_err(|e| PipelineError::Report(e.to_string()))?;
+    files.push(p);
+
+    write_summary(r, out)?;
+    files.push(out.join("summary.json"));
+    Ok(files)
+}
+
+fn pretty(v: &Value) -> Vec<u8> {
+    let mut s = serde_json::to_string_pretty(v).expect("JSON values serialize");
+    s.push('\n');
+    s.into_bytes()
+}
+
+fn fit_json(f: &Fit) -> Value {
+    json!({
+        "K": f.tf.k, "n0": f.tf.n0, "d1": f.tf.d1, "d0": f.tf.d0,
+        "poles": f.poles.iter().map(|p| [p.re, p.im]).collect::<Vec<_>>(),
+        "zero": f.zero,
+        "dc_gain": f.dc_gain,
+        "nrmse": f.nrmse,
+        "r2": f.r2,
+        "rms_error_rad": f.rms_error,
+        "correlation": f.correlation,
+        "window_s": [f.window.0, f.window.1],
+        "iterations": f.iterations,
+    })
+}
+
+fn metrics(run: &TestbedRun) -> Value {
+    serde_json::to_value(run.metrics).expect("metrics serialize")
+}
+
+/// The JSON summary of a pipeline run (`summary.json` and `flexslew run --json`).
+pub fn summary_json(r: &PipelineResult) -> Value {
+    let chosen = &r.elbow_candidates[r.elbow_choice];
+    let v = r.versine.best;
+    json!({
+        "robot": r.robot.name,
+        "t_f": r.optimum.t_f,
+        "rigid_bound_t_f": r.optimum.rigid_bound_t_f,
+        "optimize": {
+            "converged": r.optimum.converged,
+            "iterations": r.optimum.iterations,
+            "solve_seconds": r.optimum.solve_seconds,
+            "final_tip_error_m": r.optimum.final_tip_error_m,
+            "path_rms_m": r.optimum.path_rms_m,
+            "path_max_m": r.optimum.path_max_m,
+            "residual_vibration_m": r.optimum.residual_vibration_m,
+        },
+        "strategies": { "A": metrics(&r.a), "B": metrics(&r.b), "C": metrics(&r.c), "hub_only": metrics(&r.hub_only) },
+        "paper": {
+            "max_tip_deviation_m": { "A": "> 0.11", "B": 0.13, "C": "< 0.025" },
+            "max_joint_error_deg": 1.0,
+            "hub_tf": { "K": 1.7211, "n0": 2583.3, "d1": 2081.5, "d0": 4476.8 },
+            "elbow": { "window_s": [0.8, 1.0], "K2": 0.006, "Omega": 5.0, "t0": 0.25 },
+        },
+        "hub_tf": fit_json(&r.hub_fit),
+        "elbow": {
+            "window_s": r.elbow_window.map(|(a, b)| [a, b]),
+            "K2": v.k2, "Omega": v.omega, "t0": v.t0,
+            "search": {
+                "evaluations": r.versine.evaluations,
+                "start_error_deg": r.versine.start_value,
+                "best_error_deg": r.versine.value,
+                "status": format!("{:?}", r.versine.status),
+            },
+            "identified_tf": r.elbow_fit.as_ref().map(fit_json),
+            "candidates": r.elbow_candidates.iter().map(|c| json!({
+                "method": c.method,
+                "max_elbow_error_deg": c.elbow_error_deg,
+                "max_tip_deviation_m": c.max_tip_deviation_m,
+            })).collect::<Vec<_>>(),
+            "method": chosen.method,
+        },
+        "stage_seconds": r.stage_seconds.iter().map(|(s, t)| json!({"stage": s.label(), "seconds": t})).collect::<Vec<_>>(),
+        "total_seconds": r.total_seconds,
+    })
+}
+
+/// Write `summary.json`.
+pub(super) fn write_summary(r: &PipelineResult, out: &Path) -> Result<(), PipelineError> {
+    let p = out.join("summary.json");
+    write_atomic(&p, &pretty(&summary_json(r))).map_err(io_err(&p))
+}
