@@ -91,6 +91,26 @@ impl History {
         self.theta.set_column(k, &s.theta);
     }
 
+    /// Joint accelerations free of the stiff modes' step-to-step ringing, rad/s²: the
+    /// central difference of the joint rates, (q̇_{k+1} − q̇_{k−1}) / (t_{k+1} − t_{k−1}), which
+    /// for the average-acceleration rule is the weighted mean (θ̈_{k−1} + 2θ̈_k + θ̈_{k+1})/4 on
+    /// a uniform grid (one-sided at the ends). Modes far above 1/dt (the stiff brackets') make
+    /// the raw θ̈ alternate in sign from step to step; this mean cancels that.
+    pub fn joint_accels_smoothed(&self) -> [Vec<f64>; 2] {
+        let n = self.len();
+        let mut out = [vec![0.0; n], vec![0.0; n]];
+        if n < 2 {
+            return [self.q1ddot.clone(), self.q2ddot.clone()];
+        }
+        for (j, qd) in [&self.q1dot, &self.q2dot].into_iter().enumerate() {
+            for k in 0..n {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                out[j][k] = (qd[b] - qd[a]) / (self.t[b] - self.t[a]);
+            }
+        }
+        out
+    }
+
     /// Number of recorded instants.
     pub fn len(&self) -> usize {
         self.t.len()

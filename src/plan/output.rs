@@ -155,6 +155,7 @@ fn shape(traj: &Trajectory, t_f: f64, tau_max: [f64; 2]) -> Shape {
 
 /// The trajectory from a simulated history and the torque law.
 pub fn trajectory_from_history(h: &History, law: &dyn Fn(f64) -> [f64; 2]) -> Trajectory {
+    let [q1ddot, q2ddot] = h.joint_accels_smoothed();
     let samples = (0..h.t.len())
         .map(|i| {
             let tau = law(h.t[i]);
@@ -166,8 +167,8 @@ pub fn trajectory_from_history(h: &History, law: &dyn Fn(f64) -> [f64; 2]) -> Tr
                 q2: h.q2[i],
                 q1dot: h.q1dot[i],
                 q2dot: h.q2dot[i],
-                q1ddot: h.q1ddot[i],
-                q2ddot: h.q2ddot[i],
+                q1ddot: q1ddot[i],
+                q2ddot: q2ddot[i],
                 tip_x: h.tip_x[i],
                 tip_y: h.tip_y[i],
             }
