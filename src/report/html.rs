@@ -336,6 +336,12 @@ fn operators_section(o: &mut String, d: &RunData) {
         PAPER_HUB_TF.d0
     );
     let e = s.and_then(|s| s.elbow.clone()).unwrap_or_default();
+    // As printed in the paper's Table 3.
+    let paper = [
+        PAPER_ELBOW[0].to_string(),
+        format!("{:.1}", PAPER_ELBOW[1]),
+        PAPER_ELBOW[2].to_string(),
+    ];
     let w = |w: Option<[f64; 2]>| w.map_or("—".into(), |[a, b]| format!("{a:.3}–{b:.3}"));
     let _ = writeln!(
         o,
@@ -348,9 +354,9 @@ fn operators_section(o: &mut String, d: &RunData) {
         fmt(e.omega, 1.0, 3),
         fmt(e.t0, 1.0, 3),
         w(e.window_s),
-        PAPER_ELBOW[0],
-        PAPER_ELBOW[1],
-        PAPER_ELBOW[2],
+        paper[0],
+        paper[1],
+        paper[2],
         w(Some(PAPER_ELBOW_WINDOW))
     );
     let _ = writeln!(o, "</section>");
@@ -360,7 +366,7 @@ fn modes_section(o: &mut String, d: &RunData) {
     let _ = writeln!(o, "<section id=\"modes\"><h2>Modes</h2>");
     match d.modes.get() {
         Some(m) if !m.frequencies_hz.is_empty() => {
-            if let Some(c) = &m.condition {
+            if let Some(c) = &m.describe() {
                 let _ = writeln!(o, "<p class=small>{}</p>", esc(c));
             }
             let _ = writeln!(o, "<table><tr><th>mode</th><th>frequency, Hz</th></tr>");
@@ -409,8 +415,12 @@ fn anim_json(
     );
     let _ = write!(
         s,
-        "\"elbow\":{},\"tf\":{},",
-        f.elbow_index().map_or("null".into(), |j| j.to_string()),
+        "\"parts\":{},\"elbow\":{},\"tf\":{},",
+        serde_json::to_string(&f.link_ranges()).unwrap_or_else(|_| "[]".into()),
+        match f.link_ranges().as_slice() {
+            [first, _, ..] => first[1].to_string(),
+            _ => "null".into(),
+        },
         tf.map_or("null".into(), jnum)
     );
     let _ = write!(

@@ -192,6 +192,37 @@ fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
     (x, y)
 }
 
+/// The legend corner that covers the fewest data points (the panel's preference wins ties).
+fn legend_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    use SeriesLabelPosition::*;
+    let corners = [UpperRight, UpperLeft, LowerRight, LowerLeft];
+    let labels = p.series.len() + p.bands.len() + p.hlines.len() + p.vlines.len();
+    let h = (0.09 * labels as f64 + 0.06).min(0.6);
+    let count = |c: &SeriesLabelPosition| -> usize {
+        let (left, upper) = match c {
+            UpperLeft => (true, true),
+            LowerRight => (false, false),
+            LowerLeft => (true, false),
+            _ => (false, true),
+        };
+        p.series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(x, y)| {
+                let u = (x - x0) / (x1 - x0);
+                let v = (y - y0) / (y1 - y0);
+                let in_x = if left { u <= 0.42 } else { u >= 0.58 };
+                let in_y = if upper { v >= 1.0 - h } else { v <= h };
+                in_x && in_y
+            })
+            .count()
+    };
+    let preferred = corners.iter().position(|c| *c == p.legend).unwrap_or(0);
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by_key(|&i| (count(&corners[i]), usize::from(i != preferred)));
+    corners[order[0]].clone()
+}
+
 /// A tick label with as many decimals as the axis span needs, and no "-0".
 fn tick(v: f64, span: f64) -> String {
     let step = (span.abs() / 8.0).max(1e-12);
@@ -213,23 +244,29 @@ fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
 
-fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+fn draw_panel<DB: DrawingBackend>(
+    p: &Panel,
+    area: &DrawingArea<DB, Shift>,
+    k: u32,
+) -> Result<(), String> {
+    let z = |v: u32| v * k;
+    let zi = |v: i32| v * k as i32;
     let ((x0, x1), (y0, y1)) = ranges(p);
     let mut chart = ChartBuilder::on(area)
-        .margin_top(8)
-        .margin_bottom(6)
-        .margin_left(10)
-        .margin_right(28)
-        .x_label_area_size(52)
-        .y_label_area_size(78)
+        .margin_top(z(8))
+        .margin_bottom(z(6))
+        .margin_left(z(10))
+        .margin_right(z(28))
+        .x_label_area_size(z(52))
+        .y_label_area_size(z(78))
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .label_style((FAMILY, 15).into_font().color(&palette::BLACK))
-        .axis_desc_style((FAMILY, 17).into_font().color(&palette::BLACK))
+        .label_style((FAMILY, z(15)).into_font().color(&palette::BLACK))
+        .axis_desc_style((FAMILY, z(17)).into_font().color(&palette::BLACK))
         .bold_line_style(RGBColor(218, 218, 218))
         .light_line_style(RGBColor(240, 240, 240))
         .axis_style(RGBColor(90, 90, 90))
@@ -250,25 +287,35 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
             .map_err(err)?
             .label(b.label.as_str())
             .legend(move |(x, y)| {
-                Rectangle::new([(x, y - 7), (x + 22, y + 7)], c.mix(0.3).filled())
+                Rectangle::new(
+                    [(x, y - zi(7)), (x + zi(22), y + zi(7))],
+                    c.mix(0.3).filled(),
+                )
             });
         legend = true;
     }
+    let pad = 0.01 * (x1 - x0);
     for s in &p.series {
-        let pts = thin(&s.points);
-        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let visible: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|q| q.0 >= x0 - pad && q.0 <= x1 + pad)
+            .collect();
+        let pts = thin(&visible);
+        let style = ShapeStyle::from(&s.color).stroke_width(z(s.width));
         let drawn = match s.stroke {
             Stroke::Solid => chart
                 .draw_series(LineSeries::new(pts, style))
                 .map_err(err)?,
             Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 9, 5, style))
+                .draw_series(DashedLineSeries::new(pts, z(9), z(5), style))
                 .map_err(err)?,
         };
         if !s.name.is_empty() {
             drawn
                 .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + zi(22), y)], style));
             legend = true;
         }
     }
@@ -279,16 +326,16 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
             } else {
                 vec![(m.value, y0), (m.value, y1)]
             };
-            let style = ShapeStyle::from(&m.color).stroke_width(1);
+            let style = ShapeStyle::from(&m.color).stroke_width(k);
             let drawn = chart
-                .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                .draw_series(DashedLineSeries::new(pts, z(7), z(5), style))
                 .map_err(err)?;
             if let Some(l) = &m.label {
                 let c = m.color;
                 drawn.label(l.as_str()).legend(move |(x, y)| {
                     PathElement::new(
-                        vec![(x, y), (x + 22, y)],
-                        ShapeStyle::from(&c).stroke_width(1),
+                        vec![(x, y), (x + zi(22), y)],
+                        ShapeStyle::from(&c).stroke_width(k),
                     )
                 });
                 legend = true;
@@ -298,11 +345,12 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
     if legend {
         chart
             .configure_series_labels()
-            .position(p.legend.clone())
-            .margin(10)
+            .position(legend_corner(p, (x0, x1), (y0, y1)))
+            .margin(z(10))
+            .legend_area_size(z(32))
             .background_style(WHITE.mix(0.88))
             .border_style(RGBColor(170, 170, 170))
-            .label_font((FAMILY, 15).into_font().color(&palette::BLACK))
+            .label_font((FAMILY, z(15)).into_font().color(&palette::BLACK))
             .draw()
             .map_err(err)?;
     }
@@ -312,13 +360,17 @@ fn draw_panel<DB: DrawingBackend>(p: &Panel, area: &DrawingArea<DB, Shift>) -> R
 fn draw_figure<DB: DrawingBackend>(
     fig: &Figure,
     root: &DrawingArea<DB, Shift>,
+    k: u32,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
-    let title = (FAMILY, 22)
+    let title = (FAMILY, 22 * k)
         .into_font()
         .style(FontStyle::Bold)
         .color(&palette::BLACK);
-    let body = root.titled(&fig.title, title).map_err(err)?;
+    let body = root
+        .margin(10 * k, 0, 0, 0)
+        .titled(&fig.title, title)
+        .map_err(err)?;
     let n = fig.panels.len();
     if n == 0 {
         return Ok(());
@@ -333,11 +385,11 @@ fn draw_figure<DB: DrawingBackend>(
     let mut rest = body;
     for (i, p) in fig.panels.iter().enumerate() {
         if i + 1 == n {
-            draw_panel(p, &rest)?;
+            draw_panel(p, &rest, k)?;
         } else {
             let px = (h as u64 * weights[i] as u64 / total as u64) as i32;
             let (top, bottom) = rest.split_vertically(px);
-            draw_panel(p, &top)?;
+            draw_panel(p, &top, k)?;
             rest = bottom;
         }
     }
@@ -350,20 +402,22 @@ pub(crate) fn render_svg(fig: &Figure) -> Result<String, String> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, fig.size).into_drawing_area();
-        draw_figure(fig, &root)?;
+        draw_figure(fig, &root, 1)?;
         root.present().map_err(err)?;
     }
     Ok(s)
 }
 
-/// Write the figure as a PNG file (rendered beside `path`, then renamed into place).
-pub(crate) fn render_png(fig: &Figure, path: &Path) -> Result<(), String> {
+/// Write the figure as a PNG file `scale` times the figure size (1–4; fonts and lines
+/// scale with it), rendered beside `path` and then renamed into place.
+pub(crate) fn render_png(fig: &Figure, path: &Path, scale: u32) -> Result<(), String> {
+    let k = scale.clamp(1, 4);
     super::font::ensure_registered()?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let tmp = dir.join(format!(".{}.partial.png", fig.name));
     {
-        let root = BitMapBackend::new(&tmp, fig.size).into_drawing_area();
-        draw_figure(fig, &root)?;
+        let root = BitMapBackend::new(&tmp, (fig.size.0 * k, fig.size.1 * k)).into_drawing_area();
+        draw_figure(fig, &root, k)?;
         root.present().map_err(err)?;
     }
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))

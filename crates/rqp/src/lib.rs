@@ -1,6 +1,10 @@
 //! rqp: recursive (sequential) quadratic programming for small, dense nonlinear programs
 //! with expensive evaluations.
 //!
+//! In flexslew it solves the minimum-time problem of the paper (Eq. 2, 3: minimize t_f
+//! subject to the end conditions C(x)), which the paper solves by "recursive quadratic
+//! programming"; the crate itself knows nothing about robots.
+//!
 //! ```text
 //!     minimize f(x)  subject to  c(x) = 0,  g(x) >= 0,  l <= x <= u
 //! ```
@@ -15,7 +19,7 @@
 //! with a dense Goldfarb–Idnani dual active-set method ([`qp`]), `B` a damped (Powell) BFGS
 //! approximation of the Hessian of the Lagrangian `L = f - lambda^T c - mu^T g`, then a
 //! backtracking line search on the L1 exact-penalty merit function
-//! `phi = f + nu (||c||_1 + ||min(0, g)||_1)`, with a second-order correction against the
+//! `phi = f + sum nu_i |c_i| + sum nu_i max(0, -g_i)` (Powell's weights), with a second-order correction against the
 //! Maratos effect. An inconsistent QP is re-solved in elastic mode (L1 penalty on the
 //! constraint violations); a problem whose constraints cannot be met is reported as
 //! locally infeasible. Bounds hold at every evaluated point.

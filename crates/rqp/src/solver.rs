@@ -1,11 +1,12 @@
 //! The SQP iteration: QP subproblem, L1-merit line search with second-order correction,
 //! damped BFGS update, elastic mode, KKT test, best-point bookkeeping.
 //!
-//! Merit function (scaled problem): `phi(x) = f(x) + nu * theta(x)`,
-//! `theta(x) = ||c(x)||_1 + ||min(0, g(x))||_1`. Along a QP step `d` its directional
-//! derivative is bounded by `Dphi = grad f^T d - nu * (theta(x) - theta_lin(d))`, with
-//! `theta_lin` the violation of the linearized constraints after the step (0 unless the
-//! QP was elastic). A step length `alpha` is accepted when
+//! Merit function (scaled problem): `phi(x) = f(x) + theta_nu(x)` with the weighted
+//! violation `theta_nu(x) = sum_i nu_i |c_i(x)| + sum_i nu_i max(0, -g_i(x))` (Powell's
+//! per-constraint weights, following the multipliers). Along a QP step `d` its
+//! directional derivative is bounded by `Dphi = grad f^T d - (theta_nu(x) - theta_nu_lin(d))`,
+//! with `theta_nu_lin` the weighted violation of the linearized constraints after the step
+//! (0 unless the QP was elastic). A step length `alpha` is accepted when
 //! `phi(x + alpha d) <= phi(x) + armijo * alpha * Dphi`.
 
 use crate::bfgs::Bfgs;
@@ -18,6 +19,8 @@ use crate::{
     Status,
 };
 use nalgebra::DVector;
+
+mod linesearch;
 
 /// Solve `problem` from `x0` (projected onto the bounds) with no observer.
 ///
@@ -133,8 +136,12 @@ struct Run<'s> {
     best: Best,
     bfgs: Bfgs,
     sub: Subproblem,
-    nu: f64,
+    /// Penalty weights of the equalities and inequalities.
+    nu_c: Vec<f64>,
+    nu_g: Vec<f64>,
     rho: f64,
+    /// Whether the previous QP was elastic.
+    was_elastic: bool,
     iterations: usize,
 }
 
@@ -203,8 +210,10 @@ impl<'s> Run<'s> {
             best,
             bfgs: Bfgs::new(dims.n),
             sub: Subproblem::new(dims.n, s.qp_max_iterations),
-            nu: s.initial_penalty,
+            nu_c: vec![s.min_penalty; dims.n_eq],
+            nu_g: vec![s.min_penalty; dims.n_ineq],
             rho: s.elastic_weight,
+            was_elastic: false,
             iterations: 0,
         }
     }
@@ -236,7 +245,7 @@ impl<'s> Run<'s> {
             stationarity: f64::NAN,
             step_norm: 0.0,
             alpha: 0.0,
-            penalty: self.nu,
+            penalty: self.max_penalty(),
             elastic: false,
             qp_iterations: 0,
             second_order_correction: false,
@@ -291,13 +300,8 @@ impl<'s> Run<'s> {
                 {
                     return self.finish(ev, Status::LocallyInfeasible, None);
                 }
-                self.nu = self.nu.max(self.rho);
-            } else {
-                let mmax = amax(&qp.lambda).max(amax(&qp.mu));
-                if self.nu < 1.1 * mmax {
-                    self.nu = self.s.penalty_margin * mmax;
-                }
             }
+            self.update_penalties(&qp.lambda, &qp.mu, elastic);
             // 4. Line search.
             let gd = self
                 .cur
@@ -307,8 +311,10 @@ impl<'s> Run<'s> {
                 .zip(d.iter())
                 .map(|(a, b)| a * b)
                 .sum::<f64>();
-            let dphi = (gd - self.nu * (self.cur.theta - theta_lin)).min(0.0);
-            let phi0 = self.cur.sc.f + self.nu * self.cur.theta;
+            let wlin = self.weighted_linearized_violation(&d);
+            let w0 = self.weighted(&self.cur.sc.c, &self.cur.sc.g);
+            let dphi = (gd - (w0 - wlin)).min(0.0);
+            let phi0 = self.cur.sc.f + w0;
             let ls = self.line_search(ev, &d, dphi, phi0);
             let (alpha, soc) = match ls {
                 Ok(v) => v,
@@ -340,9 +346,12 @@ impl<'s> Run<'s> {
             y.gemv_tr(1.0, &self.cur.sc.jac_c, &lam, 1.0);
             y.gemv_tr(-1.0, &self.trial.sc.jac_g, &mu, 1.0);
             y.gemv_tr(1.0, &self.cur.sc.jac_g, &mu, 1.0);
-            let damped = self.bfgs.update(&s_vec, &y, self.s.bfgs_damping) == Some(true);
+            // Elastic-mode multipliers are bounded by the elastic weight, not estimates of
+            // the true ones: an update with them would inflate B, so it is skipped.
+            let damped =
+                !elastic && self.bfgs.update(&s_vec, &y, self.s.bfgs_damping) == Some(true);
             // 6. Accept.
-            let phi1 = self.trial.sc.f + self.nu * self.trial.theta;
+            let phi1 = self.trial.sc.f + self.weighted(&self.trial.sc.c, &self.trial.sc.g);
             let step_norm = s_vec.amax();
             std::mem::swap(&mut self.cur, &mut self.trial);
             self.iterations += 1;
@@ -363,7 +372,7 @@ impl<'s> Run<'s> {
                 stationarity,
                 step_norm,
                 alpha,
-                penalty: self.nu,
+                penalty: self.max_penalty(),
                 elastic,
                 qp_iterations: qp.iterations,
                 second_order_correction: soc,
@@ -402,11 +411,14 @@ impl<'s> Run<'s> {
                     if amax(&sol.lambda).max(amax(&sol.mu)) > self.s.elastic_multiplier_limit {
                         break;
                     }
-                    if self.rho > self.s.elastic_weight {
-                        // Left elastic mode: let the penalty follow the multipliers again.
-                        self.rho = self.s.elastic_weight;
-                        self.nu = self.s.initial_penalty;
+                    if self.was_elastic {
+                        // Out of elastic mode: the weights restart from the multipliers
+                        // (the elastic weight says nothing about the true ones).
+                        self.was_elastic = false;
+                        self.nu_c.fill(0.0);
+                        self.nu_g.fill(0.0);
                     }
+                    self.rho = self.s.elastic_weight;
                     return Ok((sol, false));
                 }
                 Err(QpError::Infeasible(_)) => break,
@@ -419,164 +431,45 @@ impl<'s> Run<'s> {
                 Err(_) => return Err(Status::Stalled),
             }
         }
-        // Elastic mode: raise the weight until the step reduces the linearized violation.
-        loop {
-            ev.counts.qp_solves += 1;
-            let sol = match self.sub.solve_elastic(&self.bfgs.b, &self.cur.sc, self.rho) {
-                Ok(sol) => sol,
-                Err(_) => return Err(Status::Stalled),
-            };
-            ev.counts.qp_iterations += sol.iterations;
-            let d = DVector::from_column_slice(&sol.x);
-            let pred = self.cur.theta - self.linearized_violation(&d);
-            if pred >= 0.1 * self.cur.theta || self.rho >= self.s.max_elastic_weight {
-                return Ok((sol, true));
-            }
+        self.was_elastic = true;
+        // Elastic mode with the steering rule (Byrd, Nocedal, Waltz 2008): raise the
+        // weight until the step achieves a tenth of the largest reduction of the
+        // linearized violation that any weight can achieve (the one at the largest weight).
+        let sol = self.elastic_qp(ev, self.rho)?;
+        let pred = self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&sol.x));
+        if pred >= 0.1 * self.cur.theta || self.rho >= self.s.max_elastic_weight {
+            return Ok((sol, true));
+        }
+        let best = self.elastic_qp(ev, self.s.max_elastic_weight)?;
+        let pred_best =
+            self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&best.x));
+        if pred_best <= 1e-10 * self.cur.theta.max(1.0) {
+            // No weight reduces the linearized violation: stationary for the violation.
+            self.rho = self.s.max_elastic_weight;
+            return Ok((best, true));
+        }
+        let mut sol = sol;
+        let mut pred = pred;
+        while pred < 0.1 * pred_best && self.rho < self.s.max_elastic_weight {
             self.rho = (self.rho * 10.0).min(self.s.max_elastic_weight);
+            sol = self.elastic_qp(ev, self.rho)?;
+            pred = self.cur.theta - self.linearized_violation(&DVector::from_column_slice(&sol.x));
         }
+        Ok((sol, true))
     }
 
-    /// `||c + J_c d||_1 + ||min(0, g + J_g d)||_1` (scaled).
-    fn linearized_violation(&self, d: &DVector<f64>) -> f64 {
-        let e = &self.cur.sc;
-        let cl = &e.jac_c * d;
-        let gl = &e.jac_g * d;
-        let mut t = 0.0;
-        for i in 0..e.c.len() {
-            t += (e.c[i] + cl[i]).abs();
-        }
-        for i in 0..e.g.len() {
-            t += (-(e.g[i] + gl[i])).max(0.0);
-        }
-        t
-    }
-
-    /// Backtracking on the merit function, with a second-order correction after a
-    /// rejected full step. On success `self.trial` holds the accepted point with
-    /// gradients; returns `(alpha, used_soc)`. On failure returns the last evaluation
-    /// error, if the last trial failed.
-    fn line_search<P: Problem + ?Sized>(
+    fn elastic_qp<P: Problem + ?Sized>(
         &mut self,
         ev: &mut Evaluator<'_, P>,
-        d: &DVector<f64>,
-        dphi: f64,
-        phi0: f64,
-    ) -> Result<(f64, bool), Option<String>> {
-        let mut alpha = 1.0f64;
-        let mut last_err: Option<String>;
-        // Differences in phi at the level of its rounding error do not reject a step.
-        let noise = 10.0 * f64::EPSILON * phi0.abs().max(1.0);
-        let mut tried_soc =
-            !self.s.second_order_correction || self.cur.sc.c.len() + self.cur.sc.g.len() == 0;
-        loop {
-            if ev.counts.values >= self.s.max_evaluations {
-                return Err(None);
-            }
-            self.set_trial_x(d, alpha);
-            match self.eval_trial(ev) {
-                Ok(phi) => {
-                    if phi <= phi0 + self.s.armijo * alpha * dphi + noise {
-                        match self.trial_gradients(ev) {
-                            Ok(()) => return Ok((alpha, false)),
-                            Err(e) => {
-                                last_err = Some(e);
-                                alpha *= self.s.failure_backtrack;
-                            }
-                        }
-                    } else {
-                        last_err = None;
-                        if !tried_soc && alpha == 1.0 {
-                            tried_soc = true;
-                            if let Some(r) = self.second_order_correction(ev, d, dphi, phi0) {
-                                return Ok((1.0, r));
-                            }
-                            // The SOC trial overwrote `trial`; re-evaluate the full step's
-                            // merit from the stored value is not possible: take a fixed cut.
-                            alpha *= 0.5;
-                        } else {
-                            let denom = 2.0 * (phi - phi0 - alpha * dphi);
-                            let a_new = if denom > 0.0 {
-                                -dphi * alpha * alpha / denom
-                            } else {
-                                0.5 * alpha
-                            };
-                            alpha = a_new.clamp(self.s.min_backtrack * alpha, 0.5 * alpha);
-                        }
-                    }
-                }
-                Err(e) => {
-                    last_err = Some(e);
-                    alpha *= self.s.failure_backtrack;
-                }
-            }
-            if alpha < self.s.min_step {
-                return Err(last_err);
-            }
-        }
-    }
-
-    /// Second-order correction: the QP again with constraint constants
-    /// `c(x + d) - J_c d`, `g(x + d) - J_g d`; trial `x + p`. Returns `Some(true)` when
-    /// accepted (then `self.trial` holds it with gradients).
-    fn second_order_correction<P: Problem + ?Sized>(
-        &mut self,
-        ev: &mut Evaluator<'_, P>,
-        d: &DVector<f64>,
-        dphi: f64,
-        phi0: f64,
-    ) -> Option<bool> {
-        let jd_c = &self.cur.sc.jac_c * d;
-        let jd_g = &self.cur.sc.jac_g * d;
-        let c0: Vec<f64> = (0..jd_c.len())
-            .map(|i| self.trial.sc.c[i] - jd_c[i])
-            .collect();
-        let g0: Vec<f64> = (0..jd_g.len())
-            .map(|i| self.trial.sc.g[i] - jd_g[i])
-            .collect();
-        let warm = self.sub.warm.clone();
+        rho: f64,
+    ) -> Result<crate::qp::QpSolution, Status> {
         ev.counts.qp_solves += 1;
-        let r = self.sub.solve(&self.bfgs.b, &self.cur.sc, &c0, &g0);
-        self.sub.warm = warm;
-        let sol = r.ok()?;
+        let sol = self
+            .sub
+            .solve_elastic(&self.bfgs.b, &self.cur.sc, rho)
+            .map_err(|_| Status::Stalled)?;
         ev.counts.qp_iterations += sol.iterations;
-        let p = DVector::from_column_slice(&sol.x);
-        self.set_trial_x(&p, 1.0);
-        let phi = self.eval_trial(ev).ok()?;
-        let noise = 10.0 * f64::EPSILON * phi0.abs().max(1.0);
-        if phi <= phi0 + self.s.armijo * dphi + noise && self.trial_gradients(ev).is_ok() {
-            return Some(true);
-        }
-        None
-    }
-
-    /// `trial.x = clamp(x + alpha d, l, u)`.
-    fn set_trial_x(&mut self, d: &DVector<f64>, alpha: f64) {
-        for j in 0..d.len() {
-            self.trial.x[j] = (self.cur.x[j] + alpha * d[j]).clamp(self.lower[j], self.upper[j]);
-        }
-    }
-
-    /// Evaluate the values at `trial.x`; returns the merit function.
-    fn eval_trial<P: Problem + ?Sized>(
-        &mut self,
-        ev: &mut Evaluator<'_, P>,
-    ) -> Result<f64, String> {
-        ev.values(&self.trial.x, &mut self.trial.raw)?;
-        self.scaling.values(&self.trial.raw, &mut self.trial.sc);
-        let (theta, _) = violation(&self.trial.sc.c, &self.trial.sc.g);
-        let (_, viol) = violation(&self.trial.raw.c, &self.trial.raw.g);
-        self.trial.theta = theta;
-        self.trial.viol = viol;
-        Ok(self.trial.sc.f + self.nu * theta)
-    }
-
-    fn trial_gradients<P: Problem + ?Sized>(
-        &mut self,
-        ev: &mut Evaluator<'_, P>,
-    ) -> Result<(), String> {
-        ev.gradients(&self.trial.x, &mut self.trial.raw)?;
-        self.scaling.gradients(&self.trial.raw, &mut self.trial.sc);
-        Ok(())
+        Ok(sol)
     }
 
     /// KKT residuals of the scaled problem at `p` with scaled multipliers.
