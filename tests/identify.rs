@@ -105,9 +105,9 @@ fn converges_from_a_far_start_and_inside_a_window() {
 }
 
 /// White noise σ = 1 mrad (about one encoder count of 4096/rev) on a 1.37 rad slew.
-/// Bound: every coefficient within 4 of its reported standard errors and within 5 %,
-/// the DC gain within 0.5 %, and the RMS error within 5 % of σ (the fit absorbs noise
-/// only through 4 parameters).
+/// Bound: every coefficient within 4 of its reported standard errors and within 1 %
+/// (measured: at most 0.26 %, standard errors 0.04–0.12 %), the DC gain within 0.1 %,
+/// and the RMS error within 5 % of σ (the fit absorbs noise only through 4 parameters).
 #[test]
 fn degrades_gracefully_with_noise() {
     let sigma = 1e-3;
@@ -126,12 +126,12 @@ fn degrades_gracefully_with_noise() {
         {
             let e = rel(a, b);
             assert!(
-                e < 4.0 * sd[i] && e < 0.05,
+                e < 4.0 * sd[i] && e < 0.01,
                 "seed {seed}, parameter {i}: {e} vs σ {}",
                 sd[i]
             );
         }
-        assert!(rel(fit.dc_gain, SERVO.dc_gain()) < 5e-3, "{}", fit.dc_gain);
+        assert!(rel(fit.dc_gain, SERVO.dc_gain()) < 1e-3, "{}", fit.dc_gain);
         assert!(rel(fit.rms_error, sigma) < 0.05, "rms {}", fit.rms_error);
     }
 }
@@ -160,4 +160,51 @@ fn bad_requests_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("command does not move"), "{e}");
+}
+
+/// The paper's operator seen through a 4096-count encoder (quantization, ~0.44 mrad RMS):
+/// the fast pole/zero pair (−2079, −2583) has no visible effect on a 0.9 s slew, so n0, d1
+/// and d0 are not identifiable (reported: relative standard errors above 50 %, corr(n0, d1)
+/// near 1), while what the data do determine, the DC gain and the slow pole (−2.153), is
+/// recovered to 0.1 % and 2 %.
+#[test]
+fn reports_what_quantized_data_cannot_identify() {
+    let (t, u) = slew(-1.0212, 0.35, 0.9);
+    let q = 2.0 * std::f64::consts::PI / 4096.0;
+    let y: Vec<f64> = PAPER_HUB_TF
+        .simulate(1e-3, &u)
+        .unwrap()
+        .iter()
+        .map(|v| (v / q).round() * q)
+        .collect();
+    let fit = identify(
+        &ServoLog::new(t, u, y, "quantized").unwrap(),
+        &IdentifySettings::default(),
+    )
+    .unwrap();
+    assert!(
+        rel(fit.dc_gain, PAPER_HUB_TF.dc_gain()) < 1e-3,
+        "DC gain {}",
+        fit.dc_gain
+    );
+    let slow = |tf: &TransferFunction| {
+        tf.poles()
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (s_fit, s_true) = (
+        fit.poles
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max),
+        slow(&PAPER_HUB_TF),
+    );
+    assert!(rel(s_fit, s_true) < 0.02, "slow pole {s_fit} vs {s_true}");
+    let sd = fit.relative_std.unwrap();
+    assert!(
+        sd[1] > 0.5 && sd[2] > 0.5 && sd[3] > 0.5,
+        "relative std {sd:?}"
+    );
+    assert!(fit.r2 > 0.99999, "R² {}", fit.r2);
 }

@@ -87,7 +87,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
         "{:<10} {:>14} {:>12} {:>14}",
         "", "identified", "rel. std", "paper Table 2"
     );
-    let sd = fit.relative_std.unwrap_or([f64::NAN; 4]);
+    let sd = fit.relative_std.map(|v| v.map(|x| format!("{x:.2e}")));
     for (i, (name, a, b)) in [
         ("K", fit.tf.k, p.k),
         ("n0", fit.tf.n0, p.n0),
@@ -97,7 +97,8 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
     .into_iter()
     .enumerate()
     {
-        println!("{name:<10} {a:>14.6} {:>12.2e} {b:>14.4}", sd[i]);
+        let s = sd.as_ref().map_or("-", |v| v[i].as_str());
+        println!("{name:<10} {a:>14.6} {s:>12} {b:>14.4}");
     }
     let fmt_pole = |c: &nalgebra::Complex<f64>| {
         if c.im == 0.0 {
@@ -108,7 +109,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
     };
     let pp = p.poles();
     println!(
-        "{:<10} {:>14} {:>27}",
+        "{:<10} {:>34} {:>34}",
         "poles",
         format!("{}, {}", fmt_pole(&fit.poles[0]), fmt_pole(&fit.poles[1])),
         format!("{}, {}", fmt_pole(&pp[0]), fmt_pole(&pp[1]))
@@ -121,7 +122,7 @@ fn print_table(fit: &Fit, joint: u8, log: &str) {
         p.dc_gain()
     );
     println!(
-        "fit: RMS error {:.3e} rad, normalized RMS error {:.3e}, R² {:.6}",
+        "fit: RMS error {:.3e} rad, normalized RMS error {:.3e}, R² {:.9}",
         fit.rms_error, fit.nrmse, fit.r2
     );
     if let Some(c) = fit.correlation {
