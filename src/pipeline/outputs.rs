@@ -1,5 +1,5 @@
 //! The output folder of [`super::run_pipeline`] (every file written atomically):
-//! `modes.json`, `trajectory.csv`, `optimize.json`, `testbed_{A,B,C}.csv`, `testbed_hub.csv`,
+//! `robot.toml`, `modes.json`, `trajectory.csv`, `optimize.json`, `testbed_{A,B,C}.csv`, `testbed_hub.csv`,
 //! `commands_C.csv`, `nodes_optimal.csv`, `summary.json`.
 
 use super::{PipelineError, PipelineResult, PipelineSettings};
@@ -35,6 +35,7 @@ pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out
         "condition": r.modes_condition,
     });
     write(out.join("modes.json"), &pretty(&modes), &mut files)?;
+    write(out.join("robot.toml"), r.robot.to_toml_string().as_bytes(), &mut files)?;
 
     let p = out.join("trajectory.csv");
     r.optimum.trajectory.write_csv(&p).map_err(io_err(&p))?;
