@@ -4,7 +4,9 @@
 
 use super::common::{load_robot, print_json};
 use anyhow::Context;
-use flexslew::plan::{optimize, Interpolation, OptimizeSettings, PathTolerance, RestCondition};
+use flexslew::plan::{
+    optimize, Interpolation, OptimizeSettings, PathTolerance, Phase, Progress, RestCondition,
+};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -86,29 +88,50 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         b
     });
     let mut table = rqp::TablePrinter::stderr();
-    let mut current = (usize::MAX, usize::MAX);
-    let mut progress = |p: &flexslew::plan::Progress| {
+    let mut last_phase = None;
+    let mut progress = |p: &Progress| {
         if args.verbose {
-            if current != (p.guess, p.stage) {
-                current = (p.guess, p.stage);
+            if last_phase != Some((p.guess, p.phase)) {
+                last_phase = Some((p.guess, p.phase));
+                match p.phase {
+                    Phase::Search => eprintln!(
+                        "initial guess {}: continuation in t_f (fixed-t_f least squares)\n{:>12} {:>14} {:>12} {:>6} {:>9}",
+                        p.guess + 1,
+                        "t_f [s]",
+                        "path RMS [m]",
+                        "rows",
+                        "iter",
+                        "feasible"
+                    ),
+                    Phase::Rqp => eprintln!("RQP on Eq. (3) from the continuation's point"),
+                }
+            }
+            if let Some(s) = p.solve {
                 eprintln!(
-                    "initial guess {}, stage {}/{}: path tolerance {:.3e}",
-                    p.guess + 1,
-                    p.stage + 1,
-                    p.stages,
-                    p.path_tolerance
+                    "{:>12.6} {:>14.4e} {:>12.2e} {:>6} {:>9}",
+                    s.t_f,
+                    s.path_rms_m,
+                    s.row_violation,
+                    s.iterations,
+                    if s.feasible && s.h <= 0.0 {
+                        "yes"
+                    } else {
+                        "no"
+                    }
                 );
             }
-            rqp::Observer::iteration(&mut table, p.info);
+            if let Some(info) = p.info {
+                rqp::Observer::iteration(&mut table, info);
+            }
         } else if let Some(b) = &bar {
             b.set_message(format!(
-                "guess {} stage {}/{} iteration {}: t_f {:.4} s, violation {:.1e}",
-                p.guess + 1,
-                p.stage + 1,
-                p.stages,
-                p.info.iteration,
-                p.info.f,
-                p.info.violation
+                "{}: t_f {:.5} s, violation {:.1e}",
+                match p.phase {
+                    Phase::Search => "continuation",
+                    Phase::Rqp => "RQP",
+                },
+                p.t_f,
+                p.violation
             ));
             b.tick();
         }
@@ -142,7 +165,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         eprintln!(
             "{}: t_f = {:.4} s (rigid-arm bound {:.4} s), rest {}, {} iterations, {:.2} s",
-            if result.converged { "converged" } else { "NOT converged" },
+            if result.converged {
+                "converged"
+            } else {
+                "NOT converged"
+            },
             result.t_f,
             result.rigid_bound_t_f,
             result.rest.name(),

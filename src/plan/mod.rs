@@ -24,6 +24,7 @@
 //! ```
 
 pub mod controls;
+pub mod homotopy;
 pub mod output;
 pub mod problem;
 pub mod rest;
@@ -33,16 +34,17 @@ pub mod solve;
 pub mod topp;
 
 #[cfg(test)]
-mod tests;
-#[cfg(test)]
 mod scratch;
+#[cfg(test)]
+mod tests;
 
 pub use controls::{Controls, Interpolation};
+pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use rigid::{inverse_kinematics, RigidArm};
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
-pub use solve::{optimize, OptimizeResult, Progress, Shape, StageSummary, WorkCounts};
+pub use solve::{optimize, OptimizeResult, Phase, Progress, Shape, WorkCounts};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 
 use crate::dynamics::NewmarkSettings;
@@ -63,10 +65,15 @@ pub struct OptimizeSettings {
     pub cutoff_hz: f64,
     /// Path tracking tolerance. Default RMS 1 mm, ε = (1e-3 m)² t_f.
     pub path: PathTolerance,
-    /// Continuation in the path tolerance: the problem is solved with the tolerance
-    /// loosened (RMS) by each factor in turn, each solve starting from the previous one;
-    /// the last factor should be 1. Default [10, 1].
-    pub continuation: Vec<f64>,
+    /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
+    pub search: SearchSettings,
+    /// RQP iterations allowed from the continuation's point (0: skip the RQP phase).
+    /// Default 100.
+    pub rqp_iterations: usize,
+    /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
+    /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met
+    /// within this. Default 1e-7.
+    pub feasibility_tolerance: f64,
     /// The initial guesses tried in turn until one converges: the rigid-arm time-optimal
     /// solution under this fraction of the torque limits (below 1 keeps α off ±π/2, where
     /// ∂τ/∂α = 0). Default [0.9, 0.75].
@@ -78,12 +85,18 @@ pub struct OptimizeSettings {
     pub max_final_time: f64,
     /// Largest change of t_f per solver iteration, s. Default 0.05.
     pub t_step: f64,
+    /// Largest change of a knot α per solver iteration, rad (a trust-region-like limit that
+    /// keeps quasi-Newton steps where the linearization holds). Default 0.1.
+    pub knot_step: f64,
     /// Window after t_f, simulated with zero torque, for the residual vibration, s.
     /// Default 2.
     pub vibration_window: f64,
     /// Sample rate of the output trajectory, Hz. Default 1000.
     pub output_rate_hz: f64,
-    /// Integrator settings of the design model. Default [`NewmarkSettings::default`].
+    /// Integrator settings of the design model. Default [`NewmarkSettings::default`] with
+    /// the Newton tolerance tightened to 1e-14 (down to the round-off floor): the path row
+    /// is scaled by 1/d_rms², so Newton's residual error would otherwise show as noise in
+    /// the merit function and stall the line search.
     pub newmark: NewmarkSettings,
     /// Solver settings. Default [`rqp::Settings::default`].
     pub solver: rqp::Settings,
@@ -98,14 +111,20 @@ impl Default for OptimizeSettings {
             rest: RestCondition::Modal,
             cutoff_hz: 25.0,
             path: PathTolerance::Rms(1e-3),
-            continuation: vec![10.0, 1.0],
+            search: SearchSettings::default(),
+            rqp_iterations: 100,
+            feasibility_tolerance: 1e-7,
             guess_torque_fractions: vec![0.9, 0.75],
             rigid_grid: 2000,
             max_final_time: 20.0,
             t_step: 0.05,
+            knot_step: 0.1,
             vibration_window: 2.0,
             output_rate_hz: 1000.0,
-            newmark: NewmarkSettings::default(),
+            newmark: NewmarkSettings {
+                tolerance: 1e-14,
+                ..NewmarkSettings::default()
+            },
             solver: rqp::Settings::default(),
         }
     }
@@ -137,6 +156,12 @@ pub enum PlanError {
         field: &'static str,
         value: String,
         expected: &'static str,
+    },
+    #[error("no final time up to {t_max:.3} s lets the arm reach B at rest within the path tolerance (best path RMS among points meeting the end conditions: {best_rms_m:.3e} m; smallest end-condition violation: {row_violation:.3e}); the torque limits may be too small or the tolerance too tight")]
+    NoFeasiblePoint {
+        t_max: f64,
+        best_rms_m: f64,
+        row_violation: f64,
     },
     #[error("rest condition: {0}")]
     Rest(#[from] rest::RestError),
@@ -183,16 +208,26 @@ impl OptimizeSettings {
                 "a positive, finite tolerance",
             );
         }
-        if self.continuation.is_empty()
-            || self
-                .continuation
-                .iter()
-                .any(|f| !(f.is_finite() && *f > 0.0))
-        {
+        let s = &self.search;
+        if !(s.bracket_step > 0.0 && s.bracket_step < 0.5) {
             return bad(
-                "continuation",
-                format!("{:?}", self.continuation),
-                "a non-empty list of positive factors",
+                "search.bracket_step",
+                s.bracket_step.to_string(),
+                "a fraction in (0, 0.5)",
+            );
+        }
+        if !(s.t_tolerance > 0.0 && s.t_tolerance.is_finite()) {
+            return bad(
+                "search.t_tolerance",
+                s.t_tolerance.to_string(),
+                "a positive time in s",
+            );
+        }
+        if !(self.feasibility_tolerance > 0.0 && self.feasibility_tolerance.is_finite()) {
+            return bad(
+                "feasibility_tolerance",
+                self.feasibility_tolerance.to_string(),
+                "a positive number",
             );
         }
         if self.guess_torque_fractions.is_empty()
@@ -217,6 +252,7 @@ impl OptimizeSettings {
         for (field, v) in [
             ("max_final_time", self.max_final_time),
             ("t_step", self.t_step),
+            ("knot_step", self.knot_step),
             ("vibration_window", self.vibration_window),
             ("output_rate_hz", self.output_rate_hz),
         ] {

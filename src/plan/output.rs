@@ -10,23 +10,27 @@
 //! are reported beside them (`replay_*`), so the discretization error is visible.
 
 use super::controls::Controls;
+use super::homotopy::InnerSolve;
 use super::problem::SlewProblem;
-use super::solve::{OptimizeResult, Shape, StageSummary, WorkCounts};
+use super::solve::{OptimizeResult, Shape, WorkCounts};
 use super::OptimizeSettings;
 use crate::dynamics::{simulate, History, Newmark, State};
 use crate::trajectory::{Trajectory, TrajectorySample};
-use crate::Robot;
 use nalgebra::DVector;
 
 pub(crate) struct Meta {
     pub converged: bool,
+    pub status: String,
     pub rigid_bound_t_f: f64,
     pub iterations: usize,
     pub solve_seconds: f64,
     pub work: WorkCounts,
     pub constraints: Vec<(String, f64)>,
     pub violations: Vec<String>,
-    pub stages: Vec<StageSummary>,
+    pub search: Vec<InnerSolve>,
+    pub search_bracket: [f64; 2],
+    pub rqp_status: String,
+    pub rqp_iterations: usize,
 }
 
 /// The torque law of Eq. (2) for full knot vectors `knots` and final time `t_f`:
@@ -177,13 +181,12 @@ pub fn trajectory_from_history(h: &History, law: &dyn Fn(f64) -> [f64; 2]) -> Tr
 }
 
 pub(crate) fn finish(
-    robot: &Robot,
     settings: &OptimizeSettings,
     problem: &mut SlewProblem,
-    sol: &rqp::Solution,
+    x: &[f64],
     meta: Meta,
 ) -> Result<OptimizeResult, super::PlanError> {
-    let x = sol.x.clone();
+    let x = x.to_vec();
     let t_f = x[0];
     let pass = problem.sim.run(&x, false)?.clone();
     let model = &problem.sim.model;
@@ -246,10 +249,9 @@ pub(crate) fn finish(
     let shape = shape(&traj, t_f, tau_max);
     let qr = model.joint_rates(&pass.rate);
     let qa = model.joint_rates(&pass.accel);
-    let _ = robot;
     Ok(OptimizeResult {
         converged: meta.converged,
-        status: format!("{:?}", sol.status),
+        status: meta.status,
         rest: problem.rest.condition,
         t_f,
         rigid_bound_t_f: meta.rigid_bound_t_f,
@@ -268,7 +270,10 @@ pub(crate) fn finish(
         constraints: meta.constraints,
         violations: meta.violations,
         constrained_modes_hz: problem.rest.constrained_hz.clone(),
-        stages: meta.stages,
+        search: meta.search,
+        search_bracket: meta.search_bracket,
+        rqp_status: meta.rqp_status,
+        rqp_iterations: meta.rqp_iterations,
         shape,
         trajectory: traj,
         x,
@@ -301,7 +306,10 @@ impl OptimizeResult {
             "violations": self.violations,
             "shape": self.shape,
             "work": self.work,
-            "stages": self.stages,
+            "search": self.search,
+            "search_bracket_s": self.search_bracket,
+            "rqp_status": self.rqp_status,
+            "rqp_iterations": self.rqp_iterations,
         })
     }
 

@@ -55,6 +55,8 @@ pub struct SlewProblem {
     pub t_bounds: (f64, f64),
     /// Largest change of t_f per iteration, s.
     pub t_step: f64,
+    /// Largest change of a knot per iteration, rad.
+    pub knot_step: f64,
     /// Evaluations that failed (simulation errors).
     pub failures: usize,
 }
@@ -71,6 +73,12 @@ impl SlewProblem {
         v.extend(self.rest.names.iter().cloned());
         v.push("path tracking".into());
         v
+    }
+
+    /// Fill values and Jacobians at x from the simulator's last pass (which must be at x,
+    /// with sensitivities).
+    pub fn fill_pass(&self, x: &[f64], out: &mut rqp::Evaluation) {
+        self.fill(x, self.sim.pass(), out, true);
     }
 
     /// Fill values (and, with `grad`, Jacobians) from a pass at x.
@@ -145,6 +153,9 @@ impl rqp::Problem for SlewProblem {
 
     fn step_limits(&self, max_step: &mut [f64]) {
         max_step[0] = self.t_step;
+        for m in max_step.iter_mut().skip(1) {
+            *m = self.knot_step;
+        }
     }
 
     fn evaluate(

@@ -79,6 +79,10 @@ pub struct Pass {
     pub path_grad: DVector<f64>,
     /// max |d| over the steps, m.
     pub path_max: f64,
+    /// d at each of the N + 1 step times, m.
+    pub path_d: Vec<f64>,
+    /// ∂d_k/∂p, (N + 1) × P (filled with sensitivities only).
+    pub path_jac: DMatrix<f64>,
 }
 
 /// Time spent and work done by the simulator.
@@ -166,6 +170,8 @@ impl Simulator {
             path_integral: 0.0,
             path_grad: DVector::zeros(p),
             path_max: 0.0,
+            path_d: vec![0.0; steps + 1],
+            path_jac: DMatrix::zeros(steps + 1, p),
         };
         Simulator {
             controls,
@@ -266,6 +272,8 @@ impl Simulator {
         let mut dgrad = std::mem::replace(&mut self.dgrad, DVector::zeros(0));
         let d0 = self.distance(&state.theta, &mut dgrad);
         let mut sum_d2 = 0.5 * d0 * d0;
+        self.pass.path_d[0] = d0;
+        self.pass.path_jac.fill(0.0);
         let mut path_max = d0.abs();
         for k in 0..n_steps {
             let tau = self.torque_at_step(x, k + 1);
@@ -282,12 +290,13 @@ impl Simulator {
             let d = self.distance(&state.theta, &mut dgrad);
             sum_d2 += w_end * d * d;
             path_max = path_max.max(d.abs());
+            self.pass.path_d[k + 1] = d;
             if sensitivities {
                 self.sensitivity_step(&state, dt, ddt, gamma, beta, tm, kk, x, k + 1)?;
-                // ∂(Σ w d²)/∂p += 2 w d (∂d/∂θ)ᵀ S_θ
-                self.prow
-                    .gemv_tr(2.0 * w_end * d, &self.pass.s_theta, &dgrad, 0.0);
-                self.pass.path_grad += &self.prow;
+                // ∂d/∂p = (∂d/∂θ)ᵀ S_θ;  ∂(Σ w d²)/∂p += 2 w d ∂d/∂p
+                self.prow.gemv_tr(1.0, &self.pass.s_theta, &dgrad, 0.0);
+                self.pass.path_grad.axpy(2.0 * w_end * d, &self.prow, 1.0);
+                self.pass.path_jac.row_mut(k + 1).tr_copy_from(&self.prow);
                 sens_time += tsens.elapsed();
             }
         }

@@ -6,13 +6,15 @@
 //!    on t_f (too long a bound means the limits are too small: an error);
 //! 3. initial guess: the rigid solution under a fraction of the limits, α = asin(τ/τ_max)
 //!    sampled at the knots, t_f its duration;
-//! 4. continuation: RQP solves with the path tolerance loosened, then tightened to the
-//!    target, each from the previous optimum; if the last stage does not converge, the next
-//!    initial guess is tried;
-//! 5. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
+//! 4. continuation in t_f ([`super::homotopy`]): the smallest t_f at which the best
+//!    tracking meets the path tolerance, each fixed-t_f problem solved by constrained
+//!    Gauss–Newton; if no t_f is feasible, the next initial guess is tried;
+//! 5. RQP on Eq. (3) from that point (a check of the KKT conditions, and a polish);
+//! 6. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::Controls;
+use super::homotopy::{search, InnerSolve};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
@@ -25,32 +27,32 @@ use crate::trajectory::Trajectory;
 use crate::Robot;
 use std::time::Instant;
 
-/// What the progress callback sees at each solver iteration.
+/// Which part of the solve a progress report comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The continuation in t_f (one report per fixed-t_f solve).
+    Search,
+    /// The RQP solve of Eq. (3) from the continuation's point (one report per iteration).
+    Rqp,
+}
+
+/// What the progress callback sees.
 pub struct Progress<'a> {
-    /// Initial guess number (from 0) and continuation stage number (from 0).
+    /// Initial guess number, from 0.
     pub guess: usize,
-    pub stage: usize,
-    /// Stages per guess.
-    pub stages: usize,
-    /// Path tolerance of this stage, as RMS m (or ε, m²·s, for a fixed integral).
-    pub path_tolerance: f64,
-    pub info: &'a rqp::IterationInfo<'a>,
-}
-
-/// One continuation stage.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct StageSummary {
-    pub guess: usize,
-    pub stage: usize,
-    /// Path tolerance of this stage (RMS m, or ε m²·s).
-    pub path_tolerance: f64,
-    pub status: String,
+    pub phase: Phase,
+    /// Current t_f, s.
     pub t_f: f64,
-    pub iterations: usize,
-    pub constraint_violation: f64,
+    /// Search: RMS path deviation of the fixed-t_f optimum, m (NaN in the RQP phase).
+    pub path_rms_m: f64,
+    /// Search: largest scaled terminal row; RQP: the solver's violation.
+    pub violation: f64,
+    /// Search: the fixed-t_f solve.
+    pub solve: Option<&'a InnerSolve>,
+    /// RQP: the solver's iteration record.
+    pub info: Option<&'a rqp::IterationInfo<'a>>,
 }
 
-/// Work done by a solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct WorkCounts {
     /// Simulations of the N Newmark steps (each with sensitivities during the solve).
@@ -88,9 +90,10 @@ pub struct Shape {
 /// The result of [`optimize`].
 #[derive(Debug, Clone)]
 pub struct OptimizeResult {
-    /// The solver converged and the point satisfies every constraint.
+    /// Every constraint is met and either the RQP solve converged or the continuation closed
+    /// its bracket on t_f.
     pub converged: bool,
-    /// The solver's status of the last stage.
+    /// How the solve ended (RQP status and continuation outcome).
     pub status: String,
     pub rest: RestCondition,
     /// Final time, s.
@@ -101,7 +104,8 @@ pub struct OptimizeResult {
     pub x: Vec<f64>,
     /// Full knot vectors of α_1, α_2 (ends included), rad.
     pub knots: [Vec<f64>; 2],
-    /// Solver iterations over all stages and guesses.
+    /// Iterations over all phases: Gauss–Newton iterations of the continuation plus RQP
+    /// iterations.
     pub iterations: usize,
     pub solve_seconds: f64,
     pub work: WorkCounts,
@@ -124,7 +128,13 @@ pub struct OptimizeResult {
     pub violations: Vec<String>,
     /// Frequencies of the flexible modes the modal rest condition constrains, Hz.
     pub constrained_modes_hz: Vec<f64>,
-    pub stages: Vec<StageSummary>,
+    /// The continuation's fixed-t_f solves, in order.
+    pub search: Vec<InnerSolve>,
+    /// The continuation's final bracket on t_f, s.
+    pub search_bracket: [f64; 2],
+    /// The RQP solve from the continuation's point: status and iterations.
+    pub rqp_status: String,
+    pub rqp_iterations: usize,
     pub shape: Shape,
     /// The optimal motion at the output rate (re-simulated; zero torque after t_f up to the
     /// next sample).
@@ -195,6 +205,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
             (4.0 * rigid.t_f).min(2.0 * settings.max_final_time),
         ),
         t_step: settings.t_step.max(0.02 * rigid.t_f),
+        knot_step: settings.knot_step,
         failures: 0,
     };
     Ok(Setup { problem, rigid })
@@ -232,106 +243,102 @@ pub(crate) fn initial_guess(
     Ok(x)
 }
 
-/// Whether solution `a` beats `b`: converged first, then shorter t_f, else less violation.
-fn better(a: &rqp::Solution, b: &rqp::Solution) -> bool {
-    match (a.converged(), b.converged()) {
-        (true, false) => true,
-        (false, true) => false,
-        (true, true) => a.x[0] < b.x[0],
-        (false, false) => a.constraint_violation < b.constraint_violation,
-    }
-}
-
 /// Solve the minimum-time problem of DESIGN.md section 4 for `robot`'s maneuver.
 ///
-/// `progress` is called at every solver iteration (return [`rqp::Action::Stop`] to stop).
+/// `progress` is called after every fixed-t_f solve of the continuation and every RQP
+/// iteration (return [`rqp::Action::Stop`] to stop the RQP phase).
 pub fn optimize(
     robot: &Robot,
     settings: &OptimizeSettings,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
-    let Setup {
-        mut problem, rigid, ..
-    } = set_up(robot, settings)?;
-    let mut stages = Vec::new();
+    let Setup { mut problem, rigid } = set_up(robot, settings)?;
     let mut iterations = 0;
-    let mut qp_solves = 0;
-    let mut best: Option<(bool, rqp::Solution)> = None;
-    let n_stages = settings.continuation.len();
+    let mut found = None;
+    let mut all_solves = Vec::new();
+    let mut used_guess = 0;
     for (guess, &fraction) in settings.guess_torque_fractions.iter().enumerate() {
-        let mut x = initial_guess(robot, settings, &problem.sim.controls, fraction)?;
-        let mut last: Option<rqp::Solution> = None;
-        for (stage, &factor) in settings.continuation.iter().enumerate() {
-            let path = settings.path.relaxed(factor);
-            problem.path = path;
-            let tol = match path {
-                super::PathTolerance::Rms(r) => r,
-                super::PathTolerance::Integral(e) => e,
-            };
-            let mut obs = |info: &rqp::IterationInfo| {
-                progress(&Progress {
-                    guess,
-                    stage,
-                    stages: n_stages,
-                    path_tolerance: tol,
-                    info,
-                })
-            };
-            let sol = match rqp::solve_with_observer(&mut problem, &x, &settings.solver, &mut obs) {
-                Ok(s) => s,
-                Err(rqp::SolveError::StartEvaluation(msg))
-                    if guess + 1 < settings.guess_torque_fractions.len() =>
-                {
-                    stages.push(StageSummary {
-                        guess,
-                        stage,
-                        path_tolerance: tol,
-                        status: format!("start evaluation failed: {msg}"),
-                        t_f: x[0],
-                        iterations: 0,
-                        constraint_violation: f64::INFINITY,
-                    });
-                    last = None;
-                    break;
-                }
-                Err(e) => return Err(e.into()),
-            };
-            iterations += sol.iterations;
-            qp_solves += sol.counts.qp_solves;
-            stages.push(StageSummary {
+        let x0 = initial_guess(robot, settings, &problem.sim.controls, fraction)?;
+        let mut report = |s: &InnerSolve| {
+            progress(&Progress {
                 guess,
-                stage,
-                path_tolerance: tol,
-                status: format!("{:?}", sol.status),
-                t_f: sol.x[0],
-                iterations: sol.iterations,
-                constraint_violation: sol.constraint_violation,
+                phase: Phase::Search,
+                t_f: s.t_f,
+                path_rms_m: s.path_rms_m,
+                violation: s.row_violation,
+                solve: Some(s),
+                info: None,
             });
-            x.copy_from_slice(&sol.x);
-            let stop = matches!(sol.status, rqp::Status::UserStop);
-            last = Some(sol);
-            if stop {
-                break;
-            }
-        }
-        if let Some(sol) = last {
-            let ok = sol.converged();
-            let better = best.as_ref().is_none_or(|(_, b)| better(&sol, b));
-            let stop = matches!(sol.status, rqp::Status::UserStop);
-            if better {
-                best = Some((ok, sol));
-            }
-            if ok || stop {
-                break;
-            }
+        };
+        let out = search(&mut problem, &x0, &settings.search, &mut report)?;
+        iterations += out.iterations;
+        all_solves.extend(out.solves.iter().copied());
+        used_guess = guess;
+        if out.x.is_some() {
+            found = Some(out);
+            break;
         }
     }
-    let (converged, sol) = best.ok_or(PlanError::Setting {
-        field: "guess_torque_fractions",
-        value: format!("{:?}", settings.guess_torque_fractions),
-        expected: "an initial guess whose simulation succeeds",
-    })?;
+    let Some(outcome) = found else {
+        return Err(PlanError::NoFeasiblePoint {
+            t_max: problem.t_bounds.1,
+            best_rms_m: all_solves
+                .iter()
+                .filter(|s| s.feasible)
+                .map(|s| s.path_rms_m)
+                .fold(f64::INFINITY, f64::min),
+            row_violation: all_solves
+                .iter()
+                .map(|s| s.row_violation)
+                .fold(f64::INFINITY, f64::min),
+        });
+    };
+    let x_search = outcome.x.clone().unwrap_or_default();
+    // RQP on Eq. (3) from the continuation's point.
+    problem.path = settings.path;
+    let mut solver = settings.solver.clone();
+    solver.max_iterations = settings.rqp_iterations;
+    let mut rqp_status = "skipped".to_string();
+    let mut rqp_iterations = 0;
+    let mut qp_solves = 0;
+    let mut x_final = x_search.clone();
+    let mut rqp_converged = false;
+    if settings.rqp_iterations > 0 {
+        let mut obs = |info: &rqp::IterationInfo| {
+            progress(&Progress {
+                guess: used_guess,
+                phase: Phase::Rqp,
+                t_f: info.f,
+                path_rms_m: f64::NAN,
+                violation: info.violation,
+                solve: None,
+                info: Some(info),
+            })
+        };
+        match rqp::solve_with_observer(&mut problem, &x_search, &solver, &mut obs) {
+            Ok(sol) => {
+                rqp_status = format!("{:?}", sol.status);
+                rqp_iterations = sol.iterations;
+                qp_solves = sol.counts.qp_solves;
+                let feasible = row_check(&mut problem, &sol.x, settings.feasibility_tolerance)?.0;
+                if feasible && sol.x[0] <= x_search[0] + settings.search.t_tolerance {
+                    x_final = sol.x.clone();
+                    rqp_converged = sol.converged();
+                }
+            }
+            Err(e) => rqp_status = format!("failed: {e}"),
+        }
+    }
+    iterations += rqp_iterations;
+    let (feasible, values) = row_check(&mut problem, &x_final, settings.feasibility_tolerance)?;
+    let converged = feasible && (rqp_converged || outcome.converged);
+    let status = format!(
+        "RQP {rqp_status} after {rqp_iterations} iterations; continuation {} (t_f bracket [{:.6}, {:.6}] s)",
+        if outcome.converged { "closed" } else { "open" },
+        outcome.t_lo,
+        outcome.t_hi
+    );
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
     let work = WorkCounts {
@@ -348,48 +355,58 @@ pub fn optimize(
             - counts.sensitivity_time.as_secs_f64())
         .max(0.0),
     };
-    let tol = settings.solver.tol_feasibility;
     let names = problem.row_names();
-    let violations = sol
-        .violations(tol)
-        .iter()
-        .map(|v| {
-            let idx = if v.kind == "c" {
-                v.index
-            } else {
-                problem.n_eq() + v.index
-            };
-            format!(
-                "{}: {:.3e} ({})",
-                names.get(idx).map(String::as_str).unwrap_or("?"),
-                v.value,
-                if v.kind == "c" {
+    let tol = settings.feasibility_tolerance;
+    let n_eq = problem.n_eq();
+    let mut violations = Vec::new();
+    let mut constraints = Vec::new();
+    for (i, v) in values.iter().enumerate() {
+        constraints.push((names[i].clone(), *v));
+        let bad = if i < n_eq { v.abs() > tol } else { *v < -tol };
+        if bad {
+            violations.push(format!(
+                "{}: {v:.3e} ({})",
+                names[i],
+                if i < n_eq {
                     "should be 0"
                 } else {
                     "should be ≥ 0"
                 }
-            )
-        })
-        .collect();
-    let mut constraints: Vec<(String, f64)> = Vec::new();
-    for (i, v) in sol.c.iter().enumerate() {
-        constraints.push((names[i].clone(), *v));
+            ));
+        }
     }
-    constraints.push((names[problem.n_eq()].clone(), sol.g[0]));
     output::finish(
-        robot,
         settings,
         &mut problem,
-        &sol,
+        &x_final,
         output::Meta {
             converged,
+            status,
             rigid_bound_t_f: rigid.t_f,
             iterations,
             solve_seconds,
             work,
             constraints,
             violations,
-            stages,
+            search: all_solves,
+            search_bracket: [outcome.t_lo, outcome.t_hi],
+            rqp_status,
+            rqp_iterations,
         },
     )
+}
+
+/// Constraint values at x (equalities, then the path row) and whether all are met.
+fn row_check(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    tol: f64,
+) -> Result<(bool, Vec<f64>), PlanError> {
+    problem.sim.run(x, true)?;
+    let mut e = rqp::Evaluation::new(rqp::Problem::dims(problem));
+    problem.fill_pass(x, &mut e);
+    let ok = e.c.iter().all(|v| v.abs() <= tol) && e.g.iter().all(|v| *v >= -tol);
+    let mut values = e.c.clone();
+    values.extend_from_slice(&e.g);
+    Ok((ok, values))
 }

@@ -1,0 +1,431 @@
+//! Continuation in t_f: the robust start of the minimum-time solve.
+//!
+//! At a fixed t_f, the best tracking the arm can do is the equality-constrained least
+//! squares problem
+//!
+//! ```text
+//!     h(t_f) = min over α knots of ∫ d² dt / ε(t_f) − 1   s.t.  r_tip(t_f) = B, rest rows = 0,
+//! ```
+//!
+//! solved by Gauss–Newton with Levenberg–Marquardt damping on the residuals
+//! √(w_k dt) d_k (the trapezoid weights of the path integral), the terminal rows linearized
+//! exactly in each step's KKT system, and an ℓ1 merit line search. The residual Jacobian is
+//! the per-step ∂d_k/∂p of the forward sensitivities, so the Gauss–Newton Hessian carries
+//! the path constraint's curvature that a quasi-Newton update has to learn. The minimum
+//! time of Eq. (3) is the smallest t_f with h(t_f) ≤ 0 (at the optimum the path row is
+//! active, and the optimal knots are the minimizer of h there), found by bracketing from the
+//! rigid-arm guess and regula falsi (Illinois), each solve warm-started from the last
+//! feasible one.
+
+use super::problem::{PathTolerance, SlewProblem};
+use super::sim::SimError;
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+/// Settings of the continuation (part of [`super::OptimizeSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchSettings {
+    /// Relative change of t_f per bracketing step. Default 0.03.
+    pub bracket_step: f64,
+    /// The search stops when the bracket on t_f is narrower than this, s. Default 1e-5.
+    pub t_tolerance: f64,
+    /// Gauss–Newton iterations allowed per fixed-t_f solve. Default 100.
+    pub max_inner_iterations: usize,
+    /// Fixed-t_f solves allowed in all. Default 40.
+    pub max_solves: usize,
+    /// Terminal rows count as met below this (unscaled, as
+    /// [`super::OptimizeSettings::feasibility_tolerance`]). Default 1e-8.
+    pub row_tolerance: f64,
+    /// Largest change of a knot per Gauss–Newton step, rad. Default 0.3.
+    pub max_knot_step: f64,
+}
+
+impl Default for SearchSettings {
+    fn default() -> Self {
+        SearchSettings {
+            bracket_step: 0.03,
+            t_tolerance: 1e-5,
+            max_inner_iterations: 100,
+            max_solves: 40,
+            row_tolerance: 1e-8,
+            max_knot_step: 0.3,
+        }
+    }
+}
+
+/// One fixed-t_f solve.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct InnerSolve {
+    pub t_f: f64,
+    /// h(t_f) = ∫ d² dt / ε − 1 at the minimizer (≤ 0: the path tolerance can be met).
+    pub h: f64,
+    /// RMS path deviation at the minimizer, m.
+    pub path_rms_m: f64,
+    /// Largest terminal row (unscaled).
+    pub row_violation: f64,
+    pub iterations: usize,
+    /// The terminal rows are met.
+    pub feasible: bool,
+}
+
+/// What the continuation found.
+#[derive(Debug, Clone)]
+pub struct SearchOutcome {
+    /// Decision vector at the smallest feasible t_f found (None if none was feasible).
+    pub x: Option<Vec<f64>>,
+    /// The bracket [t_lo, t_hi] (t_lo: largest t_f found infeasible; NaN if none).
+    pub t_lo: f64,
+    pub t_hi: f64,
+    pub solves: Vec<InnerSolve>,
+    pub iterations: usize,
+    /// The bracket closed to the tolerance.
+    pub converged: bool,
+}
+
+struct Eval {
+    /// Scaled residuals and their Jacobian (free knots only).
+    r: DVector<f64>,
+    jr: DMatrix<f64>,
+    /// Terminal rows (scaled) and their Jacobian.
+    c: DVector<f64>,
+    jc: DMatrix<f64>,
+    phi_f: f64,
+    ms: f64,
+    /// Largest unscaled terminal row.
+    raw_violation: f64,
+}
+
+fn evaluate(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    row_scale: &[f64],
+    eval: &mut rqp::Evaluation,
+) -> Result<Eval, SimError> {
+    let t_f = x[0];
+    let eps = problem.path.epsilon(t_f);
+    problem.sim.run(x, true)?;
+    // Values and Jacobians of the terminal rows through the problem's own fill.
+    problem.fill_pass(x, eval);
+    let pass = problem.sim.pass();
+    let n = problem.sim.steps;
+    let m = x.len() - 1;
+    let dt = t_f / n as f64;
+    let mut r = DVector::zeros(n + 1);
+    let mut jr = DMatrix::zeros(n + 1, m);
+    for k in 0..=n {
+        let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+        let s = (w * dt / eps).sqrt();
+        r[k] = s * pass.path_d[k];
+        for j in 0..m {
+            jr[(k, j)] = s * pass.path_jac[(k, j + 1)];
+        }
+    }
+    let nc = eval.c.len();
+    let mut c = DVector::zeros(nc);
+    let mut jc = DMatrix::zeros(nc, m);
+    for i in 0..nc {
+        c[i] = eval.c[i] / row_scale[i];
+        for j in 0..m {
+            jc[(i, j)] = eval.jac_c[(i, j + 1)] / row_scale[i];
+        }
+    }
+    let phi_f = 0.5 * r.norm_squared();
+    let raw_violation = eval.c.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+    Ok(Eval {
+        raw_violation,
+        r,
+        jr,
+        c,
+        jc,
+        phi_f,
+        ms: pass.path_integral / t_f,
+    })
+}
+
+/// Minimize the path integral at the fixed t_f = x[0] over the knots, from x (updated in
+/// place).
+pub fn min_path(
+    problem: &mut SlewProblem,
+    x: &mut [f64],
+    settings: &SearchSettings,
+) -> Result<InnerSolve, SimError> {
+    let dims = rqp::Problem::dims(problem);
+    let mut buf = rqp::Evaluation::new(dims);
+    let m = x.len() - 1;
+    // Row scales: gradient norms at the start (fixed during the solve).
+    problem.sim.run(x, true)?;
+    problem.fill_pass(x, &mut buf);
+    let row_scale: Vec<f64> = (0..dims.n_eq)
+        .map(|i| {
+            let g = (1..dims.n)
+                .map(|j| buf.jac_c[(i, j)].abs())
+                .fold(0.0, f64::max);
+            if g > 0.0 {
+                g
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let tol = settings.row_tolerance;
+    let cap = settings.max_knot_step;
+    let mut iterations = 0;
+    let mut e = restore(
+        problem,
+        x,
+        &row_scale,
+        &mut buf,
+        tol,
+        cap,
+        12,
+        &mut iterations,
+    )?;
+    let mut lambda = 1e-2;
+    let nc = e.c.len();
+    for _ in 0..settings.max_inner_iterations {
+        iterations += 1;
+        let jtj = e.jr.transpose() * &e.jr;
+        let grad = e.jr.transpose() * &e.r;
+        let dmax = (0..m).map(|j| jtj[(j, j)]).fold(0.0, f64::max).max(1e-300);
+        let mut kkt = DMatrix::zeros(m + nc, m + nc);
+        let mut rhs = DVector::zeros(m + nc);
+        for i in 0..m {
+            for j in 0..m {
+                kkt[(i, j)] = jtj[(i, j)];
+            }
+            kkt[(i, i)] += lambda * (jtj[(i, i)] + 1e-3 * dmax);
+            rhs[i] = -grad[i];
+        }
+        for i in 0..nc {
+            for j in 0..m {
+                kkt[(m + i, j)] = e.jc[(i, j)];
+                kkt[(j, m + i)] = e.jc[(i, j)];
+            }
+            kkt[(m + i, m + i)] = -1e-14;
+            rhs[m + i] = -e.c[i];
+        }
+        let Some(sol) = kkt.lu().solve(&rhs) else {
+            break;
+        };
+        let mut step = sol.rows(0, m).into_owned();
+        let big = step.amax();
+        if big > cap {
+            step *= cap / big;
+        }
+        let mut xt = x.to_vec();
+        for j in 0..m {
+            xt[j + 1] = (x[j + 1] + step[j]).clamp(-PI, PI);
+        }
+        let trial = restore(
+            problem,
+            &mut xt,
+            &row_scale,
+            &mut buf,
+            tol,
+            cap,
+            4,
+            &mut iterations,
+        );
+        match trial {
+            Ok(et) if et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation) => {
+                let decrease = (e.phi_f - et.phi_f) / e.phi_f.max(1e-300);
+                x.copy_from_slice(&xt);
+                e = et;
+                lambda = (lambda / 3.0).max(1e-6);
+                if decrease < 1e-9 || step.amax() < 1e-10 {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 4.0;
+                if lambda > 1e6 {
+                    break;
+                }
+            }
+        }
+        if std::env::var_os("FLEXSLEW_DEBUG_GN").is_some() {
+            eprintln!(
+                "    gn lambda {lambda:.1e} F {:.6e} rows {:.2e} step {:.2e}",
+                e.phi_f,
+                e.raw_violation,
+                step.amax()
+            );
+        }
+    }
+    let viol = e.raw_violation;
+    let eps_over_t = problem.path.epsilon(x[0]) / x[0];
+    Ok(InnerSolve {
+        t_f: x[0],
+        h: e.ms / eps_over_t - 1.0,
+        path_rms_m: e.ms.sqrt(),
+        row_violation: viol,
+        iterations,
+        feasible: viol <= settings.row_tolerance,
+    })
+}
+
+/// Drive the terminal rows to zero from x (updated in place) by minimum-norm Newton steps
+/// with a line search on ‖c‖₁, at most `max_it` of them.
+#[allow(clippy::too_many_arguments)]
+fn restore(
+    problem: &mut SlewProblem,
+    x: &mut [f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+    tol: f64,
+    cap: f64,
+    max_it: usize,
+    iterations: &mut usize,
+) -> Result<Eval, SimError> {
+    let m = x.len() - 1;
+    let mut e = evaluate(problem, x, row_scale, buf)?;
+    for _ in 0..max_it {
+        if e.raw_violation <= tol {
+            break;
+        }
+        *iterations += 1;
+        let nc = e.c.len();
+        let mut cct = &e.jc * e.jc.transpose();
+        let tr = cct.trace().max(1e-300);
+        for i in 0..nc {
+            cct[(i, i)] += 1e-12 * tr;
+        }
+        let Some(y) = cct.lu().solve(&e.c) else {
+            break;
+        };
+        let mut step = -(e.jc.transpose() * y);
+        let big = step.amax();
+        if big > cap {
+            step *= cap / big;
+        }
+        let c1 = e.c.lp_norm(1);
+        let mut t = 1.0;
+        let mut accepted = None;
+        for _ in 0..8 {
+            let mut xt = x.to_vec();
+            for j in 0..m {
+                xt[j + 1] = (x[j + 1] + t * step[j]).clamp(-PI, PI);
+            }
+            if let Ok(et) = evaluate(problem, &xt, row_scale, buf) {
+                if et.c.lp_norm(1) < (1.0 - 1e-4 * t) * c1 {
+                    accepted = Some((xt, et));
+                    break;
+                }
+            }
+            t *= 0.5;
+        }
+        let Some((xt, et)) = accepted else {
+            break;
+        };
+        x.copy_from_slice(&xt);
+        e = et;
+    }
+    Ok(e)
+}
+
+/// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (x0[0] = its
+/// t_f). `report` sees every fixed-t_f solve.
+pub fn search(
+    problem: &mut SlewProblem,
+    x0: &[f64],
+    settings: &SearchSettings,
+    report: &mut dyn FnMut(&InnerSolve),
+) -> Result<SearchOutcome, SimError> {
+    let (t_min, t_max) = problem.t_bounds;
+    let mut solves = Vec::new();
+    let mut iterations = 0;
+    let mut x_work = x0.to_vec();
+    let mut best: Option<Vec<f64>> = None; // feasible at t_hi
+    let (mut t_lo, mut t_hi) = (f64::NAN, f64::NAN);
+    let (mut h_lo, mut h_hi) = (f64::NAN, f64::NAN);
+    let mut side = 0i32; // Illinois: which end was kept last
+    let mut t = x0[0].clamp(t_min, t_max);
+    for _ in 0..settings.max_solves {
+        // Warm start from the best feasible solution, time-scaled: the rigid arm retraces
+        // the same path in time c·t_f under torques τ/c², so α ← asin(sin α / c²).
+        if let Some(b) = &best {
+            x_work.copy_from_slice(b);
+        }
+        let c2 = (t / x_work[0]).powi(2);
+        for a in x_work.iter_mut().skip(1) {
+            if a.abs() <= PI / 2.0 {
+                *a = (a.sin() / c2).clamp(-1.0, 1.0).asin();
+            }
+        }
+        x_work[0] = t;
+        let out = match min_path(problem, &mut x_work, settings) {
+            Ok(o) => o,
+            Err(_) => InnerSolve {
+                t_f: t,
+                h: f64::INFINITY,
+                path_rms_m: f64::NAN,
+                row_violation: f64::INFINITY,
+                iterations: 0,
+                feasible: false,
+            },
+        };
+        iterations += out.iterations;
+        report(&out);
+        solves.push(out);
+        let ok = out.feasible && out.h <= 0.0;
+        let h = if out.feasible { out.h } else { f64::INFINITY };
+        if ok {
+            if !(t >= t_hi) {
+                t_hi = t;
+                h_hi = h;
+                best = Some(x_work.clone());
+                if side == 1 {
+                    h_lo *= 0.5;
+                }
+                side = 1;
+            }
+        } else if !(t <= t_lo) {
+            t_lo = t;
+            h_lo = h;
+            if side == -1 {
+                h_hi *= 0.5;
+            }
+            side = -1;
+        }
+        let bracketed = t_lo.is_finite() && t_hi.is_finite();
+        if bracketed && t_hi - t_lo <= settings.t_tolerance {
+            break;
+        }
+        t = if bracketed {
+            let t_new = if h_lo.is_finite() && h_hi.is_finite() && h_lo > h_hi {
+                t_hi - h_hi * (t_hi - t_lo) / (h_hi - h_lo)
+            } else {
+                0.5 * (t_lo + t_hi)
+            };
+            // Stay strictly inside, away from the ends.
+            let margin = 0.05 * (t_hi - t_lo);
+            t_new.clamp(t_lo + margin, t_hi - margin)
+        } else if t_hi.is_finite() {
+            (t_hi * (1.0 - settings.bracket_step)).max(t_min)
+        } else {
+            (t_lo * (1.0 + settings.bracket_step)).min(t_max)
+        };
+        if (t <= t_min && t_hi.is_finite() && t_hi <= t_min)
+            || (t >= t_max && !t_hi.is_finite() && t_lo >= t_max)
+        {
+            break;
+        }
+    }
+    let converged = t_lo.is_finite() && t_hi.is_finite() && t_hi - t_lo <= settings.t_tolerance;
+    if let Some(b) = &mut best {
+        b[0] = t_hi;
+    }
+    Ok(SearchOutcome {
+        x: best,
+        t_lo,
+        t_hi,
+        solves,
+        iterations,
+        converged,
+    })
+}
+
+/// The path tolerance expressed as an RMS at t_f, m.
+pub fn rms_of(path: PathTolerance, t_f: f64) -> f64 {
+    (path.epsilon(t_f) / t_f).sqrt()
+}
