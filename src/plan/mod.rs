@@ -34,8 +34,6 @@ pub mod solve;
 pub mod topp;
 
 #[cfg(test)]
-mod scratch;
-#[cfg(test)]
 mod tests;
 
 pub use controls::{Controls, Interpolation};
