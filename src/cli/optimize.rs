@@ -103,7 +103,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "iter",
                         "feasible"
                     ),
-                    Phase::Rqp => eprintln!("RQP on Eq. (3) from the continuation's point"),
+                    Phase::Sqp => eprintln!(
+                        "SQP on Eq. (3), Gauss-Newton Hessian\n{:>5} {:>12} {:>11} {:>10} {:>10} {:>9} {:>7}",
+                        "iter", "t_f [s]", "path row", "rows", "mu", "step", "alpha"
+                    ),
+                    Phase::Rqp => eprintln!("RQP on Eq. (3) from the SQP's point"),
                 }
             }
             if let Some(s) = p.solve {
@@ -120,6 +124,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     }
                 );
             }
+            if let Some(it) = p.sqp {
+                eprintln!(
+                    "{:>5} {:>12.7} {:>11.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.3}",
+                    it.iteration,
+                    it.t_f,
+                    it.path_row,
+                    it.row_violation,
+                    it.multiplier,
+                    it.step,
+                    it.alpha
+                );
+            }
             if let Some(info) = p.info {
                 rqp::Observer::iteration(&mut table, info);
             }
@@ -128,6 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "{}: t_f {:.5} s, violation {:.1e}",
                 match p.phase {
                     Phase::Search => "continuation",
+                    Phase::Sqp => "SQP",
                     Phase::Rqp => "RQP",
                 },
                 p.t_f,

@@ -243,14 +243,6 @@ pub fn min_path(
                 }
             }
         }
-        if std::env::var_os("FLEXSLEW_DEBUG_GN").is_some() {
-            eprintln!(
-                "    gn lambda {lambda:.1e} F {:.6e} rows {:.2e} step {:.2e}",
-                e.phi_f,
-                e.raw_violation,
-                step.amax()
-            );
-        }
     }
     let viol = e.raw_violation;
     let eps_over_t = problem.path.epsilon(x[0]) / x[0];
@@ -325,10 +317,13 @@ fn restore(
 
 /// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (x0[0] = its
 /// t_f). `report` sees every fixed-t_f solve.
+/// With `first_feasible`, stop at the first feasible t_f (going up from the guess when the
+/// guess is infeasible).
 pub fn search(
     problem: &mut SlewProblem,
     x0: &[f64],
     settings: &SearchSettings,
+    first_feasible: bool,
     report: &mut dyn FnMut(&InnerSolve),
 ) -> Result<SearchOutcome, SimError> {
     let (t_min, t_max) = problem.t_bounds;
@@ -388,7 +383,8 @@ pub fn search(
             side = -1;
         }
         let bracketed = t_lo.is_finite() && t_hi.is_finite();
-        if bracketed && t_hi - t_lo <= settings.t_tolerance {
+        if (first_feasible && best.is_some()) || (bracketed && t_hi - t_lo <= settings.t_tolerance)
+        {
             break;
         }
         t = if bracketed {
@@ -428,4 +424,313 @@ pub fn search(
 /// The path tolerance expressed as an RMS at t_f, m.
 pub fn rms_of(path: PathTolerance, t_f: f64) -> f64 {
     (path.epsilon(t_f) / t_f).sqrt()
+}
+
+/// One iteration of [`gn_sqp`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SqpIteration {
+    pub iteration: usize,
+    pub t_f: f64,
+    /// Path row g (≥ 0 feasible, scaled as in [`super::problem`]).
+    pub path_row: f64,
+    /// Largest unscaled terminal row.
+    pub row_violation: f64,
+    /// Multiplier of the path row.
+    pub multiplier: f64,
+    /// Infinity norm of the step taken and its line-search length.
+    pub step: f64,
+    pub alpha: f64,
+}
+
+/// What [`gn_sqp`] ended with.
+#[derive(Debug, Clone)]
+pub struct SqpOutcome {
+    pub x: Vec<f64>,
+    pub iterations: usize,
+    /// The step fell below the tolerance at a feasible point.
+    pub converged: bool,
+    pub feasible: bool,
+}
+
+struct Full {
+    /// R_k with ‖R‖² = ∫ d² dt / ε_ref, and ∂R/∂x (all columns).
+    r: DVector<f64>,
+    jr: DMatrix<f64>,
+    /// Path row g = a t_f + b − ‖R‖².
+    g: f64,
+    /// Scaled terminal rows and their Jacobian (all columns).
+    c: DVector<f64>,
+    jc: DMatrix<f64>,
+    raw_violation: f64,
+}
+
+fn evaluate_full(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+) -> Result<Full, SimError> {
+    problem.sim.run(x, true)?;
+    problem.fill_pass(x, buf);
+    let pass = problem.sim.pass();
+    let n = problem.sim.steps;
+    let p = x.len();
+    let t_f = x[0];
+    let eps_ref = match problem.path {
+        PathTolerance::Rms(r) => r * r,
+        PathTolerance::Integral(e) => e,
+    };
+    let mut r = DVector::zeros(n + 1);
+    let mut jr = DMatrix::zeros(n + 1, p);
+    for k in 0..=n {
+        let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+        let a = (w / n as f64 / eps_ref).sqrt(); // R_k = a √t_f d_k
+        let st = t_f.sqrt();
+        r[k] = a * st * pass.path_d[k];
+        for j in 0..p {
+            jr[(k, j)] = a * st * pass.path_jac[(k, j)];
+        }
+        jr[(k, 0)] += a * pass.path_d[k] / (2.0 * st);
+    }
+    let nc = buf.c.len();
+    let mut c = DVector::zeros(nc);
+    let mut jc = DMatrix::zeros(nc, p);
+    for i in 0..nc {
+        c[i] = buf.c[i] / row_scale[i];
+        for j in 0..p {
+            jc[(i, j)] = buf.jac_c[(i, j)] / row_scale[i];
+        }
+    }
+    Ok(Full {
+        r,
+        jr,
+        g: buf.g[0],
+        c,
+        jc,
+        raw_violation: buf.c.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+    })
+}
+
+/// Restore feasibility at fixed t_f: minimum-norm Newton steps in the knots on the terminal
+/// rows and, when violated, the path row; line search on the ℓ1 violation.
+fn restore_full(
+    problem: &mut SlewProblem,
+    x: &mut [f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+    tol: f64,
+    max_it: usize,
+) -> Result<Full, SimError> {
+    let rms_mode = matches!(problem.path, PathTolerance::Rms(_));
+    let p = x.len();
+    let mut e = evaluate_full(problem, x, row_scale, buf)?;
+    let viol = |e: &Full| e.c.lp_norm(1) + (-e.g).max(0.0);
+    for _ in 0..max_it {
+        if e.raw_violation <= 0.1 * tol && e.g >= 0.0 {
+            break;
+        }
+        let with_g = e.g < 0.0;
+        let nr = e.c.len() + usize::from(with_g);
+        let mut a = DMatrix::zeros(nr, p - 1);
+        let mut b = DVector::zeros(nr);
+        for i in 0..e.c.len() {
+            for j in 1..p {
+                a[(i, j - 1)] = e.jc[(i, j)];
+            }
+            b[i] = e.c[i];
+        }
+        if with_g {
+            let gg = -2.0 * e.jr.transpose() * &e.r;
+            for j in 1..p {
+                a[(nr - 1, j - 1)] = gg[j];
+            }
+            // Aim slightly inside, so the next point is feasible despite curvature.
+            b[nr - 1] = e.g - 1e-3 * tol - if rms_mode { 0.0 } else { 0.0 };
+        }
+        let mut aat = &a * a.transpose();
+        let tr = aat.trace().max(1e-300);
+        for i in 0..nr {
+            aat[(i, i)] += 1e-12 * tr;
+        }
+        let Some(y) = aat.lu().solve(&b) else {
+            break;
+        };
+        let mut step = -(a.transpose() * y);
+        let big = step.amax();
+        if big > 0.3 {
+            step *= 0.3 / big;
+        }
+        let v0 = viol(&e);
+        let mut t = 1.0;
+        let mut accepted = None;
+        for _ in 0..8 {
+            let mut xt = x.to_vec();
+            for j in 1..p {
+                xt[j] = (x[j] + t * step[j - 1]).clamp(-PI, PI);
+            }
+            if let Ok(et) = evaluate_full(problem, &xt, row_scale, buf) {
+                if viol(&et) < (1.0 - 1e-4 * t) * v0 {
+                    accepted = Some((xt, et));
+                    break;
+                }
+            }
+            t *= 0.5;
+        }
+        let Some((xt, et)) = accepted else {
+            break;
+        };
+        x.copy_from_slice(&xt);
+        e = et;
+    }
+    Ok(e)
+}
+
+/// Sequential quadratic programming on Eq. (3) with a Gauss–Newton Hessian of the
+/// Lagrangian, 2 μ J_Rᵀ J_R (μ the path row's multiplier, R the scaled path residuals), the
+/// path row treated as active (it is at every minimum-time solution), an ℓ1 merit line
+/// search and Levenberg–Marquardt damping. From a feasible point of the continuation.
+pub fn gn_sqp(
+    problem: &mut SlewProblem,
+    x0: &[f64],
+    max_iterations: usize,
+    tol: f64,
+    report: &mut dyn FnMut(&SqpIteration),
+) -> Result<SqpOutcome, SimError> {
+    let dims = rqp::Problem::dims(problem);
+    let mut buf = rqp::Evaluation::new(dims);
+    let p = dims.n;
+    let mut x = x0.to_vec();
+    problem.sim.run(&x, true)?;
+    problem.fill_pass(&x, &mut buf);
+    let row_scale: Vec<f64> = (0..dims.n_eq)
+        .map(|i| {
+            let g = (0..p).map(|j| buf.jac_c[(i, j)].abs()).fold(0.0, f64::max);
+            if g > 0.0 {
+                g
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let (t_lo, t_hi) = problem.t_bounds;
+    let mut e = restore_full(problem, &mut x, &row_scale, &mut buf, tol, 10)?;
+    let nc = e.c.len();
+    let mut mu: f64 = f64::NAN;
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut converged = false;
+    let rms_mode = matches!(problem.path, PathTolerance::Rms(_));
+    while iterations < max_iterations {
+        iterations += 1;
+        let mut gg = -2.0 * e.jr.transpose() * &e.r;
+        if rms_mode {
+            gg[0] += 1.0;
+        }
+        // Constraint matrix A = [∇gᵀ; C].
+        let mut a = DMatrix::zeros(1 + nc, p);
+        a.set_row(0, &gg.transpose());
+        for i in 0..nc {
+            a.set_row(1 + i, &e.jc.row(i));
+        }
+        let mut grad_f = DVector::zeros(p);
+        grad_f[0] = 1.0;
+        if !mu.is_finite() {
+            // Least-squares multipliers at the start: ∇f ≈ Aᵀ y.
+            let at = a.transpose();
+            let m = &a * &at;
+            let y = (m + DMatrix::identity(1 + nc, 1 + nc) * 1e-12)
+                .lu()
+                .solve(&(&a * &grad_f))
+                .unwrap_or_else(|| DVector::from_element(1 + nc, 1.0));
+            mu = y[0].max(1e-4);
+        }
+        let jtj = e.jr.transpose() * &e.jr;
+        let mut w = jtj * (2.0 * mu);
+        let dmax = (0..p).map(|j| w[(j, j)]).fold(0.0, f64::max).max(1e-12);
+        for j in 0..p {
+            w[(j, j)] += lambda * (w[(j, j)] + 1e-3 * dmax);
+        }
+        let mut kkt = DMatrix::zeros(p + 1 + nc, p + 1 + nc);
+        let mut rhs = DVector::zeros(p + 1 + nc);
+        for i in 0..p {
+            for j in 0..p {
+                kkt[(i, j)] = w[(i, j)];
+            }
+            rhs[i] = -grad_f[i];
+        }
+        for i in 0..1 + nc {
+            for j in 0..p {
+                kkt[(p + i, j)] = a[(i, j)];
+                kkt[(j, p + i)] = -a[(i, j)];
+            }
+            kkt[(p + i, p + i)] = 1e-14;
+        }
+        rhs[p] = -e.g;
+        for i in 0..nc {
+            rhs[p + 1 + i] = -e.c[i];
+        }
+        let Some(sol) = kkt.lu().solve(&rhs) else {
+            break;
+        };
+        let mut step = sol.rows(0, p).into_owned();
+        let y = sol.rows(p, 1 + nc).into_owned();
+        // Cap the step (knots 0.3 rad, t_f 2%).
+        let mut scale: f64 = 1.0;
+        for j in 0..p {
+            let cap = if j == 0 { 0.02 * x[0] } else { 0.3 };
+            if step[j].abs() > cap {
+                scale = scale.min(cap / step[j].abs());
+            }
+        }
+        step *= scale;
+        // Step, then restore feasibility at the new t_f; accept when t_f fell.
+        let mut xt = x.clone();
+        xt[0] = (x[0] + step[0]).clamp(t_lo, t_hi);
+        for j in 1..p {
+            xt[j] = (x[j] + step[j]).clamp(-PI, PI);
+        }
+        let t = 1.0;
+        let trial = restore_full(problem, &mut xt, &row_scale, &mut buf, tol, 6);
+        let ok = match &trial {
+            Ok(et) => et.raw_violation <= tol && et.g >= -tol && xt[0] < x[0] + 1e-12,
+            Err(_) => false,
+        };
+        if !ok {
+            lambda *= 4.0;
+            if lambda > 1e8 {
+                break;
+            }
+            continue;
+        }
+        let et = trial?;
+        lambda = if scale == 1.0 {
+            (lambda / 3.0).max(1e-8)
+        } else {
+            lambda
+        };
+        mu = y[0].max(1e-4);
+        let moved = t * step.amax();
+        x = xt;
+        e = et;
+        report(&SqpIteration {
+            iteration: iterations,
+            t_f: x[0],
+            path_row: e.g,
+            row_violation: e.raw_violation,
+            multiplier: mu,
+            step: moved,
+            alpha: t,
+        });
+        if moved < 1e-8 && e.raw_violation <= tol && e.g >= -tol {
+            converged = true;
+            break;
+        }
+    }
+    let feasible = e.raw_violation <= tol && e.g >= -tol;
+    Ok(SqpOutcome {
+        x,
+        iterations,
+        converged,
+        feasible,
+    })
 }

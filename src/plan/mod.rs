@@ -37,7 +37,7 @@ pub mod topp;
 mod tests;
 
 pub use controls::{Controls, Interpolation};
-pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
+pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings, SqpIteration, SqpOutcome};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use rigid::{inverse_kinematics, RigidArm};
@@ -65,8 +65,11 @@ pub struct OptimizeSettings {
     pub path: PathTolerance,
     /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
     pub search: SearchSettings,
-    /// RQP iterations allowed from the continuation's point (0: skip the RQP phase).
-    /// Default 100.
+    /// Iterations of the SQP with the Gauss–Newton Hessian ([`homotopy::gn_sqp`]) from the
+    /// continuation's feasible point. Default 100.
+    pub sqp_iterations: usize,
+    /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point, as a check of
+    /// the KKT conditions and a polish (0: skip). Default 30.
     pub rqp_iterations: usize,
     /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
     /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met
@@ -110,7 +113,8 @@ impl Default for OptimizeSettings {
             cutoff_hz: 25.0,
             path: PathTolerance::Rms(1e-3),
             search: SearchSettings::default(),
-            rqp_iterations: 100,
+            sqp_iterations: 100,
+            rqp_iterations: 30,
             feasibility_tolerance: 1e-7,
             guess_torque_fractions: vec![0.9, 0.75],
             rigid_grid: 2000,

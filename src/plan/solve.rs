@@ -14,7 +14,7 @@
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::Controls;
-use super::homotopy::{search, InnerSolve};
+use super::homotopy::{gn_sqp, search, InnerSolve, SqpIteration};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
@@ -32,7 +32,9 @@ use std::time::Instant;
 pub enum Phase {
     /// The continuation in t_f (one report per fixed-t_f solve).
     Search,
-    /// The RQP solve of Eq. (3) from the continuation's point (one report per iteration).
+    /// SQP on Eq. (3) with the Gauss–Newton Hessian (one report per iteration).
+    Sqp,
+    /// The RQP solve of Eq. (3) from the SQP's point (one report per iteration).
     Rqp,
 }
 
@@ -49,6 +51,8 @@ pub struct Progress<'a> {
     pub violation: f64,
     /// Search: the fixed-t_f solve.
     pub solve: Option<&'a InnerSolve>,
+    /// Gauss–Newton SQP: its iteration.
+    pub sqp: Option<&'a SqpIteration>,
     /// RQP: the solver's iteration record.
     pub info: Option<&'a rqp::IterationInfo<'a>>,
 }
@@ -268,10 +272,11 @@ pub fn optimize(
                 path_rms_m: s.path_rms_m,
                 violation: s.row_violation,
                 solve: Some(s),
+                sqp: None,
                 info: None,
             });
         };
-        let out = search(&mut problem, &x0, &settings.search, &mut report)?;
+        let out = search(&mut problem, &x0, &settings.search, true, &mut report)?;
         iterations += out.iterations;
         all_solves.extend(out.solves.iter().copied());
         used_guess = guess;
@@ -294,7 +299,33 @@ pub fn optimize(
                 .fold(f64::INFINITY, f64::min),
         });
     };
-    let x_search = outcome.x.clone().unwrap_or_default();
+    let x_start = outcome.x.clone().unwrap_or_default();
+    // SQP with the Gauss–Newton Hessian from the continuation's feasible point.
+    let mut sqp_report = |it: &SqpIteration| {
+        progress(&Progress {
+            guess: used_guess,
+            phase: Phase::Sqp,
+            t_f: it.t_f,
+            path_rms_m: f64::NAN,
+            violation: it.row_violation.max(-it.path_row),
+            solve: None,
+            sqp: Some(it),
+            info: None,
+        });
+    };
+    let sqp = gn_sqp(
+        &mut problem,
+        &x_start,
+        settings.sqp_iterations,
+        settings.feasibility_tolerance,
+        &mut sqp_report,
+    )?;
+    iterations += sqp.iterations;
+    let x_search = if sqp.feasible && sqp.x[0] <= x_start[0] {
+        sqp.x.clone()
+    } else {
+        x_start.clone()
+    };
     // RQP on Eq. (3) from the continuation's point.
     problem.path = settings.path;
     let mut solver = settings.solver.clone();
@@ -313,6 +344,7 @@ pub fn optimize(
                 path_rms_m: f64::NAN,
                 violation: info.violation,
                 solve: None,
+                sqp: None,
                 info: Some(info),
             })
         };
@@ -332,12 +364,11 @@ pub fn optimize(
     }
     iterations += rqp_iterations;
     let (feasible, values) = row_check(&mut problem, &x_final, settings.feasibility_tolerance)?;
-    let converged = feasible && (rqp_converged || outcome.converged);
+    let converged = feasible && (rqp_converged || sqp.converged);
     let status = format!(
-        "RQP {rqp_status} after {rqp_iterations} iterations; continuation {} (t_f bracket [{:.6}, {:.6}] s)",
-        if outcome.converged { "closed" } else { "open" },
-        outcome.t_lo,
-        outcome.t_hi
+        "Gauss-Newton SQP {} after {} iterations; RQP {rqp_status} after {rqp_iterations} iterations",
+        if sqp.converged { "converged" } else { "stopped" },
+        sqp.iterations,
     );
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
