@@ -121,15 +121,28 @@ fn default_problem_from_cold_start_and_replay() {
 #[test]
 fn rest_conditions_and_their_residual_vibration() {
     let robot = Robot::sandia();
-    let mut out = Vec::new();
-    for rest in [RestCondition::Joints, RestCondition::Exact] {
-        let settings = OptimizeSettings {
-            rest,
-            ..OptimizeSettings::default()
-        };
-        let r = solve(&robot, &settings);
-        assert_feasible(&r, rest.name());
-        out.push((rest, r));
+    // Both solves at once (one per core), with a shorter SQP phase: this test is about
+    // the rest conditions' end states, not the last digits of t_f.
+    let out: Vec<(RestCondition, OptimizeResult)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = [RestCondition::Joints, RestCondition::Exact]
+            .into_iter()
+            .map(|rest| {
+                let robot = &robot;
+                scope.spawn(move || {
+                    let settings = OptimizeSettings {
+                        rest,
+                        sqp_iterations: 30,
+                        rqp_iterations: 0,
+                        ..OptimizeSettings::default()
+                    };
+                    (rest, solve(robot, &settings))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (rest, r) in &out {
+        assert_feasible(r, rest.name());
     }
     let joints = &out[0].1;
     let exact = &out[1].1;

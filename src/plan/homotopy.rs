@@ -1,21 +1,24 @@
-//! Continuation in t_f: the robust start of the minimum-time solve.
+//! The robust start and the main solve of the minimum-time problem.
 //!
-//! At a fixed t_f, the best tracking the arm can do is the equality-constrained least
-//! squares problem
+//! 1. [`min_path`]: at a fixed t_f, the best tracking the arm can do, the equality-
+//!    constrained least squares problem
 //!
-//! ```text
-//!     h(t_f) = min over α knots of ∫ d² dt / ε(t_f) − 1   s.t.  r_tip(t_f) = B, rest rows = 0,
-//! ```
+//!    ```text
+//!        min over α knots of ∫ d² dt   s.t.  r_tip(t_f) = B, rest rows = 0,
+//!    ```
 //!
-//! solved by Gauss–Newton with Levenberg–Marquardt damping on the residuals
-//! √(w_k dt) d_k (the trapezoid weights of the path integral), the terminal rows linearized
-//! exactly in each step's KKT system, and an ℓ1 merit line search. The residual Jacobian is
-//! the per-step ∂d_k/∂p of the forward sensitivities, so the Gauss–Newton Hessian carries
-//! the path constraint's curvature that a quasi-Newton update has to learn. The minimum
-//! time of Eq. (3) is the smallest t_f with h(t_f) ≤ 0 (at the optimum the path row is
-//! active, and the optimal knots are the minimizer of h there), found by bracketing from the
-//! rigid-arm guess and regula falsi (Illinois), each solve warm-started from the last
-//! feasible one.
+//!    solved by Gauss–Newton with Levenberg–Marquardt damping on the residuals
+//!    √(w_k dt) d_k (the trapezoid weights of the path integral), the terminal rows kept by
+//!    minimum-norm Newton restoration. The residual Jacobian is the per-step ∂d_k/∂p of the
+//!    forward sensitivities.
+//! 2. [`search`]: from the rigid-arm guess, t_f is raised in steps until the path tolerance
+//!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3). (With
+//!    `first_feasible == false` it also brackets the smallest such t_f by regula falsi.)
+//! 3. [`gn_sqp`]: sequential quadratic programming on Eq. (3) from that point, with the
+//!    Gauss–Newton Hessian of the Lagrangian 2 μ J_Rᵀ J_R (the curvature of the path row,
+//!    which a quasi-Newton update would have to learn), each step followed by restoration of
+//!    the terminal and path rows at the new t_f and accepted when t_f fell. Every iterate is
+//!    feasible, so stopping early still gives a usable trajectory.
 
 use super::problem::{PathTolerance, SlewProblem};
 use super::sim::SimError;
@@ -365,7 +368,7 @@ pub fn search(
         let ok = out.feasible && out.h <= 0.0;
         let h = if out.feasible { out.h } else { f64::INFINITY };
         if ok {
-            if !(t >= t_hi) {
+            if t_hi.is_nan() || t < t_hi {
                 t_hi = t;
                 h_hi = h;
                 best = Some(x_work.clone());
@@ -374,7 +377,7 @@ pub fn search(
                 }
                 side = 1;
             }
-        } else if !(t <= t_lo) {
+        } else if t_lo.is_nan() || t > t_lo {
             t_lo = t;
             h_lo = h;
             if side == -1 {
@@ -521,7 +524,6 @@ fn restore_full(
     tol: f64,
     max_it: usize,
 ) -> Result<Full, SimError> {
-    let rms_mode = matches!(problem.path, PathTolerance::Rms(_));
     let p = x.len();
     let mut e = evaluate_full(problem, x, row_scale, buf)?;
     let viol = |e: &Full| e.c.lp_norm(1) + (-e.g).max(0.0);
@@ -545,7 +547,7 @@ fn restore_full(
                 a[(nr - 1, j - 1)] = gg[j];
             }
             // Aim slightly inside, so the next point is feasible despite curvature.
-            b[nr - 1] = e.g - 1e-3 * tol - if rms_mode { 0.0 } else { 0.0 };
+            b[nr - 1] = e.g - 1e-3 * tol;
         }
         let mut aat = &a * a.transpose();
         let tr = aat.trace().max(1e-300);
@@ -690,7 +692,7 @@ pub fn gn_sqp(
             xt[j] = (x[j] + step[j]).clamp(-PI, PI);
         }
         let t = 1.0;
-        let trial = restore_full(problem, &mut xt, &row_scale, &mut buf, tol, 6);
+        let trial = restore_full(problem, &mut xt, &row_scale, &mut buf, tol, 12);
         let ok = match &trial {
             Ok(et) => et.raw_violation <= tol && et.g >= -tol && xt[0] < x[0] + 1e-12,
             Err(_) => false,

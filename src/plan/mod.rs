@@ -5,7 +5,9 @@
 //! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
 //! ∫ d² dt ≤ ε (Eq. 3), solved by recursive quadratic programming ([`rqp`]) with exact
 //! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
-//! solution along the line, followed by a continuation in the path tolerance.
+//! solution along the line; a continuation in t_f finds a feasible point, an SQP with a
+//! Gauss–Newton Hessian descends from it, and the quasi-Newton RQP of [`rqp`] checks the end
+//! point ([`homotopy`]).
 //!
 //! - [`controls`]: Eq. (2) on the knot grid;
 //! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;
@@ -13,7 +15,8 @@
 //! - [`sim`]: the transcription (Newmark steps) and its forward sensitivities;
 //! - [`rest`]: the rest conditions at t_f;
 //! - [`problem`]: Eq. (3) as an [`rqp::Problem`];
-//! - [`solve`]: [`optimize`], the continuation driver, and its result;
+//! - [`homotopy`]: fixed-t_f least squares, the continuation in t_f, the Gauss–Newton SQP;
+//! - [`solve`]: [`optimize`], the driver, and its result;
 //! - [`output`]: 1 kHz trajectory, residual vibration, summary.
 //!
 //! ```no_run
@@ -66,10 +69,10 @@ pub struct OptimizeSettings {
     /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
     pub search: SearchSettings,
     /// Iterations of the SQP with the Gauss–Newton Hessian ([`homotopy::gn_sqp`]) from the
-    /// continuation's feasible point. Default 100.
+    /// continuation's feasible point. Default 250.
     pub sqp_iterations: usize,
     /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point, as a check of
-    /// the KKT conditions and a polish (0: skip). Default 30.
+    /// the KKT conditions and a polish (0: skip). Default 20.
     pub rqp_iterations: usize,
     /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
     /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met
@@ -113,8 +116,8 @@ impl Default for OptimizeSettings {
             cutoff_hz: 25.0,
             path: PathTolerance::Rms(1e-3),
             search: SearchSettings::default(),
-            sqp_iterations: 100,
-            rqp_iterations: 30,
+            sqp_iterations: 250,
+            rqp_iterations: 20,
             feasibility_tolerance: 1e-7,
             guess_torque_fractions: vec![0.9, 0.75],
             rigid_grid: 2000,

@@ -380,12 +380,12 @@ impl Simulator {
         }
         for joint in 0..2 {
             let dtau = tm[joint] * alpha[joint].cos();
-            for j in 1..kk - 1 {
-                if w[j] == 0.0 {
+            for (j, &wj) in w.iter().enumerate().take(kk - 1).skip(1) {
+                if wj == 0.0 {
                     continue;
                 }
                 let col = self.layout.knot(joint, j);
-                let f = dtau * w[j];
+                let f = dtau * wj;
                 for i in 0..n {
                     self.rhs[(i, col)] += bmat[(i, joint)] * f;
                 }

@@ -6,11 +6,14 @@
 //!    on t_f (too long a bound means the limits are too small: an error);
 //! 3. initial guess: the rigid solution under a fraction of the limits, α = asin(τ/τ_max)
 //!    sampled at the knots, t_f its duration;
-//! 4. continuation in t_f ([`super::homotopy`]): the smallest t_f at which the best
-//!    tracking meets the path tolerance, each fixed-t_f problem solved by constrained
-//!    Gauss–Newton; if no t_f is feasible, the next initial guess is tried;
-//! 5. RQP on Eq. (3) from that point (a check of the KKT conditions, and a polish);
-//! 6. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
+//! 4. continuation in t_f ([`super::homotopy`]): t_f raised from the guess until the best
+//!    tracking (a constrained Gauss–Newton least squares at fixed t_f) meets the path
+//!    tolerance; if none does, the next initial guess is tried;
+//! 5. SQP on Eq. (3) with a Gauss–Newton Hessian from that feasible point, every iterate
+//!    kept feasible;
+//! 6. RQP on Eq. (3) from the SQP's point (a check of the KKT conditions; its point is taken
+//!    only if it is feasible and no slower);
+//! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::Controls;
@@ -178,7 +181,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         man.elbow,
         settings.rigid_grid,
     )?;
-    if !(rigid.t_f <= settings.max_final_time) {
+    if rigid.t_f.is_nan() || rigid.t_f > settings.max_final_time {
         return Err(PlanError::TorqueLimits {
             tau_max,
             rigid_bound: rigid.t_f,

@@ -71,6 +71,9 @@ pub enum ToppError {
     Infeasible { s: f64, tau_max: [f64; 2] },
 }
 
+/// q, q′ and q″ at one grid point.
+type PathSample = ([f64; 2], [f64; 2], [f64; 2]);
+
 /// Joint-space samples of the path: q, q′ and q″ at each grid point.
 fn path_samples(
     arm: &RigidArm,
@@ -78,7 +81,7 @@ fn path_samples(
     b: [f64; 2],
     branch: ElbowBranch,
     m: usize,
-) -> Result<Vec<([f64; 2], [f64; 2], [f64; 2])>, ToppError> {
+) -> Result<Vec<PathSample>, ToppError> {
     let d = [b[0] - a[0], b[1] - a[1]];
     let mut out = Vec::with_capacity(m + 1);
     for i in 0..=m {
