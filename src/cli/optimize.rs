@@ -203,7 +203,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             result.residual_vibration_m * 1e3
         );
     }
-    if !result.converged {
+    if !result.feasible {
         anyhow::bail!(
             "the optimizer did not converge (status {}); best point t_f = {:.4} s, violated constraints: {}",
             result.status,

@@ -20,6 +20,7 @@ use nalgebra::DVector;
 
 pub(crate) struct Meta {
     pub converged: bool,
+    pub feasible: bool,
     pub status: String,
     pub rigid_bound_t_f: f64,
     pub iterations: usize,
@@ -251,6 +252,7 @@ pub(crate) fn finish(
     let qa = model.joint_rates(&pass.accel);
     Ok(OptimizeResult {
         converged: meta.converged,
+        feasible: meta.feasible,
         status: meta.status,
         rest: problem.rest.condition,
         t_f,
@@ -285,6 +287,7 @@ impl OptimizeResult {
     pub fn summary_json(&self) -> serde_json::Value {
         serde_json::json!({
             "converged": self.converged,
+            "feasible": self.feasible,
             "status": self.status,
             "rest": self.rest.name(),
             "t_f": self.t_f,

@@ -97,9 +97,13 @@ pub struct Shape {
 /// The result of [`optimize`].
 #[derive(Debug, Clone)]
 pub struct OptimizeResult {
-    /// Every constraint is met and either the RQP solve converged or the continuation closed
-    /// its bracket on t_f.
+    /// Every constraint is met and an optimality test passed (the Gauss–Newton SQP's step
+    /// vanished, or the RQP solve converged).
     pub converged: bool,
+    /// Every constraint is met at [`super::OptimizeSettings::feasibility_tolerance`] (the
+    /// trajectory is usable even when `converged` is false: the solve stopped at its
+    /// iteration limit while still improving t_f).
+    pub feasible: bool,
     /// How the solve ended (RQP status and continuation outcome).
     pub status: String,
     pub rest: RestCondition,
@@ -415,6 +419,7 @@ pub fn optimize(
         &x_final,
         output::Meta {
             converged,
+            feasible,
             status,
             rigid_bound_t_f: rigid.t_f,
             iterations,
