@@ -10,23 +10,28 @@
 //! are reported beside them (`replay_*`), so the discretization error is visible.
 
 use super::controls::Controls;
+use super::homotopy::InnerSolve;
 use super::problem::SlewProblem;
-use super::solve::{OptimizeResult, Shape, StageSummary, WorkCounts};
+use super::solve::{OptimizeResult, Shape, WorkCounts};
 use super::OptimizeSettings;
 use crate::dynamics::{simulate, History, Newmark, State};
 use crate::trajectory::{Trajectory, TrajectorySample};
-use crate::Robot;
 use nalgebra::DVector;
 
 pub(crate) struct Meta {
     pub converged: bool,
+    pub feasible: bool,
+    pub status: String,
     pub rigid_bound_t_f: f64,
     pub iterations: usize,
     pub solve_seconds: f64,
     pub work: WorkCounts,
     pub constraints: Vec<(String, f64)>,
     pub violations: Vec<String>,
-    pub stages: Vec<StageSummary>,
+    pub search: Vec<InnerSolve>,
+    pub search_bracket: [f64; 2],
+    pub rqp_status: String,
+    pub rqp_iterations: usize,
 }
 
 /// The torque law of Eq. (2) for full knot vectors `knots` and final time `t_f`:
@@ -178,13 +183,12 @@ pub fn trajectory_from_history(h: &History, law: &dyn Fn(f64) -> [f64; 2]) -> Tr
 }
 
 pub(crate) fn finish(
-    robot: &Robot,
     settings: &OptimizeSettings,
     problem: &mut SlewProblem,
-    sol: &rqp::Solution,
+    x: &[f64],
     meta: Meta,
 ) -> Result<OptimizeResult, super::PlanError> {
-    let x = sol.x.clone();
+    let x = x.to_vec();
     let t_f = x[0];
     let pass = problem.sim.run(&x, false)?.clone();
     let model = &problem.sim.model;
@@ -247,10 +251,10 @@ pub(crate) fn finish(
     let shape = shape(&traj, t_f, tau_max);
     let qr = model.joint_rates(&pass.rate);
     let qa = model.joint_rates(&pass.accel);
-    let _ = robot;
     Ok(OptimizeResult {
         converged: meta.converged,
-        status: format!("{:?}", sol.status),
+        feasible: meta.feasible,
+        status: meta.status,
         rest: problem.rest.condition,
         t_f,
         rigid_bound_t_f: meta.rigid_bound_t_f,
@@ -269,7 +273,10 @@ pub(crate) fn finish(
         constraints: meta.constraints,
         violations: meta.violations,
         constrained_modes_hz: problem.rest.constrained_hz.clone(),
-        stages: meta.stages,
+        search: meta.search,
+        search_bracket: meta.search_bracket,
+        rqp_status: meta.rqp_status,
+        rqp_iterations: meta.rqp_iterations,
         shape,
         trajectory: traj,
         x,
@@ -281,6 +288,7 @@ impl OptimizeResult {
     pub fn summary_json(&self) -> serde_json::Value {
         serde_json::json!({
             "converged": self.converged,
+            "feasible": self.feasible,
             "status": self.status,
             "rest": self.rest.name(),
             "t_f": self.t_f,
@@ -302,7 +310,10 @@ impl OptimizeResult {
             "violations": self.violations,
             "shape": self.shape,
             "work": self.work,
-            "stages": self.stages,
+            "search": self.search,
+            "search_bracket_s": self.search_bracket,
+            "rqp_status": self.rqp_status,
+            "rqp_iterations": self.rqp_iterations,
         })
     }
 
