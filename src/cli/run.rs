@@ -70,8 +70,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     anyhow::ensure!(
-        result.optimum.converged,
-        "the minimum-time problem did not converge ({}); every later stage ran on its best point (t_f = {:.4} s)",
+        result.optimum.feasible,
+        "the minimum-time problem has no feasible point ({}); every later stage ran on its best point (t_f = {:.4} s)",
         result.optimum.status,
         result.optimum.t_f
     );

@@ -70,7 +70,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (StrategyArg::B, None) => Strategy::B,
         (StrategyArg::C, Some(p)) => Strategy::C(JointCommands::read_csv(p)?),
         (StrategyArg::C, None) => {
-            anyhow::bail!("--strategy C needs --commands FILE (a command CSV t,q1c,q1cdot,q2c,q2cdot)")
+            anyhow::bail!(
+                "--strategy C needs --commands FILE (a command CSV t,q1c,q1cdot,q2c,q2cdot)"
+            )
         }
         (s, Some(_)) => anyhow::bail!(
             "--commands is only used by --strategy C (got --strategy {s:?}); drop it or use C"
@@ -104,11 +106,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return super::common::print_json(&value);
     }
     let m = &run.metrics;
-    println!("strategy {} on {} (t_f = {:.3} s)", run.strategy, args.trajectory.display(), run.t_f);
-    println!("  max tip deviation from the line  {:8.2} mm", 1e3 * m.max_tip_deviation_m);
-    println!("  RMS tip deviation                {:8.2} mm", 1e3 * m.rms_tip_deviation_m);
-    println!("  tip error at t_f                 {:8.2} mm", 1e3 * m.final_tip_error_m);
-    println!("  residual vibration (settling)    {:8.2} mm", 1e3 * m.residual_vibration_m);
+    println!(
+        "strategy {} on {} (t_f = {:.3} s)",
+        run.strategy,
+        args.trajectory.display(),
+        run.t_f
+    );
+    println!(
+        "  max tip deviation from the line  {:8.2} mm",
+        1e3 * m.max_tip_deviation_m
+    );
+    println!(
+        "  RMS tip deviation                {:8.2} mm",
+        1e3 * m.rms_tip_deviation_m
+    );
+    println!(
+        "  tip error at t_f                 {:8.2} mm",
+        1e3 * m.final_tip_error_m
+    );
+    println!(
+        "  residual vibration (settling)    {:8.2} mm",
+        1e3 * m.residual_vibration_m
+    );
     println!(
         "  max joint error (encoder)        {:8.3} deg, {:.3} deg",
         m.max_joint_error_deg[0], m.max_joint_error_deg[1]

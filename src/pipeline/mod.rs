@@ -18,7 +18,8 @@ use crate::fem::{inverse_kinematics, FeModel};
 use crate::identify::{self, Fit, IdentifySettings};
 use crate::plan::{optimize, OptimizeResult, OptimizeSettings};
 use crate::precompensate::{
-    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult, Versine, VersineSearch,
+    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult, Versine,
+    VersineSearch,
 };
 use crate::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
 use crate::trajectory::Trajectory;
@@ -36,8 +37,11 @@ pub struct PipelineSettings {
     /// Identification of the hub and elbow operators. Default: the whole maneuver [0, t_f]
     /// for the hub, the elbow's active window for the elbow.
     pub identify: IdentifySettings,
-    /// Precompensation. Default [`PrecompSettings::default`] with τ_2,max the elbow motor's
-    /// peak torque.
+    /// Precompensation. Default (`None`): [`PrecompSettings::default`] with τ_2,max the elbow
+    /// motor's peak torque and the desired histories smoothed with σ = 0.03 s before they are
+    /// inverted (the design model's joint histories ring at 40–160 Hz; unsmoothed, the hub
+    /// inverse turns that into saturated commands: on the default arm strategy C's maximum
+    /// tip deviation is 11.9 cm and its final tip error 85 cm, against 7.0 cm and 5 cm).
     pub precompensate: Option<PrecompSettings>,
     /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
     /// (started from the paper's Table 3).
@@ -173,13 +177,26 @@ pub enum PipelineError {
     #[error("minimum-time trajectory: {0}")]
     Plan(#[from] crate::plan::PlanError),
     #[error("the minimum-time problem did not converge ({status}); best point t_f = {t_f:.4} s; violated: {violations}")]
-    NotConverged { status: String, t_f: f64, violations: String },
+    NotConverged {
+        status: String,
+        t_f: f64,
+        violations: String,
+    },
     #[error("testbed ({stage}): {source}")]
-    Testbed { stage: &'static str, source: crate::testbed::TestbedError },
+    Testbed {
+        stage: &'static str,
+        source: crate::testbed::TestbedError,
+    },
     #[error("identification ({joint}): {source}")]
-    Identify { joint: &'static str, source: crate::identify::IdentifyError },
+    Identify {
+        joint: &'static str,
+        source: crate::identify::IdentifyError,
+    },
     #[error("servo log ({joint}): {source}")]
-    Log { joint: &'static str, source: crate::identify::LogError },
+    Log {
+        joint: &'static str,
+        source: crate::identify::LogError,
+    },
     #[error("precompensation: {0}")]
     Precompensate(#[from] crate::precompensate::PrecompError),
     #[error("modes: {0}")]
@@ -187,7 +204,10 @@ pub enum PipelineError {
     #[error("the maneuver's start point is outside the arm's workspace")]
     Unreachable,
     #[error("writing {path}: {source}")]
-    Write { path: String, source: std::io::Error },
+    Write {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("report: {0}")]
     Report(String),
 }
@@ -210,10 +230,14 @@ pub fn run_pipeline(
     // Modes about the start configuration, hub clamped, elbow free (the servo-held hub).
     progress(Event::Started(Stage::Modes));
     let t0 = Instant::now();
-    let q_a = inverse_kinematics(robot, robot.maneuver.start, robot.maneuver.elbow).ok_or(PipelineError::Unreachable)?;
+    let q_a = inverse_kinematics(robot, robot.maneuver.start, robot.maneuver.elbow)
+        .ok_or(PipelineError::Unreachable)?;
     let model = FeModel::new(robot);
     let md = modes(&model, q_a[1], HubBoundary::Clamped, ElbowJoint::Free)?;
-    let modes_condition = format!("hub clamped, elbow free, elbow angle {:.1}°", q_a[1].to_degrees());
+    let modes_condition = format!(
+        "hub clamped, elbow free, elbow angle {:.1}°",
+        q_a[1].to_degrees()
+    );
     timed(Stage::Modes, progress, t0);
 
     progress(Event::Started(Stage::Optimize));
@@ -224,7 +248,7 @@ pub fn run_pipeline(
         progress(Event::Tick(Stage::Optimize, iter));
         rqp::Action::Continue
     })?;
-    if !optimum.converged && !settings.continue_unconverged {
+    if !optimum.feasible && !settings.continue_unconverged {
         return Err(PipelineError::NotConverged {
             status: optimum.status.clone(),
             t_f: optimum.t_f,
@@ -235,7 +259,8 @@ pub fn run_pipeline(
     let tr = &optimum.trajectory;
 
     let testbed = |stage: &'static str, strategy: Strategy, s: &TestbedSettings| {
-        run_testbed(robot, tr, strategy, s).map_err(|source| PipelineError::Testbed { stage, source })
+        run_testbed(robot, tr, strategy, s)
+            .map_err(|source| PipelineError::Testbed { stage, source })
     };
     progress(Event::Started(Stage::TestbedA));
     let t0 = Instant::now();
@@ -252,22 +277,42 @@ pub fn run_pipeline(
     let t_f = optimum.t_f;
     let mut hub_settings = settings.identify.clone();
     hub_settings.window.get_or_insert((0.0, t_f));
-    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|source| PipelineError::Identify { joint: "hub", source })?;
+    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|source| {
+        PipelineError::Identify {
+            joint: "hub",
+            source,
+        }
+    })?;
     let hub = HubMethod::Inverse(hub_fit.tf);
-    let precomp = settings
-        .precompensate
-        .unwrap_or(PrecompSettings { tau2_max: Some(robot.motors[1].torque_max), ..PrecompSettings::default() });
+    let precomp = settings.precompensate.unwrap_or(PrecompSettings {
+        tau2_max: Some(robot.motors[1].torque_max),
+        smoothing_s: 0.03,
+        ..PrecompSettings::default()
+    });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
     timed(Stage::IdentifyHub, progress, t0);
     progress(Event::Started(Stage::TestbedHub));
     let t0 = Instant::now();
-    let hub_only = testbed("hub precompensated", Strategy::C(hub_cmd.commands.clone()), &settings.testbed)?;
+    let hub_only = testbed(
+        "hub precompensated",
+        Strategy::C(hub_cmd.commands.clone()),
+        &settings.testbed,
+    )?;
     timed(Stage::TestbedHub, progress, t0);
 
     // Elbow, on data with the hub precompensated: Eq. (9) by a bounded search over short
     // testbed runs (tracking only matters on [0, t_f]), and the windowed Eq. (7) inverse.
-    let window = precompensate(tr, &hub, &ElbowMethod::Versine(crate::precompensate::PAPER_VERSINE), &precomp)?.elbow_window;
-    let short = TestbedSettings { settle_time: 0.0, ..settings.testbed.clone() };
+    let window = precompensate(
+        tr,
+        &hub,
+        &ElbowMethod::Versine(crate::precompensate::PAPER_VERSINE),
+        &precomp,
+    )?
+    .elbow_window;
+    let short = TestbedSettings {
+        settle_time: 0.0,
+        ..settings.testbed.clone()
+    };
     progress(Event::Started(Stage::ElbowVersine));
     let t0 = Instant::now();
     let mut evals = 0;
@@ -275,8 +320,15 @@ pub fn run_pipeline(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
             progress(Event::Tick(Stage::ElbowVersine, evals));
-            let cmd = precompensate(tr, &hub, &ElbowMethod::Versine(Versine { k2, omega, t0 }), &precomp)?;
-            Ok(testbed("elbow search", Strategy::C(cmd.commands), &short)?.metrics.max_joint_error_deg[1])
+            let cmd = precompensate(
+                tr,
+                &hub,
+                &ElbowMethod::Versine(Versine { k2, omega, t0 }),
+                &precomp,
+            )?;
+            Ok(testbed("elbow search", Strategy::C(cmd.commands), &short)?
+                .metrics
+                .max_joint_error_deg[1])
         },
         &settings.versine_search,
     )?;
@@ -286,14 +338,30 @@ pub fn run_pipeline(
     let t0 = Instant::now();
     let mut candidates = vec![];
     let versine_elbow = ElbowMethod::Versine(versine.best);
-    candidates.push(evaluate_elbow(robot, tr, &hub, "versine", versine_elbow, &precomp, &short)?);
+    candidates.push(evaluate_elbow(
+        robot,
+        tr,
+        &hub,
+        "versine",
+        versine_elbow,
+        &precomp,
+        &short,
+    )?);
     let mut elbow_fit = None;
     if let Some(w) = window {
         let mut es = settings.identify.clone();
         es.window = Some(w);
         // The elbow fit may fail where the elbow barely moves: then only Eq. (9) is offered.
         if let Ok(fit) = identify::identify(&joint_log(&hub_only, 2)?, &es) {
-            let cand = evaluate_elbow(robot, tr, &hub, "window_inverse", ElbowMethod::WindowInverse(fit.tf), &precomp, &short);
+            let cand = evaluate_elbow(
+                robot,
+                tr,
+                &hub,
+                "window_inverse",
+                ElbowMethod::WindowInverse(fit.tf),
+                &precomp,
+                &short,
+            );
             if let Ok(c) = cand {
                 candidates.push(c);
             }
@@ -301,7 +369,11 @@ pub fn run_pipeline(
         }
     }
     let elbow_choice = (0..candidates.len())
-        .min_by(|&i, &j| candidates[i].elbow_error_deg.total_cmp(&candidates[j].elbow_error_deg))
+        .min_by(|&i, &j| {
+            candidates[i]
+                .elbow_error_deg
+                .total_cmp(&candidates[j].elbow_error_deg)
+        })
         .unwrap_or(0);
     timed(Stage::ElbowInverse, progress, t0);
 
@@ -335,8 +407,12 @@ pub fn run_pipeline(
     if settings.report {
         progress(Event::Started(Stage::Report));
         let t0 = Instant::now();
-        let rs = crate::report::ReportSettings { robot: Some(robot.clone()), ..Default::default() };
-        let outcome = crate::report::write_report(out, &rs).map_err(|e| PipelineError::Report(e.to_string()))?;
+        let rs = crate::report::ReportSettings {
+            robot: Some(robot.clone()),
+            ..Default::default()
+        };
+        let outcome = crate::report::write_report(out, &rs)
+            .map_err(|e| PipelineError::Report(e.to_string()))?;
         result.files.push(outcome.html);
         timed(Stage::Report, progress, t0);
     }
@@ -352,12 +428,19 @@ fn joint_log(run: &TestbedRun, j: u8) -> Result<identify::ServoLog, PipelineErro
     let rows = &run.log.rows;
     let t = rows.iter().map(|r| r.t).collect();
     let (c, m) = if j == 1 {
-        (rows.iter().map(|r| r.q1c).collect(), rows.iter().map(|r| r.q1_enc).collect())
+        (
+            rows.iter().map(|r| r.q1c).collect(),
+            rows.iter().map(|r| r.q1_enc).collect(),
+        )
     } else {
-        (rows.iter().map(|r| r.q2c).collect(), rows.iter().map(|r| r.q2_enc).collect())
+        (
+            rows.iter().map(|r| r.q2c).collect(),
+            rows.iter().map(|r| r.q2_enc).collect(),
+        )
     };
     let joint = if j == 1 { "hub" } else { "elbow" };
-    identify::ServoLog::new(t, c, m, &format!("testbed {} log", run.strategy)).map_err(|source| PipelineError::Log { joint, source })
+    identify::ServoLog::new(t, c, m, &format!("testbed {} log", run.strategy))
+        .map_err(|source| PipelineError::Log { joint, source })
 }
 
 fn evaluate_elbow(
@@ -370,7 +453,12 @@ fn evaluate_elbow(
     settings: &TestbedSettings,
 ) -> Result<ElbowCandidate, PipelineError> {
     let cmd = precompensate(tr, hub, &elbow, precomp)?;
-    let run = run_testbed(robot, tr, Strategy::C(cmd.commands), settings).map_err(|source| PipelineError::Testbed { stage: "elbow", source })?;
+    let run = run_testbed(robot, tr, Strategy::C(cmd.commands), settings).map_err(|source| {
+        PipelineError::Testbed {
+            stage: "elbow",
+            source,
+        }
+    })?;
     Ok(ElbowCandidate {
         method,
         elbow,

@@ -13,21 +13,33 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
 fn write(path: PathBuf, bytes: &[u8], files: &mut Vec<PathBuf>) -> Result<(), PipelineError> {
-    write_atomic(&path, bytes).map_err(|source| PipelineError::Write { path: path.display().to_string(), source })?;
+    write_atomic(&path, bytes).map_err(|source| PipelineError::Write {
+        path: path.display().to_string(),
+        source,
+    })?;
     files.push(path);
     Ok(())
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
-    move |source| PipelineError::Write { path: path.display().to_string(), source }
+    move |source| PipelineError::Write {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Write every data file of the folder; returns the paths written.
-pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out: &Path) -> Result<Vec<PathBuf>, PipelineError> {
+pub(super) fn write_outputs(
+    r: &PipelineResult,
+    settings: &PipelineSettings,
+    out: &Path,
+) -> Result<Vec<PathBuf>, PipelineError> {
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let mut files = Vec::new();
     let model = FeModel::new(&r.robot);
-    let shapes: Vec<Vec<f64>> = (0..r.modes.frequencies_hz.len().min(8)).map(|c| r.modes.shapes.column(c).iter().copied().collect()).collect();
+    let shapes: Vec<Vec<f64>> = (0..r.modes.frequencies_hz.len().min(8))
+        .map(|c| r.modes.shapes.column(c).iter().copied().collect())
+        .collect();
     let modes = json!({
         "frequencies_hz": &r.modes.frequencies_hz[..shapes.len()],
         "shapes": shapes,
@@ -35,7 +47,11 @@ pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out
         "condition": r.modes_condition,
     });
     write(out.join("modes.json"), &pretty(&modes), &mut files)?;
-    write(out.join("robot.toml"), r.robot.to_toml_string().as_bytes(), &mut files)?;
+    write(
+        out.join("robot.toml"),
+        r.robot.to_toml_string().as_bytes(),
+        &mut files,
+    )?;
 
     let p = out.join("trajectory.csv");
     r.optimum.trajectory.write_csv(&p).map_err(io_err(&p))?;
@@ -56,12 +72,25 @@ pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out
     // The optimal motion's node positions (design model, optimal torques) for the animation.
     let table = TorqueTable {
         t: r.optimum.trajectory.samples.iter().map(|s| s.t).collect(),
-        tau: r.optimum.trajectory.samples.iter().map(|s| [s.tau1, s.tau2]).collect(),
+        tau: r
+            .optimum
+            .trajectory
+            .samples
+            .iter()
+            .map(|s| [s.tau1, s.tau2])
+            .collect(),
     };
-    let q0 = inverse_kinematics(&r.robot, r.robot.maneuver.start, r.robot.maneuver.elbow).ok_or(PipelineError::Unreachable)?;
+    let q0 = inverse_kinematics(&r.robot, r.robot.maneuver.start, r.robot.maneuver.elbow)
+        .ok_or(PipelineError::Unreachable)?;
     let ns = NewmarkSettings::default();
     let mut nm = Newmark::new(&model, ns);
-    let s0 = nm.start(&model, 0.0, model.undeformed(q0), DVector::zeros(model.n), table.at(0.0))?;
+    let s0 = nm.start(
+        &model,
+        0.0,
+        model.undeformed(q0),
+        DVector::zeros(model.n),
+        table.at(0.0),
+    )?;
     let h = simulate(&model, &s0, &|t| table.at(t), 1e-3, table.end(), ns)?;
     let every = ((settings.frame_interval / 1e-3).round() as usize).max(1);
     let (mut times, mut frames) = (Vec::new(), Vec::new());
@@ -70,7 +99,8 @@ pub(super) fn write_outputs(r: &PipelineResult, settings: &PipelineSettings, out
         frames.push(model.node_positions(&h.theta.column(k).into_owned()));
     }
     let p = out.join("nodes_optimal.csv");
-    crate::report::write_nodes_csv(&p, &times, &frames).map_err(|e| PipelineError::Report(e.to_string()))?;
+    crate::report::write_nodes_csv(&p, &times, &frames)
+        .map_err(|e| PipelineError::Report(e.to_string()))?;
     files.push(p);
 
     write_summary(r, out)?;

@@ -83,6 +83,13 @@ pub struct PrecompSettings {
     pub tail_tolerance: f64,
     /// Longest tail, s. Default 2.0.
     pub tail_max_s: f64,
+    /// Standard deviation of a zero-phase Gaussian smoothing of the desired histories
+    /// before they are inverted, s (0: none). The design model's joint histories carry the
+    /// ringing of its unconstrained flexible modes (40–160 Hz on the default arm), which a
+    /// servo of a few hertz cannot follow and an inverse operator amplifies into saturated
+    /// commands. Default 0: the exact inverse of the given histories (`flexslew run` uses
+    /// 0.03 s; see `pipeline`).
+    pub smoothing_s: f64,
 }
 
 impl Default for PrecompSettings {
@@ -93,6 +100,7 @@ impl Default for PrecompSettings {
             blend_s: 0.05,
             tail_tolerance: 1e-6,
             tail_max_s: 2.0,
+            smoothing_s: 0.0,
         }
     }
 }
@@ -207,6 +215,11 @@ pub fn precompensate(
             }
         }
     }
+    if s.smoothing_s > 0.0 {
+        for v in [&mut q1, &mut q1d, &mut q1dd, &mut q2, &mut q2d, &mut q2dd] {
+            smooth(v, h, s.smoothing_s);
+        }
+    }
     let (q1c, q1cd) = match hub {
         HubMethod::Optimal => (q1.clone(), q1d.clone()),
         HubMethod::Inverse(tf) => hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?,
@@ -263,6 +276,27 @@ pub fn precompensate(
     })
 }
 
+/// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
+/// s), the first and last values held beyond the ends. The same kernel applied to q, q̇, q̈
+/// keeps them each other's derivatives (away from the ends, where the arm is at rest).
+fn smooth(v: &mut [f64], h: f64, sigma: f64) {
+    let half = (3.0 * sigma / h).ceil() as isize;
+    let w: Vec<f64> = (-half..=half)
+        .map(|k| (-0.5 * (k as f64 * h / sigma).powi(2)).exp())
+        .collect();
+    let total: f64 = w.iter().sum();
+    let src = v.to_vec();
+    let n = src.len() as isize;
+    for (i, out) in v.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for (j, wk) in w.iter().enumerate() {
+            let idx = (i as isize + j as isize - half).clamp(0, n - 1) as usize;
+            acc += wk * src[idx];
+        }
+        *out = acc / total;
+    }
+}
+
 fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
     let bad = |field, value, expected| {
         Err(PrecompError::Setting {
@@ -288,6 +322,13 @@ fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
     }
     if !(s.tail_tolerance.is_finite() && s.tail_tolerance > 0.0) {
         return bad("tail_tolerance", s.tail_tolerance, "a finite fraction > 0");
+    }
+    if !(s.smoothing_s.is_finite() && s.smoothing_s >= 0.0) {
+        return bad(
+            "smoothing_s",
+            s.smoothing_s,
+            "a finite standard deviation ≥ 0, s",
+        );
     }
     if !(s.tail_max_s.is_finite() && s.tail_max_s >= 0.0) {
         return bad("tail_max_s", s.tail_max_s, "a finite duration ≥ 0, s");
