@@ -103,9 +103,9 @@ impl History {
             return [self.q1ddot.clone(), self.q2ddot.clone()];
         }
         for (j, qd) in [&self.q1dot, &self.q2dot].into_iter().enumerate() {
-            for k in 0..n {
+            for (k, o) in out[j].iter_mut().enumerate() {
                 let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-                out[j][k] = (qd[b] - qd[a]) / (self.t[b] - self.t[a]);
+                *o = (qd[b] - qd[a]) / (self.t[b] - self.t[a]);
             }
         }
         out

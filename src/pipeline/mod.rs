@@ -275,7 +275,7 @@ pub fn run_pipeline(
     progress(Event::Started(Stage::IdentifyHub));
     let t0 = Instant::now();
     let t_f = optimum.t_f;
-    let mut hub_settings = settings.identify.clone();
+    let mut hub_settings = settings.identify;
     hub_settings.window.get_or_insert((0.0, t_f));
     let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|source| {
         PipelineError::Identify {
@@ -349,7 +349,7 @@ pub fn run_pipeline(
     )?);
     let mut elbow_fit = None;
     if let Some(w) = window {
-        let mut es = settings.identify.clone();
+        let mut es = settings.identify;
         es.window = Some(w);
         // The elbow fit may fail where the elbow barely moves: then only Eq. (9) is offered.
         if let Ok(fit) = identify::identify(&joint_log(&hub_only, 2)?, &es) {
