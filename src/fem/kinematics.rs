@@ -5,7 +5,17 @@ use crate::robot::{ElbowBranch, Robot};
 /// Joint angles q = (q1, q2), rad, of the undeformed arm whose tip is at `tip`, on the given
 /// elbow branch; `None` when the point is outside the annulus the arm can reach.
 pub fn inverse_kinematics(robot: &Robot, tip: [f64; 2], branch: ElbowBranch) -> Option<[f64; 2]> {
-    let (l1, l2) = (robot.inboard_length(), robot.outboard_length());
+    two_link_inverse_kinematics(robot.inboard_length(), robot.outboard_length(), tip, branch)
+}
+
+/// Joint angles of a two-link arm with link lengths `l1`, `l2` (hub to elbow, elbow to tip)
+/// whose tip is at `tip`, on the given elbow branch; `None` outside |l1 − l2| ≤ |tip| ≤ l1 + l2.
+pub fn two_link_inverse_kinematics(
+    l1: f64,
+    l2: f64,
+    tip: [f64; 2],
+    branch: ElbowBranch,
+) -> Option<[f64; 2]> {
     let r2 = tip[0] * tip[0] + tip[1] * tip[1];
     let c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
     if !c2.is_finite() || !(-1.0..=1.0).contains(&c2) {

@@ -14,7 +14,7 @@
 mod kinematics;
 pub mod residual;
 
-pub use kinematics::inverse_kinematics;
+pub use kinematics::{inverse_kinematics, two_link_inverse_kinematics};
 
 use crate::robot::{Place, Robot};
 use nalgebra::{DMatrix, DVector};

@@ -39,11 +39,12 @@ pub mod topp;
 #[cfg(test)]
 mod tests;
 
+pub use crate::fem::inverse_kinematics;
 pub use controls::{Controls, Interpolation};
 pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings, SqpIteration, SqpOutcome};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
-pub use rigid::{inverse_kinematics, RigidArm};
+pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
 pub use solve::{optimize, OptimizeResult, Phase, Progress, Shape, WorkCounts};
 pub use topp::{time_optimal, RigidOptimum, ToppError};

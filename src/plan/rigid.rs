@@ -165,25 +165,8 @@ impl RigidArm {
     /// on the given elbow branch, or `None` outside the workspace
     /// |l1 − l2| ≤ |tip| ≤ l1 + l2.
     pub fn inverse_kinematics(&self, tip: [f64; 2], branch: ElbowBranch) -> Option<[f64; 2]> {
-        let (l1, l2) = (self.l1, self.l2);
-        let r2 = tip[0] * tip[0] + tip[1] * tip[1];
-        let c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-        if !c2.is_finite() || !(-1.0..=1.0).contains(&c2) {
-            return None;
-        }
-        let mut q2 = c2.acos();
-        if branch == ElbowBranch::Negative {
-            q2 = -q2;
-        }
-        let q1 = tip[1].atan2(tip[0]) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
-        Some([q1, q2])
+        crate::fem::two_link_inverse_kinematics(self.l1, self.l2, tip, branch)
     }
-}
-
-/// Inverse kinematics of the undeformed `robot`: joint angles putting its tip at `tip` on
-/// `branch`, or `None` outside the workspace.
-pub fn inverse_kinematics(robot: &Robot, tip: [f64; 2], branch: ElbowBranch) -> Option<[f64; 2]> {
-    RigidArm::new(robot).inverse_kinematics(tip, branch)
 }
 
 #[cfg(test)]
