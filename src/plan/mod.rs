@@ -1,1 +1,271 @@
-//! (to be written)
+//! Minimum-time straight-line trajectories (Eq. 2, 3), DESIGN.md section 4.
+//!
+//! Controls τ_i = τ_i,max sin α_i(σ) (Eq. 2), α_i on a knot grid in normalized time
+//! σ = t/t_f; decision vector x = (t_f, free knots); N fixed Newmark steps of Eq. (1) over
+//! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
+//! ∫ d² dt ≤ ε (Eq. 3), solved by recursive quadratic programming ([`rqp`]) with exact
+//! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
+//! solution along the line; a continuation in t_f finds a feasible point, an SQP with a
+//! Gauss–Newton Hessian descends from it, and the quasi-Newton RQP of [`rqp`] checks the end
+//! point ([`homotopy`]).
+//!
+//! - [`controls`]: Eq. (2) on the knot grid;
+//! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;
+//! - [`topp`]: the rigid-arm time-optimal bound along the line and the initial guess;
+//! - [`sim`]: the transcription (Newmark steps) and its forward sensitivities;
+//! - [`rest`]: the rest conditions at t_f;
+//! - [`problem`]: Eq. (3) as an [`rqp::Problem`];
+//! - [`homotopy`]: fixed-t_f least squares, the continuation in t_f, the Gauss–Newton SQP;
+//! - [`solve`]: [`optimize`], the driver, and its result;
+//! - [`output`]: 1 kHz trajectory, residual vibration, summary.
+//!
+//! ```no_run
+//! use flexslew::plan::{optimize, OptimizeSettings};
+//! let robot = flexslew::Robot::sandia();
+//! let result = optimize(&robot, &OptimizeSettings::default(), &mut |_| rqp::Action::Continue).unwrap();
+//! println!("t_f = {:.4} s (rigid bound {:.4} s)", result.t_f, result.rigid_bound_t_f);
+//! ```
+
+pub mod controls;
+pub mod homotopy;
+pub mod output;
+pub mod problem;
+pub mod rest;
+pub mod rigid;
+pub mod sim;
+pub mod solve;
+pub mod topp;
+
+#[cfg(test)]
+mod tests;
+
+pub use crate::fem::inverse_kinematics;
+pub use controls::{Controls, Interpolation};
+pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings, SqpIteration, SqpOutcome};
+pub use problem::{PathTolerance, SlewProblem};
+pub use rest::{RestCondition, RestRows};
+pub use rigid::RigidArm;
+pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
+pub use solve::{optimize, OptimizeResult, Phase, Progress, Shape, WorkCounts};
+pub use topp::{time_optimal, RigidOptimum, ToppError};
+
+use crate::dynamics::NewmarkSettings;
+
+/// Settings of [`optimize`]; every default is here, once.
+#[derive(Debug, Clone)]
+pub struct OptimizeSettings {
+    /// Knots per joint on σ ∈ [0, 1], including the two fixed at α = 0. Default 21.
+    pub knots: usize,
+    /// Interpolation of α between knots. Default piecewise linear.
+    pub interpolation: Interpolation,
+    /// Newmark steps over [0, t_f]. Default 200.
+    pub steps: usize,
+    /// Rest condition at t_f. Default modal.
+    pub rest: RestCondition,
+    /// Modal rest: flexible modes (hub and elbow free) below this frequency are brought to
+    /// rest, Hz. Default 25.
+    pub cutoff_hz: f64,
+    /// Path tracking tolerance. Default RMS 1 mm, ε = (1e-3 m)² t_f.
+    pub path: PathTolerance,
+    /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
+    pub search: SearchSettings,
+    /// Iterations of the SQP with the Gauss–Newton Hessian ([`homotopy::gn_sqp`]) from the
+    /// continuation's feasible point. Default 250.
+    pub sqp_iterations: usize,
+    /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point, as a check of
+    /// the KKT conditions and a polish (0: skip). Default 20.
+    pub rqp_iterations: usize,
+    /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
+    /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met
+    /// within this. Default 1e-7.
+    pub feasibility_tolerance: f64,
+    /// The initial guesses tried in turn until one converges: the rigid-arm time-optimal
+    /// solution under this fraction of the torque limits (below 1 keeps α off ±π/2, where
+    /// ∂τ/∂α = 0). Default [0.9, 0.75].
+    pub guess_torque_fractions: Vec<f64>,
+    /// Intervals of the rigid-arm time-optimal path parametrization. Default 2000.
+    pub rigid_grid: usize,
+    /// The longest maneuver accepted, s: a rigid-arm bound above it means the torque
+    /// limits are too small for the line. Default 20.
+    pub max_final_time: f64,
+    /// Largest change of t_f per solver iteration, s. Default 0.05.
+    pub t_step: f64,
+    /// Largest change of a knot α per solver iteration, rad (a trust-region-like limit that
+    /// keeps quasi-Newton steps where the linearization holds). Default 0.1.
+    pub knot_step: f64,
+    /// Window after t_f, simulated with zero torque, for the residual vibration, s.
+    /// Default 2.
+    pub vibration_window: f64,
+    /// Sample rate of the output trajectory, Hz. Default 1000.
+    pub output_rate_hz: f64,
+    /// Integrator settings of the design model. Default [`NewmarkSettings::default`] with
+    /// the Newton tolerance tightened to 1e-14 (down to the round-off floor): the path row
+    /// is scaled by 1/d_rms², so Newton's residual error would otherwise show as noise in
+    /// the merit function and stall the line search.
+    pub newmark: NewmarkSettings,
+    /// Solver settings. Default [`rqp::Settings::default`].
+    pub solver: rqp::Settings,
+}
+
+impl Default for OptimizeSettings {
+    fn default() -> Self {
+        OptimizeSettings {
+            knots: 21,
+            interpolation: Interpolation::Linear,
+            steps: 200,
+            rest: RestCondition::Modal,
+            cutoff_hz: 25.0,
+            path: PathTolerance::Rms(1e-3),
+            search: SearchSettings::default(),
+            sqp_iterations: 250,
+            rqp_iterations: 20,
+            feasibility_tolerance: 1e-7,
+            guess_torque_fractions: vec![0.9, 0.75],
+            rigid_grid: 2000,
+            max_final_time: 20.0,
+            t_step: 0.05,
+            knot_step: 0.1,
+            vibration_window: 2.0,
+            output_rate_hz: 1000.0,
+            newmark: NewmarkSettings {
+                tolerance: 1e-14,
+                ..NewmarkSettings::default()
+            },
+            solver: rqp::Settings::default(),
+        }
+    }
+}
+
+/// Why [`optimize`] could not run (a solve that ran but did not converge is an
+/// [`OptimizeResult`] with `converged == false`).
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("maneuver {which} point ({x}, {y}) m is outside the workspace of the undeformed arm: it is {r:.4} m from the hub, the arm reaches {inner:.4} m to {outer:.4} m")]
+    Unreachable {
+        which: &'static str,
+        x: f64,
+        y: f64,
+        r: f64,
+        inner: f64,
+        outer: f64,
+    },
+    #[error("maneuver line: {0}")]
+    Path(#[from] ToppError),
+    #[error("torque limits ({tau_max:?} N·m) are too small for this maneuver: even the rigid arm needs {rigid_bound:.3} s, more than max_final_time = {max_final_time} s")]
+    TorqueLimits {
+        tau_max: [f64; 2],
+        rigid_bound: f64,
+        max_final_time: f64,
+    },
+    #[error("setting `{field}` = {value}: expected {expected}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("no final time up to {t_max:.3} s lets the arm reach B at rest within the path tolerance (best path RMS among points meeting the end conditions: {best_rms_m:.3e} m; smallest end-condition violation: {row_violation:.3e}); the torque limits may be too small or the tolerance too tight")]
+    NoFeasiblePoint {
+        t_max: f64,
+        best_rms_m: f64,
+        row_violation: f64,
+    },
+    #[error("rest condition: {0}")]
+    Rest(#[from] rest::RestError),
+    #[error("simulation failed: {0}")]
+    Simulation(#[from] SimError),
+    #[error("solver: {0}")]
+    Solver(#[from] rqp::SolveError),
+}
+
+impl OptimizeSettings {
+    /// Check every field; the first bad one is named in the error.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let bad = |field, value: String, expected| {
+            Err(PlanError::Setting {
+                field,
+                value,
+                expected,
+            })
+        };
+        if self.knots < 3 || self.knots > 1000 {
+            return bad("knots", self.knots.to_string(), "an integer from 3 to 1000");
+        }
+        if self.steps < 10 || self.steps > 100_000 {
+            return bad(
+                "steps",
+                self.steps.to_string(),
+                "an integer from 10 to 100000",
+            );
+        }
+        if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
+            return bad(
+                "cutoff_hz",
+                self.cutoff_hz.to_string(),
+                "a positive frequency in Hz",
+            );
+        }
+        let tol = match self.path {
+            PathTolerance::Rms(v) | PathTolerance::Integral(v) => v,
+        };
+        if !(tol.is_finite() && tol > 0.0) {
+            return bad(
+                "path",
+                format!("{:?}", self.path),
+                "a positive, finite tolerance",
+            );
+        }
+        let s = &self.search;
+        if !(s.bracket_step > 0.0 && s.bracket_step < 0.5) {
+            return bad(
+                "search.bracket_step",
+                s.bracket_step.to_string(),
+                "a fraction in (0, 0.5)",
+            );
+        }
+        if !(s.t_tolerance > 0.0 && s.t_tolerance.is_finite()) {
+            return bad(
+                "search.t_tolerance",
+                s.t_tolerance.to_string(),
+                "a positive time in s",
+            );
+        }
+        if !(self.feasibility_tolerance > 0.0 && self.feasibility_tolerance.is_finite()) {
+            return bad(
+                "feasibility_tolerance",
+                self.feasibility_tolerance.to_string(),
+                "a positive number",
+            );
+        }
+        if self.guess_torque_fractions.is_empty()
+            || self
+                .guess_torque_fractions
+                .iter()
+                .any(|f| !(*f > 0.0 && *f <= 1.0))
+        {
+            return bad(
+                "guess_torque_fractions",
+                format!("{:?}", self.guess_torque_fractions),
+                "a non-empty list of fractions in (0, 1]",
+            );
+        }
+        if self.rigid_grid < 10 {
+            return bad(
+                "rigid_grid",
+                self.rigid_grid.to_string(),
+                "at least 10 intervals",
+            );
+        }
+        for (field, v) in [
+            ("max_final_time", self.max_final_time),
+            ("t_step", self.t_step),
+            ("knot_step", self.knot_step),
+            ("vibration_window", self.vibration_window),
+            ("output_rate_hz", self.output_rate_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v.to_string(), "a positive, finite number");
+            }
+        }
+        Ok(())
+    }
+}

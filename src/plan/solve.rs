@@ -1,0 +1,451 @@
+//! [`optimize`]: the minimum-time slew from a cold start.
+//!
+//! 1. Inverse kinematics of the undeformed arm at A and B (an end point outside the
+//!    workspace is an error before anything else);
+//! 2. the rigid-arm time-optimal solution along AB under the torque limits: the rigid bound
+//!    on t_f (too long a bound means the limits are too small: an error);
+//! 3. initial guess: the rigid solution under a fraction of the limits, α = asin(τ/τ_max)
+//!    sampled at the knots, t_f its duration;
+//! 4. continuation in t_f ([`super::homotopy`]): t_f raised from the guess until the best
+//!    tracking (a constrained Gauss–Newton least squares at fixed t_f) meets the path
+//!    tolerance; if none does, the next initial guess is tried;
+//! 5. SQP on Eq. (3) with a Gauss–Newton Hessian from that feasible point, every iterate
+//!    kept feasible;
+//! 6. RQP on Eq. (3) from the SQP's point (a check of the KKT conditions; its point is taken
+//!    only if it is feasible and no slower);
+//! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
+//!    vibration after t_f ([`super::output`]).
+
+use super::controls::Controls;
+use super::homotopy::{gn_sqp, search, InnerSolve, SqpIteration};
+use super::output;
+use super::problem::SlewProblem;
+use super::rest::{RestCondition, RestRows};
+use super::rigid::RigidArm;
+use super::sim::Simulator;
+use super::topp::{time_optimal, RigidOptimum};
+use super::{OptimizeSettings, PlanError};
+use crate::fem::FeModel;
+use crate::trajectory::Trajectory;
+use crate::Robot;
+use std::time::Instant;
+
+/// Which part of the solve a progress report comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The continuation in t_f (one report per fixed-t_f solve).
+    Search,
+    /// SQP on Eq. (3) with the Gauss–Newton Hessian (one report per iteration).
+    Sqp,
+    /// The RQP solve of Eq. (3) from the SQP's point (one report per iteration).
+    Rqp,
+}
+
+/// What the progress callback sees.
+pub struct Progress<'a> {
+    /// Initial guess number, from 0.
+    pub guess: usize,
+    pub phase: Phase,
+    /// Current t_f, s.
+    pub t_f: f64,
+    /// Search: RMS path deviation of the fixed-t_f optimum, m (NaN in the RQP phase).
+    pub path_rms_m: f64,
+    /// Search: largest scaled terminal row; RQP: the solver's violation.
+    pub violation: f64,
+    /// Search: the fixed-t_f solve.
+    pub solve: Option<&'a InnerSolve>,
+    /// Gauss–Newton SQP: its iteration.
+    pub sqp: Option<&'a SqpIteration>,
+    /// RQP: the solver's iteration record.
+    pub info: Option<&'a rqp::IterationInfo<'a>>,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct WorkCounts {
+    /// Simulations of the N Newmark steps (each with sensitivities during the solve).
+    pub simulations: usize,
+    pub sensitivity_passes: usize,
+    pub newton_iterations: usize,
+    pub solver_iterations: usize,
+    pub qp_solves: usize,
+    pub failed_evaluations: usize,
+    /// Wall time in the Newmark steps, in the sensitivity recursion, and the rest (solver,
+    /// set-up), s.
+    pub simulation_seconds: f64,
+    pub sensitivity_seconds: f64,
+    pub solver_seconds: f64,
+}
+
+/// Numbers describing the optimum's shape (to set beside the paper's Figs. 3–6).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Shape {
+    /// Fraction of [0, t_f] with |τ_1| ≥ 0.99 τ_1,max.
+    pub hub_saturation_fraction: f64,
+    /// Times at which τ_1 changes sign, s.
+    pub hub_switch_times: Vec<f64>,
+    /// Fraction of [0, t_f] with |τ_2| ≥ 0.1 τ_2,max.
+    pub elbow_active_fraction: f64,
+    /// Times at which τ_2 changes sign, s.
+    pub elbow_switch_times: Vec<f64>,
+    /// Range of q_2 over the maneuver, degrees.
+    pub q2_min_deg: f64,
+    pub q2_max_deg: f64,
+    /// R² of a versine fit q_2 ≈ q_2(0) + c (1 − cos 2πt/t_f) over [0, t_f].
+    pub q2_versine_r2: f64,
+}
+
+/// The result of [`optimize`].
+#[derive(Debug, Clone)]
+pub struct OptimizeResult {
+    /// Every constraint is met and an optimality test passed (the Gauss–Newton SQP's step
+    /// vanished, or the RQP solve converged).
+    pub converged: bool,
+    /// Every constraint is met at [`super::OptimizeSettings::feasibility_tolerance`] (the
+    /// trajectory is usable even when `converged` is false: the solve stopped at its
+    /// iteration limit while still improving t_f).
+    pub feasible: bool,
+    /// How the solve ended (RQP status and continuation outcome).
+    pub status: String,
+    pub rest: RestCondition,
+    /// Final time, s.
+    pub t_f: f64,
+    /// Rigid-arm time-optimal bound along the line, s.
+    pub rigid_bound_t_f: f64,
+    /// Decision vector (t_f, free α knots of joint 1, of joint 2).
+    pub x: Vec<f64>,
+    /// Full knot vectors of α_1, α_2 (ends included), rad.
+    pub knots: [Vec<f64>; 2],
+    /// Iterations over all phases: Gauss–Newton iterations of the continuation plus RQP
+    /// iterations.
+    pub iterations: usize,
+    pub solve_seconds: f64,
+    pub work: WorkCounts,
+    /// Distance of the tip from B at t_f, m.
+    pub final_tip_error_m: f64,
+    pub final_joint_rates: [f64; 2],
+    pub final_joint_accels: [f64; 2],
+    /// RMS and max perpendicular tip distance from the line over [0, t_f], m.
+    pub path_rms_m: f64,
+    pub path_max_m: f64,
+    /// Max tip distance from B over the vibration window after t_f, zero torque, m.
+    pub residual_vibration_m: f64,
+    /// The same figures from the 1 kHz re-simulation that produced the trajectory.
+    pub replay_final_tip_error_m: f64,
+    pub replay_residual_vibration_m: f64,
+    /// Every constraint row at the optimum: name and value (equalities: residual;
+    /// the path row: g ≥ 0 scaled as in [`super::problem`]).
+    pub constraints: Vec<(String, f64)>,
+    /// Human-readable list of violated rows at the solver tolerance.
+    pub violations: Vec<String>,
+    /// Frequencies of the flexible modes the modal rest condition constrains, Hz.
+    pub constrained_modes_hz: Vec<f64>,
+    /// The continuation's fixed-t_f solves, in order.
+    pub search: Vec<InnerSolve>,
+    /// The continuation's final bracket on t_f, s.
+    pub search_bracket: [f64; 2],
+    /// The RQP solve from the continuation's point: status and iterations.
+    pub rqp_status: String,
+    pub rqp_iterations: usize,
+    pub shape: Shape,
+    /// The optimal motion at the output rate (re-simulated; zero torque after t_f up to the
+    /// next sample).
+    pub trajectory: Trajectory,
+}
+
+/// Everything set up before the first solve.
+pub(crate) struct Setup {
+    pub problem: SlewProblem,
+    pub rigid: RigidOptimum,
+}
+
+pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup, PlanError> {
+    settings.validate()?;
+    let arm = RigidArm::new(robot);
+    let man = robot.maneuver;
+    let mut q = [[0.0; 2]; 2];
+    for (k, (which, p)) in [("end", man.end), ("start", man.start)].iter().enumerate() {
+        q[k] = arm
+            .inverse_kinematics(*p, man.elbow)
+            .ok_or(PlanError::Unreachable {
+                which,
+                x: p[0],
+                y: p[1],
+                r: p[0].hypot(p[1]),
+                inner: (arm.l1 - arm.l2).abs(),
+                outer: arm.l1 + arm.l2,
+            })?;
+    }
+    let (q_end, q_start) = (q[0], q[1]);
+    let tau_max = [robot.motors[0].torque_max, robot.motors[1].torque_max];
+    let rigid = time_optimal(
+        &arm,
+        tau_max,
+        man.start,
+        man.end,
+        man.elbow,
+        settings.rigid_grid,
+    )?;
+    if rigid.t_f.is_nan() || rigid.t_f > settings.max_final_time {
+        return Err(PlanError::TorqueLimits {
+            tau_max,
+            rigid_bound: rigid.t_f,
+            max_final_time: settings.max_final_time,
+        });
+    }
+    let model = FeModel::new(robot);
+    let theta0 = model.undeformed(q_start);
+    let theta_end = model.undeformed(q_end);
+    let rest = RestRows::new(&model, settings.rest, &theta_end, settings.cutoff_hz)?;
+    let controls = Controls::new(settings.knots, settings.interpolation, tau_max);
+    let sim = Simulator::new(
+        model,
+        controls,
+        settings.steps,
+        settings.newmark,
+        theta0,
+        man.start,
+        man.end,
+    );
+    let problem = SlewProblem {
+        sim,
+        rest,
+        target: man.end,
+        path: settings.path,
+        t_bounds: (
+            0.25 * rigid.t_f,
+            (4.0 * rigid.t_f).min(2.0 * settings.max_final_time),
+        ),
+        t_step: settings.t_step.max(0.02 * rigid.t_f),
+        knot_step: settings.knot_step,
+        failures: 0,
+    };
+    Ok(Setup { problem, rigid })
+}
+
+/// The initial guess from the rigid-arm solution under `fraction` of the torque limits.
+pub(crate) fn initial_guess(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    controls: &Controls,
+    fraction: f64,
+) -> Result<Vec<f64>, PlanError> {
+    let arm = RigidArm::new(robot);
+    let man = robot.maneuver;
+    let tm = controls.torque_max;
+    let limits = [tm[0] * fraction, tm[1] * fraction];
+    let rigid = time_optimal(
+        &arm,
+        limits,
+        man.start,
+        man.end,
+        man.elbow,
+        settings.rigid_grid,
+    )?;
+    let k = controls.knots();
+    let mut x = vec![0.0; 1 + 2 * (k - 2)];
+    x[0] = rigid.t_f;
+    for joint in 0..2 {
+        for j in 1..k - 1 {
+            let t = rigid.t_f * j as f64 / (k - 1) as f64;
+            let tau = rigid.torque_at(t)[joint];
+            x[1 + joint * (k - 2) + (j - 1)] = (tau / tm[joint]).clamp(-1.0, 1.0).asin();
+        }
+    }
+    Ok(x)
+}
+
+/// Solve the minimum-time problem of DESIGN.md section 4 for `robot`'s maneuver.
+///
+/// `progress` is called after every fixed-t_f solve of the continuation and every RQP
+/// iteration (return [`rqp::Action::Stop`] to stop the RQP phase).
+pub fn optimize(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
+    let start = Instant::now();
+    let Setup { mut problem, rigid } = set_up(robot, settings)?;
+    let mut iterations = 0;
+    let mut found = None;
+    let mut all_solves = Vec::new();
+    let mut used_guess = 0;
+    for (guess, &fraction) in settings.guess_torque_fractions.iter().enumerate() {
+        let x0 = initial_guess(robot, settings, &problem.sim.controls, fraction)?;
+        let mut report = |s: &InnerSolve| {
+            progress(&Progress {
+                guess,
+                phase: Phase::Search,
+                t_f: s.t_f,
+                path_rms_m: s.path_rms_m,
+                violation: s.row_violation,
+                solve: Some(s),
+                sqp: None,
+                info: None,
+            });
+        };
+        let out = search(&mut problem, &x0, &settings.search, true, &mut report)?;
+        iterations += out.iterations;
+        all_solves.extend(out.solves.iter().copied());
+        used_guess = guess;
+        if out.x.is_some() {
+            found = Some(out);
+            break;
+        }
+    }
+    let Some(outcome) = found else {
+        return Err(PlanError::NoFeasiblePoint {
+            t_max: problem.t_bounds.1,
+            best_rms_m: all_solves
+                .iter()
+                .filter(|s| s.feasible)
+                .map(|s| s.path_rms_m)
+                .fold(f64::INFINITY, f64::min),
+            row_violation: all_solves
+                .iter()
+                .map(|s| s.row_violation)
+                .fold(f64::INFINITY, f64::min),
+        });
+    };
+    let x_start = outcome.x.clone().unwrap_or_default();
+    // SQP with the Gauss–Newton Hessian from the continuation's feasible point.
+    let mut sqp_report = |it: &SqpIteration| {
+        progress(&Progress {
+            guess: used_guess,
+            phase: Phase::Sqp,
+            t_f: it.t_f,
+            path_rms_m: f64::NAN,
+            violation: it.row_violation.max(-it.path_row),
+            solve: None,
+            sqp: Some(it),
+            info: None,
+        });
+    };
+    let sqp = gn_sqp(
+        &mut problem,
+        &x_start,
+        settings.sqp_iterations,
+        settings.feasibility_tolerance,
+        &mut sqp_report,
+    )?;
+    iterations += sqp.iterations;
+    let x_search = if sqp.feasible && sqp.x[0] <= x_start[0] {
+        sqp.x.clone()
+    } else {
+        x_start.clone()
+    };
+    // RQP on Eq. (3) from the continuation's point.
+    problem.path = settings.path;
+    let mut solver = settings.solver.clone();
+    solver.max_iterations = settings.rqp_iterations;
+    let mut rqp_status = "skipped".to_string();
+    let mut rqp_iterations = 0;
+    let mut qp_solves = 0;
+    let mut x_final = x_search.clone();
+    let mut rqp_converged = false;
+    if settings.rqp_iterations > 0 {
+        let mut obs = |info: &rqp::IterationInfo| {
+            progress(&Progress {
+                guess: used_guess,
+                phase: Phase::Rqp,
+                t_f: info.f,
+                path_rms_m: f64::NAN,
+                violation: info.violation,
+                solve: None,
+                sqp: None,
+                info: Some(info),
+            })
+        };
+        match rqp::solve_with_observer(&mut problem, &x_search, &solver, &mut obs) {
+            Ok(sol) => {
+                rqp_status = format!("{:?}", sol.status);
+                rqp_iterations = sol.iterations;
+                qp_solves = sol.counts.qp_solves;
+                let feasible = row_check(&mut problem, &sol.x, settings.feasibility_tolerance)?.0;
+                if feasible && sol.x[0] <= x_search[0] + settings.search.t_tolerance {
+                    x_final = sol.x.clone();
+                    rqp_converged = sol.converged();
+                }
+            }
+            Err(e) => rqp_status = format!("failed: {e}"),
+        }
+    }
+    iterations += rqp_iterations;
+    let (feasible, values) = row_check(&mut problem, &x_final, settings.feasibility_tolerance)?;
+    let converged = feasible && (rqp_converged || sqp.converged);
+    let status = format!(
+        "Gauss-Newton SQP {} after {} iterations; RQP {rqp_status} after {rqp_iterations} iterations",
+        if sqp.converged { "converged" } else { "stopped" },
+        sqp.iterations,
+    );
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let counts = problem.sim.counts();
+    let work = WorkCounts {
+        simulations: counts.simulations,
+        sensitivity_passes: counts.sensitivity_passes,
+        newton_iterations: counts.newton_iterations,
+        solver_iterations: iterations,
+        qp_solves,
+        failed_evaluations: problem.failures,
+        simulation_seconds: counts.simulation_time.as_secs_f64(),
+        sensitivity_seconds: counts.sensitivity_time.as_secs_f64(),
+        solver_seconds: (solve_seconds
+            - counts.simulation_time.as_secs_f64()
+            - counts.sensitivity_time.as_secs_f64())
+        .max(0.0),
+    };
+    let names = problem.row_names();
+    let tol = settings.feasibility_tolerance;
+    let n_eq = problem.n_eq();
+    let mut violations = Vec::new();
+    let mut constraints = Vec::new();
+    for (i, v) in values.iter().enumerate() {
+        constraints.push((names[i].clone(), *v));
+        let bad = if i < n_eq { v.abs() > tol } else { *v < -tol };
+        if bad {
+            violations.push(format!(
+                "{}: {v:.3e} ({})",
+                names[i],
+                if i < n_eq {
+                    "should be 0"
+                } else {
+                    "should be ≥ 0"
+                }
+            ));
+        }
+    }
+    output::finish(
+        settings,
+        &mut problem,
+        &x_final,
+        output::Meta {
+            converged,
+            feasible,
+            status,
+            rigid_bound_t_f: rigid.t_f,
+            iterations,
+            solve_seconds,
+            work,
+            constraints,
+            violations,
+            search: all_solves,
+            search_bracket: [outcome.t_lo, outcome.t_hi],
+            rqp_status,
+            rqp_iterations,
+        },
+    )
+}
+
+/// Constraint values at x (equalities, then the path row) and whether all are met.
+fn row_check(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    tol: f64,
+) -> Result<(bool, Vec<f64>), PlanError> {
+    problem.sim.run(x, true)?;
+    let mut e = rqp::Evaluation::new(rqp::Problem::dims(problem));
+    problem.fill_pass(x, &mut e);
+    let ok = e.c.iter().all(|v| v.abs() <= tol) && e.g.iter().all(|v| *v >= -tol);
+    let mut values = e.c.clone();
+    values.extend_from_slice(&e.g);
+    Ok((ok, values))
+}
