@@ -1,6 +1,6 @@
 //! The output folder of [`super::run_pipeline`] (every file written atomically):
 //! `robot.toml`, `modes.json`, `trajectory.csv`, `optimize.json`, `testbed_{A,B,C}.csv`, `testbed_hub.csv`,
-//! `commands_C.csv`, `nodes_optimal.csv`, `summary.json`.
+//! `commands_C.csv`, `nodes_optimal.csv`, `nodes_{A,B,C}.csv` (truth model), `summary.json`.
 
 use super::{PipelineError, PipelineResult, PipelineSettings};
 use crate::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
@@ -63,6 +63,11 @@ pub(super) fn write_outputs(
     for (name, run) in [("A", &r.a), ("B", &r.b), ("C", &r.c), ("hub", &r.hub_only)] {
         let p = out.join(format!("testbed_{name}.csv"));
         run.log.write_csv(&p).map_err(io_err(&p))?;
+        files.push(p);
+    }
+    for (name, run) in [("A", &r.a), ("B", &r.b), ("C", &r.c)] {
+        let p = out.join(format!("nodes_{name}.csv"));
+        run.nodes.write_csv(&p).map_err(io_err(&p))?;
         files.push(p);
     }
     let p = out.join("commands_C.csv");

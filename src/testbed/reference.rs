@@ -10,24 +10,9 @@
 use super::TestbedError;
 use crate::fem::residual::Trig;
 use crate::fem::FeModel;
-use crate::robot::ElbowBranch;
 use crate::trajectory::{Trajectory, TrajectorySample};
 use crate::Robot;
 use nalgebra::DVector;
-
-/// Joint angles of the undeformed arm with its tip at `p` (None outside the workspace).
-pub fn two_link_ik(l1: f64, l2: f64, p: [f64; 2], branch: ElbowBranch) -> Option<[f64; 2]> {
-    let c2 = (p[0] * p[0] + p[1] * p[1] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-    if !(-1.0..=1.0).contains(&c2) {
-        return None;
-    }
-    let q2 = match branch {
-        ElbowBranch::Positive => c2.acos(),
-        ElbowBranch::Negative => -c2.acos(),
-    };
-    let q1 = p[1].atan2(p[0]) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
-    Some([q1, q2])
-}
 
 /// The straight-line quintic trajectory of the robot's maneuver over `duration` s, sampled
 /// at `rate_hz` (the last sample exactly at `duration`).
@@ -66,7 +51,7 @@ pub fn straight_line_quintic(
         let acc = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (duration * duration);
         let d = [b[0] - a[0], b[1] - a[1]];
         let p = [a[0] + pos * d[0], a[1] + pos * d[1]];
-        let q = two_link_ik(l1, l2, p, m.elbow).ok_or_else(|| {
+        let q = crate::fem::two_link_inverse_kinematics(l1, l2, p, m.elbow).ok_or_else(|| {
             bad(
                 "maneuver",
                 p[0].hypot(p[1]),
@@ -133,7 +118,7 @@ mod tests {
     #[test]
     fn ik_matches_design_start_angles() {
         let r = Robot::sandia();
-        let q = two_link_ik(
+        let q = crate::fem::two_link_inverse_kinematics(
             r.inboard_length(),
             r.outboard_length(),
             r.maneuver.start,
