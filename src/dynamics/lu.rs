@@ -23,13 +23,13 @@ impl DenseLu {
     pub fn factor(&mut self, a: &DMatrix<f64>) -> bool {
         self.lu.copy_from(a);
         let n = self.lu.nrows();
+        let lu = self.lu.as_mut_slice();
         for k in 0..n {
-            let mut p = k;
-            let mut best = self.lu[(k, k)].abs();
-            for i in k + 1..n {
-                let v = self.lu[(i, k)].abs();
-                if v > best {
-                    best = v;
+            let col = &lu[k * n..(k + 1) * n];
+            let (mut p, mut best) = (k, col[k].abs());
+            for (i, v) in col.iter().enumerate().skip(k + 1) {
+                if v.abs() > best {
+                    best = v.abs();
                     p = i;
                 }
             }
@@ -38,18 +38,23 @@ impl DenseLu {
             }
             self.piv[k] = p;
             if p != k {
-                self.lu.swap_rows(k, p);
+                for c in lu.chunks_exact_mut(n) {
+                    c.swap(k, p);
+                }
             }
-            let d = 1.0 / self.lu[(k, k)];
-            for i in k + 1..n {
-                self.lu[(i, k)] *= d;
+            // Column k below the pivot becomes L's; the trailing columns get the rank-1 update.
+            let (left, right) = lu.split_at_mut((k + 1) * n);
+            let colk = &mut left[k * n..];
+            let d = 1.0 / colk[k];
+            for l in &mut colk[k + 1..] {
+                *l *= d;
             }
-            for c in k + 1..n {
-                let f = self.lu[(k, c)];
+            let l = &colk[k + 1..];
+            for c in right.chunks_exact_mut(n) {
+                let f = c[k];
                 if f != 0.0 {
-                    for i in k + 1..n {
-                        let l = self.lu[(i, k)];
-                        self.lu[(i, c)] -= l * f;
+                    for (x, &li) in c[k + 1..].iter_mut().zip(l) {
+                        *x -= li * f;
                     }
                 }
             }

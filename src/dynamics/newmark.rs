@@ -177,31 +177,65 @@ impl Newmark {
         } = self.settings;
         self.steps += 1;
         let t_new = state.t + dt;
+        let n = model.n;
         if !(dt > 0.0 && dt.is_finite() && tau.iter().all(|v| v.is_finite())) {
             return Err(DynamicsError::NonFinite {
                 step: self.steps,
                 t: t_new,
             });
         }
-        // Predictors: the parts of θ_{k+1}, θ̇_{k+1} known before θ̈_{k+1}.
-        for i in 0..model.n {
-            self.pred_theta[i] =
-                state.theta[i] + dt * state.rate[i] + dt * dt * (0.5 - beta) * state.accel[i];
-            self.pred_rate[i] = state.rate[i] + dt * (1.0 - gamma) * state.accel[i];
+        if state.theta.len() != n || state.rate.len() != n || state.accel.len() != n {
+            return Err(DynamicsError::BadState {
+                expected: n,
+                got: state
+                    .theta
+                    .len()
+                    .max(state.rate.len())
+                    .max(state.accel.len()),
+            });
+        }
+        // Predictors: the parts of θ_{k+1}, θ̇_{k+1} known before θ̈_{k+1}; Newton starts from
+        // θ̈_{k+1} = θ̈_k.
+        {
+            let (th, v, a) = (
+                state.theta.as_slice(),
+                state.rate.as_slice(),
+                state.accel.as_slice(),
+            );
+            let (pt, pv) = (
+                self.pred_theta.as_mut_slice(),
+                self.pred_rate.as_mut_slice(),
+            );
+            for i in 0..n {
+                pt[i] = th[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i];
+                pv[i] = v[i] + dt * (1.0 - gamma) * a[i];
+            }
         }
         let (wv, wt) = (gamma * dt, beta * dt * dt);
         let mut stale = !(reuse_jacobian && self.factor_dt == dt);
         let mut factorizations = 0;
         let (mut last, mut prev_norm) = (f64::INFINITY, f64::INFINITY);
         for it in 0..=max_iterations {
-            for i in 0..model.n {
-                state.theta[i] = self.pred_theta[i] + wt * state.accel[i];
-                state.rate[i] = self.pred_rate[i] + wv * state.accel[i];
+            let (mut th_max, mut v_max, mut a_max) = (0.0f64, 0.0f64, 0.0f64);
+            {
+                let (th, v, a) = (
+                    state.theta.as_mut_slice(),
+                    state.rate.as_mut_slice(),
+                    state.accel.as_slice(),
+                );
+                let (pt, pv) = (self.pred_theta.as_slice(), self.pred_rate.as_slice());
+                for i in 0..n {
+                    th[i] = pt[i] + wt * a[i];
+                    v[i] = pv[i] + wv * a[i];
+                    th_max = th_max.max(th[i].abs());
+                    v_max = v_max.max(v[i].abs());
+                    a_max = a_max.max(a[i].abs());
+                }
             }
             self.trig.set(&state.theta);
             let scale = model.residual(&self.trig, &state.rate, &state.accel, tau, &mut self.r);
-            let norm = self.r.amax();
-            if !norm.is_finite() {
+            let norm = self.r.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+            if !norm.is_finite() || !scale.is_finite() {
                 return Err(DynamicsError::NonFinite {
                     step: self.steps,
                     t: t_new,
@@ -212,8 +246,7 @@ impl Newmark {
             // elements multiply by EI/l; the dense inertial sums carry eps·n·M·|θ̈|.
             let floor = 16.0
                 * f64::EPSILON
-                * (self.k_max * (1.0 + state.theta.amax())
-                    + self.m_max * (state.accel.amax() + state.rate.amax().powi(2)));
+                * (self.k_max * (1.0 + th_max) + self.m_max * (a_max + v_max * v_max));
             if norm <= tolerance * scale + floor {
                 if refactor_at_solution && (factorizations == 0 || it > 0) {
                     self.factor(model, state, wv, wt, dt)?;
@@ -236,7 +269,9 @@ impl Newmark {
             }
             prev_norm = norm;
             self.lu.solve_in_place(&mut self.r);
-            state.accel -= &self.r;
+            for (a, r) in state.accel.iter_mut().zip(self.r.iter()) {
+                *a -= r;
+            }
         }
         Err(DynamicsError::NewmarkNotConverged {
             step: self.steps,
@@ -277,5 +312,11 @@ impl Newmark {
     /// point of the last step when `refactor_at_solution` is set, else of a recent iterate.
     pub fn jacobian_lu(&self) -> &DenseLu {
         &self.lu
+    }
+
+    /// Cosines and sines of the angles of the last residual evaluation: after a successful
+    /// [`Newmark::step`], of the returned state's angles θ_{k+1}.
+    pub fn trig(&self) -> &Trig {
+        &self.trig
     }
 }

@@ -58,21 +58,21 @@ impl History {
         }
     }
 
+    /// Record state `s`, whose trigonometry is `trig`.
     fn record(
         &mut self,
         model: &FeModel,
-        trig: &mut Trig,
+        trig: &Trig,
         s: &State,
         tau: [f64; 2],
         work: f64,
         dissipated: f64,
     ) {
-        trig.set(&s.theta);
         let k = self.t.len();
         let q = model.joint_angles(&s.theta);
         let qd = model.joint_rates(&s.rate);
         let qdd = model.joint_rates(&s.accel);
-        let tip = model.tip(&s.theta);
+        let tip = model.tip_trig(trig);
         self.t.push(s.t);
         self.tau1.push(tau[0]);
         self.tau2.push(tau[1]);
@@ -85,7 +85,7 @@ impl History {
         self.tip_x.push(tip[0]);
         self.tip_y.push(tip[1]);
         self.energy
-            .push(model.kinetic_energy(&s.theta, &s.rate) + model.strain_energy(&s.theta));
+            .push(model.kinetic_energy_trig(trig, &s.rate) + model.strain_energy_trig(trig));
         self.work.push(work);
         self.dissipated.push(dissipated);
         self.theta.set_column(k, &s.theta);
@@ -143,8 +143,7 @@ pub fn simulate(
         tau0,
     )?;
     let mut h = History::with_capacity(model.n, steps + 1);
-    let mut trig = Trig::of(&state.theta);
-    h.record(model, &mut trig, &state, tau0, 0.0, 0.0);
+    h.record(model, &Trig::of(&state.theta), &state, tau0, 0.0, 0.0);
     let mut prev_rate = state.rate.clone();
     let (mut work, mut dissipated, mut tau_prev) = (0.0, 0.0, tau0);
     let mut q_prev = model.joint_angles(&state.theta);
@@ -162,7 +161,7 @@ pub fn simulate(
         prev_rate += &state.rate;
         prev_rate *= 0.5;
         dissipated += h_step * model.dissipated_power(&prev_rate);
-        h.record(model, &mut trig, &state, tau, work, dissipated);
+        h.record(model, nm.trig(), &state, tau, work, dissipated);
         tau_prev = tau;
         q_prev = q;
     }

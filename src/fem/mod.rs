@@ -231,15 +231,20 @@ impl FeModel {
     /// Kinetic energy from cached trigonometry (no allocation): with cos(θ_m − θ_n) =
     /// c_m c_n + s_m s_n, T = ½ Σ_mn M_mn (c_m θ̇_m c_n θ̇_n + s_m θ̇_m s_n θ̇_n).
     pub fn kinetic_energy_trig(&self, trig: &residual::Trig, rate: &DVector<f64>) -> f64 {
+        let n = self.n;
+        let (c, s, v) = (
+            &trig.cos.as_slice()[..n],
+            &trig.sin.as_slice()[..n],
+            &rate.as_slice()[..n],
+        );
         let mut t = 0.0;
-        for m in 0..self.n {
-            let (xm, ym) = (trig.cos[m] * rate[m], trig.sin[m] * rate[m]);
-            let col = self.mass.column(m);
-            let mut row = 0.0;
-            for k in 0..self.n {
-                row += col[k] * (xm * trig.cos[k] * rate[k] + ym * trig.sin[k] * rate[k]);
+        for (m, col) in self.mass.as_slice().chunks_exact(n).enumerate() {
+            let (mut px, mut py) = (0.0, 0.0);
+            for (k, &mk) in col.iter().enumerate() {
+                px += mk * c[k] * v[k];
+                py += mk * s[k] * v[k];
             }
-            t += row;
+            t += v[m] * (c[m] * px + s[m] * py);
         }
         0.5 * t
     }
@@ -250,6 +255,40 @@ impl FeModel {
             .iter()
             .map(|e| 2.0 * e.ei / e.length * (0.5 * (theta[e.b] - theta[e.a])).sin().powi(2))
             .sum()
+    }
+
+    /// Strain energy from cached trigonometry, J: 1 − cos Δθ = sin² Δθ / (1 + cos Δθ) with
+    /// sin Δθ = s_b c_a − c_b s_a and cos Δθ = c_a c_b + s_a s_b (no cancellation for small Δθ).
+    pub fn strain_energy_trig(&self, trig: &residual::Trig) -> f64 {
+        let (c, s) = (trig.cos.as_slice(), trig.sin.as_slice());
+        self.elements
+            .iter()
+            .map(|e| {
+                let sd = s[e.b] * c[e.a] - c[e.b] * s[e.a];
+                let cd = c[e.a] * c[e.b] + s[e.a] * s[e.b];
+                let one_minus_cos = if cd > 0.0 {
+                    sd * sd / (1.0 + cd)
+                } else {
+                    1.0 - cd
+                };
+                e.ei / e.length * one_minus_cos
+            })
+            .sum()
+    }
+
+    /// Tip position from cached trigonometry, m.
+    pub fn tip_trig(&self, trig: &residual::Trig) -> [f64; 2] {
+        let mut r = [0.0; 2];
+        for ((k, c), s) in self
+            .tip_coeff
+            .iter()
+            .zip(trig.cos.iter())
+            .zip(trig.sin.iter())
+        {
+            r[0] += k * c;
+            r[1] += k * s;
+        }
+        r
     }
 
     /// Dissipated power of bending damping and joint friction at rates θ̇, W.
