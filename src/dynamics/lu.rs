@@ -21,9 +21,10 @@ impl DenseLu {
 
     /// Factor `a`; returns false when a pivot is zero or not finite (singular matrix).
     pub fn factor(&mut self, a: &DMatrix<f64>) -> bool {
-        self.lu.copy_from(a);
         let n = self.lu.nrows();
+        assert_eq!(a.shape(), (n, n), "matrix must match the factor storage");
         let lu = self.lu.as_mut_slice();
+        lu.copy_from_slice(a.as_slice());
         for k in 0..n {
             let col = &lu[k * n..(k + 1) * n];
             let (mut p, mut best) = (k, col[k].abs());

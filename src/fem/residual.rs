@@ -34,7 +34,7 @@ impl Trig {
     /// Recompute in place (no allocation), with [`sin_cos`].
     pub fn set(&mut self, theta: &DVector<f64>) {
         let (s, c) = (self.sin.as_mut_slice(), self.cos.as_mut_slice());
-        for ((si, ci), th) in s.iter_mut().zip(c.iter_mut()).zip(theta.iter()) {
+        for ((si, ci), th) in s.iter_mut().zip(c.iter_mut()).zip(theta.as_slice()) {
             (*si, *ci) = sin_cos(*th);
         }
     }
@@ -160,14 +160,15 @@ impl FeModel {
         let (mut s_acc, mut s_gyr) = (0.0f64, 0.0f64);
         // M is symmetric: column m is row m.
         for (m, col) in self.mass.as_slice().chunks_exact(n).enumerate() {
-            let mut p = [0.0f64; 4];
+            let (mut p0, mut p1, mut p2, mut p3) = (0.0, 0.0, 0.0, 0.0);
             for (&mk, xk) in col.iter().zip(x) {
-                for (pj, xj) in p.iter_mut().zip(xk) {
-                    *pj += mk * xj;
-                }
+                p0 += mk * xk[0];
+                p1 += mk * xk[1];
+                p2 += mk * xk[2];
+                p3 += mk * xk[3];
             }
-            let acc = c[m] * p[0] + s[m] * p[1];
-            let gyr = s[m] * p[2] - c[m] * p[3];
+            let acc = c[m] * p0 + s[m] * p1;
+            let gyr = s[m] * p2 - c[m] * p3;
             out[m] = acc + gyr;
             s_acc = s_acc.max(acc.abs());
             s_gyr = s_gyr.max(gyr.abs());
