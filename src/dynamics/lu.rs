@@ -78,26 +78,28 @@ impl DenseLu {
     }
 
     fn solve_slice(&self, b: &mut [f64]) {
-        let n = self.lu.nrows();
+        let n = self.piv.len();
         assert_eq!(b.len(), n, "right-hand side length must match the matrix");
-        let lu = self.lu.as_slice();
+        let lu = &self.lu.as_slice()[..n * n];
         for (k, &p) in self.piv.iter().enumerate() {
-            b.swap(k, p);
+            if p != k {
+                b.swap(k, p);
+            }
         }
         // Forward substitution with unit lower L, column by column.
-        for c in 0..n {
-            let x = b[c];
-            let col = &lu[c * n..(c + 1) * n];
-            for (bi, &l) in b[c + 1..].iter_mut().zip(&col[c + 1..]) {
+        for (c, col) in lu.chunks_exact(n).enumerate() {
+            let (head, tail) = b.split_at_mut(c + 1);
+            let x = head[c];
+            for (bi, &l) in tail.iter_mut().zip(&col[c + 1..]) {
                 *bi -= l * x;
             }
         }
         // Back substitution with U.
-        for c in (0..n).rev() {
-            let col = &lu[c * n..(c + 1) * n];
-            b[c] /= col[c];
-            let x = b[c];
-            for (bi, &u) in b[..c].iter_mut().zip(&col[..c]) {
+        for (c, col) in lu.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut(c);
+            let x = tail[0] / col[c];
+            tail[0] = x;
+            for (bi, &u) in head.iter_mut().zip(&col[..c]) {
                 *bi -= u * x;
             }
         }

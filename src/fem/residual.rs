@@ -115,20 +115,22 @@ impl FeModel {
             _ => self.dense_residual_large(trig, rate, accel, out),
         };
         let (mut s_el, mut s_damp) = (0.0f64, 0.0f64);
-        let (c, s) = (trig.cos.as_slice(), trig.sin.as_slice());
+        let n = self.n;
+        let (c, s) = (&trig.cos.as_slice()[..n], &trig.sin.as_slice()[..n]);
+        let (v, out) = (&rate.as_slice()[..n], &mut out.as_mut_slice()[..n]);
         // Elastic and damping terms element by element: sin(θ_b − θ_a) = s_b c_a − c_b s_a.
         for e in &self.elements {
             let k = e.ei / e.length;
             let f = k * (s[e.b] * c[e.a] - c[e.b] * s[e.a]);
-            let d = self.damping * k * (rate[e.b] - rate[e.a]);
+            let d = self.damping * k * (v[e.b] - v[e.a]);
             out[e.a] -= f + d;
             out[e.b] += f + d;
             s_el = s_el.max(f.abs());
             s_damp = s_damp.max(d.abs());
         }
         let j = self.elbow_node;
-        let q2dot = rate[j + 1] - rate[j];
-        let f1 = self.joint_friction[0] * rate[0] - tau[0];
+        let q2dot = v[j + 1] - v[j];
+        let f1 = self.joint_friction[0] * v[0] - tau[0];
         let f2 = self.joint_friction[1] * q2dot - tau[1];
         out[0] += f1;
         out[j] -= f2;
