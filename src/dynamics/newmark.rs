@@ -227,15 +227,29 @@ impl Newmark {
                 for i in 0..n {
                     th[i] = pt[i] + wt * a[i];
                     v[i] = pv[i] + wv * a[i];
-                    th_max = th_max.max(th[i].abs());
-                    v_max = v_max.max(v[i].abs());
-                    a_max = a_max.max(a[i].abs());
+                    // Plain comparisons: a NaN is caught through the residual below.
+                    if th[i].abs() > th_max {
+                        th_max = th[i].abs();
+                    }
+                    if v[i].abs() > v_max {
+                        v_max = v[i].abs();
+                    }
+                    if a[i].abs() > a_max {
+                        a_max = a[i].abs();
+                    }
                 }
             }
             self.trig.set(&state.theta);
             let scale = model.residual(&self.trig, &state.rate, &state.accel, tau, &mut self.r);
-            let norm = self.r.iter().fold(0.0f64, |m, r| m.max(r.abs()));
-            if !norm.is_finite() || !scale.is_finite() {
+            // ‖r‖∞, and Σ|r_i| to catch a NaN (which a maximum would skip).
+            let (mut norm, mut sum) = (0.0f64, 0.0f64);
+            for r in self.r.as_slice() {
+                sum += r.abs();
+                if r.abs() > norm {
+                    norm = r.abs();
+                }
+            }
+            if !sum.is_finite() || !scale.is_finite() {
                 return Err(DynamicsError::NonFinite {
                     step: self.steps,
                     t: t_new,
@@ -269,7 +283,7 @@ impl Newmark {
             }
             prev_norm = norm;
             self.lu.solve_in_place(&mut self.r);
-            for (a, r) in state.accel.iter_mut().zip(self.r.iter()) {
+            for (a, r) in state.accel.as_mut_slice().iter_mut().zip(self.r.as_slice()) {
                 *a -= r;
             }
         }
