@@ -334,3 +334,36 @@ impl Newmark {
         &self.trig
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Robot;
+
+    /// After a step, the integrator's trigonometry is that of the returned angles (the
+    /// histories are recorded from it), to the 2-ulp accuracy of the sine kernel.
+    #[test]
+    fn trig_after_a_step_is_that_of_the_new_angles() {
+        let model = FeModel::new(&Robot::sandia());
+        let mut nm = Newmark::new(&model, NewmarkSettings::default());
+        let mut s = nm
+            .start(
+                &model,
+                0.0,
+                model.undeformed([-1.0, 1.0]),
+                DVector::from_element(model.n, 2.0),
+                [7.0, -2.25],
+            )
+            .unwrap();
+        for _ in 0..20 {
+            nm.step(&model, &mut s, 1e-3, [7.0, -2.25]).unwrap();
+        }
+        let want = Trig::of(&s.theta);
+        for i in 0..model.n {
+            let (sn, cs) = s.theta[i].sin_cos();
+            assert!((nm.trig().sin[i] - sn).abs() <= 2.5e-16, "sin at node {i}");
+            assert!((nm.trig().cos[i] - cs).abs() <= 2.5e-16, "cos at node {i}");
+            assert_eq!(nm.trig().sin[i], want.sin[i]);
+        }
+    }
+}

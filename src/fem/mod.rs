@@ -340,3 +340,36 @@ fn mesh(robot: &Robot) -> (Vec<Element>, Vec<f64>, usize) {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod trig_helper_tests {
+    use super::residual::Trig;
+    use super::FeModel;
+    use crate::Robot;
+    use nalgebra::DVector;
+
+    /// The energy and tip helpers from cached trigonometry agree with the direct ones on a
+    /// deformed, moving arm: strain energy within 1e-12 relative (its small angle differences
+    /// are where 1 − cos would cancel), kinetic energy and tip within 1e-14.
+    #[test]
+    fn cached_trig_helpers_match_the_direct_ones() {
+        let model = FeModel::new(&Robot::sandia());
+        let theta = DVector::from_fn(model.n, |i, _| {
+            -1.0 + 0.7 * i as f64 + 1e-4 * (i * i) as f64
+        });
+        let rate = DVector::from_fn(model.n, |i, _| 3.0 - 0.5 * i as f64);
+        let trig = Trig::of(&theta);
+        let (u, u_trig) = (model.strain_energy(&theta), model.strain_energy_trig(&trig));
+        assert!((u - u_trig).abs() <= 1e-12 * u, "strain {u} vs {u_trig}");
+        let mut t = 0.0;
+        for m in 0..model.n {
+            for k in 0..model.n {
+                t += 0.5 * model.mass[(m, k)] * (theta[m] - theta[k]).cos() * rate[m] * rate[k];
+            }
+        }
+        let t_trig = model.kinetic_energy_trig(&trig, &rate);
+        assert!((t - t_trig).abs() <= 1e-14 * t, "kinetic {t} vs {t_trig}");
+        let (p, p_trig) = (model.tip(&theta), model.tip_trig(&trig));
+        assert!((p[0] - p_trig[0]).abs() < 1e-14 && (p[1] - p_trig[1]).abs() < 1e-14);
+    }
+}
