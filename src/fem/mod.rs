@@ -237,8 +237,28 @@ impl FeModel {
             &trig.sin.as_slice()[..n],
             &rate.as_slice()[..n],
         );
+        let mass = self.mass.as_slice();
+        if n <= 32 {
+            // M is symmetric: the diagonal plus twice the strictly lower triangle.
+            let mut xy = [[0.0f64; 2]; 32];
+            for k in 0..n {
+                xy[k] = [c[k] * v[k], s[k] * v[k]];
+            }
+            let xy = &xy[..n];
+            let mut t = 0.0;
+            for (m, col) in mass.chunks_exact(n).enumerate() {
+                let [xm, ym] = xy[m];
+                let (mut px, mut py) = (0.0, 0.0);
+                for (&mk, &[xk, yk]) in col[m + 1..].iter().zip(&xy[m + 1..]) {
+                    px += mk * xk;
+                    py += mk * yk;
+                }
+                t += 0.5 * col[m] * (xm * xm + ym * ym) + xm * px + ym * py;
+            }
+            return t;
+        }
         let mut t = 0.0;
-        for (m, col) in self.mass.as_slice().chunks_exact(n).enumerate() {
+        for (m, col) in mass.chunks_exact(n).enumerate() {
             let (mut px, mut py) = (0.0, 0.0);
             for (k, &mk) in col.iter().enumerate() {
                 px += mk * c[k] * v[k];
