@@ -21,15 +21,16 @@ impl DenseLu {
 
     /// Factor `a`; returns false when a pivot is zero or not finite (singular matrix).
     pub fn factor(&mut self, a: &DMatrix<f64>) -> bool {
-        self.lu.copy_from(a);
         let n = self.lu.nrows();
+        assert_eq!(a.shape(), (n, n), "matrix must match the factor storage");
+        let lu = self.lu.as_mut_slice();
+        lu.copy_from_slice(a.as_slice());
         for k in 0..n {
-            let mut p = k;
-            let mut best = self.lu[(k, k)].abs();
-            for i in k + 1..n {
-                let v = self.lu[(i, k)].abs();
-                if v > best {
-                    best = v;
+            let col = &lu[k * n..(k + 1) * n];
+            let (mut p, mut best) = (k, col[k].abs());
+            for (i, v) in col.iter().enumerate().skip(k + 1) {
+                if v.abs() > best {
+                    best = v.abs();
                     p = i;
                 }
             }
@@ -38,18 +39,23 @@ impl DenseLu {
             }
             self.piv[k] = p;
             if p != k {
-                self.lu.swap_rows(k, p);
+                for c in lu.chunks_exact_mut(n) {
+                    c.swap(k, p);
+                }
             }
-            let d = 1.0 / self.lu[(k, k)];
-            for i in k + 1..n {
-                self.lu[(i, k)] *= d;
+            // Column k below the pivot becomes L's; the trailing columns get the rank-1 update.
+            let (left, right) = lu.split_at_mut((k + 1) * n);
+            let colk = &mut left[k * n..];
+            let d = 1.0 / colk[k];
+            for l in &mut colk[k + 1..] {
+                *l *= d;
             }
-            for c in k + 1..n {
-                let f = self.lu[(k, c)];
+            let l = &colk[k + 1..];
+            for c in right.chunks_exact_mut(n) {
+                let f = c[k];
                 if f != 0.0 {
-                    for i in k + 1..n {
-                        let l = self.lu[(i, k)];
-                        self.lu[(i, c)] -= l * f;
+                    for (x, &li) in c[k + 1..].iter_mut().zip(l) {
+                        *x -= li * f;
                     }
                 }
             }
@@ -72,26 +78,28 @@ impl DenseLu {
     }
 
     fn solve_slice(&self, b: &mut [f64]) {
-        let n = self.lu.nrows();
+        let n = self.piv.len();
         assert_eq!(b.len(), n, "right-hand side length must match the matrix");
-        let lu = self.lu.as_slice();
+        let lu = &self.lu.as_slice()[..n * n];
         for (k, &p) in self.piv.iter().enumerate() {
-            b.swap(k, p);
+            if p != k {
+                b.swap(k, p);
+            }
         }
         // Forward substitution with unit lower L, column by column.
-        for c in 0..n {
-            let x = b[c];
-            let col = &lu[c * n..(c + 1) * n];
-            for (bi, &l) in b[c + 1..].iter_mut().zip(&col[c + 1..]) {
+        for (c, col) in lu.chunks_exact(n).enumerate() {
+            let (head, tail) = b.split_at_mut(c + 1);
+            let x = head[c];
+            for (bi, &l) in tail.iter_mut().zip(&col[c + 1..]) {
                 *bi -= l * x;
             }
         }
         // Back substitution with U.
-        for c in (0..n).rev() {
-            let col = &lu[c * n..(c + 1) * n];
-            b[c] /= col[c];
-            let x = b[c];
-            for (bi, &u) in b[..c].iter_mut().zip(&col[..c]) {
+        for (c, col) in lu.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut(c);
+            let x = tail[0] / col[c];
+            tail[0] = x;
+            for (bi, &u) in head.iter_mut().zip(&col[..c]) {
                 *bi -= u * x;
             }
         }

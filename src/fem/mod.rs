@@ -231,15 +231,40 @@ impl FeModel {
     /// Kinetic energy from cached trigonometry (no allocation): with cos(θ_m − θ_n) =
     /// c_m c_n + s_m s_n, T = ½ Σ_mn M_mn (c_m θ̇_m c_n θ̇_n + s_m θ̇_m s_n θ̇_n).
     pub fn kinetic_energy_trig(&self, trig: &residual::Trig, rate: &DVector<f64>) -> f64 {
-        let mut t = 0.0;
-        for m in 0..self.n {
-            let (xm, ym) = (trig.cos[m] * rate[m], trig.sin[m] * rate[m]);
-            let col = self.mass.column(m);
-            let mut row = 0.0;
-            for k in 0..self.n {
-                row += col[k] * (xm * trig.cos[k] * rate[k] + ym * trig.sin[k] * rate[k]);
+        let n = self.n;
+        let (c, s, v) = (
+            &trig.cos.as_slice()[..n],
+            &trig.sin.as_slice()[..n],
+            &rate.as_slice()[..n],
+        );
+        let mass = self.mass.as_slice();
+        if n <= 32 {
+            // M is symmetric: the diagonal plus twice the strictly lower triangle.
+            let mut xy = [[0.0f64; 2]; 32];
+            for k in 0..n {
+                xy[k] = [c[k] * v[k], s[k] * v[k]];
             }
-            t += row;
+            let xy = &xy[..n];
+            let mut t = 0.0;
+            for (m, col) in mass.chunks_exact(n).enumerate() {
+                let [xm, ym] = xy[m];
+                let (mut px, mut py) = (0.0, 0.0);
+                for (&mk, &[xk, yk]) in col[m + 1..].iter().zip(&xy[m + 1..]) {
+                    px += mk * xk;
+                    py += mk * yk;
+                }
+                t += 0.5 * col[m] * (xm * xm + ym * ym) + xm * px + ym * py;
+            }
+            return t;
+        }
+        let mut t = 0.0;
+        for (m, col) in mass.chunks_exact(n).enumerate() {
+            let (mut px, mut py) = (0.0, 0.0);
+            for (k, &mk) in col.iter().enumerate() {
+                px += mk * c[k] * v[k];
+                py += mk * s[k] * v[k];
+            }
+            t += v[m] * (c[m] * px + s[m] * py);
         }
         0.5 * t
     }
@@ -250,6 +275,40 @@ impl FeModel {
             .iter()
             .map(|e| 2.0 * e.ei / e.length * (0.5 * (theta[e.b] - theta[e.a])).sin().powi(2))
             .sum()
+    }
+
+    /// Strain energy from cached trigonometry, J: 1 − cos Δθ = sin² Δθ / (1 + cos Δθ) with
+    /// sin Δθ = s_b c_a − c_b s_a and cos Δθ = c_a c_b + s_a s_b (no cancellation for small Δθ).
+    pub fn strain_energy_trig(&self, trig: &residual::Trig) -> f64 {
+        let (c, s) = (trig.cos.as_slice(), trig.sin.as_slice());
+        self.elements
+            .iter()
+            .map(|e| {
+                let sd = s[e.b] * c[e.a] - c[e.b] * s[e.a];
+                let cd = c[e.a] * c[e.b] + s[e.a] * s[e.b];
+                let one_minus_cos = if cd > 0.0 {
+                    sd * sd / (1.0 + cd)
+                } else {
+                    1.0 - cd
+                };
+                e.ei / e.length * one_minus_cos
+            })
+            .sum()
+    }
+
+    /// Tip position from cached trigonometry, m.
+    pub fn tip_trig(&self, trig: &residual::Trig) -> [f64; 2] {
+        let mut r = [0.0; 2];
+        for ((k, c), s) in self
+            .tip_coeff
+            .iter()
+            .zip(trig.cos.iter())
+            .zip(trig.sin.iter())
+        {
+            r[0] += k * c;
+            r[1] += k * s;
+        }
+        r
     }
 
     /// Dissipated power of bending damping and joint friction at rates θ̇, W.
@@ -301,3 +360,36 @@ fn mesh(robot: &Robot) -> (Vec<Element>, Vec<f64>, usize) {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod trig_helper_tests {
+    use super::residual::Trig;
+    use super::FeModel;
+    use crate::Robot;
+    use nalgebra::DVector;
+
+    /// The energy and tip helpers from cached trigonometry agree with the direct ones on a
+    /// deformed, moving arm: strain energy within 1e-12 relative (its small angle differences
+    /// are where 1 − cos would cancel), kinetic energy and tip within 1e-14.
+    #[test]
+    fn cached_trig_helpers_match_the_direct_ones() {
+        let model = FeModel::new(&Robot::sandia());
+        let theta = DVector::from_fn(model.n, |i, _| {
+            -1.0 + 0.7 * i as f64 + 1e-4 * (i * i) as f64
+        });
+        let rate = DVector::from_fn(model.n, |i, _| 3.0 - 0.5 * i as f64);
+        let trig = Trig::of(&theta);
+        let (u, u_trig) = (model.strain_energy(&theta), model.strain_energy_trig(&trig));
+        assert!((u - u_trig).abs() <= 1e-12 * u, "strain {u} vs {u_trig}");
+        let mut t = 0.0;
+        for m in 0..model.n {
+            for k in 0..model.n {
+                t += 0.5 * model.mass[(m, k)] * (theta[m] - theta[k]).cos() * rate[m] * rate[k];
+            }
+        }
+        let t_trig = model.kinetic_energy_trig(&trig, &rate);
+        assert!((t - t_trig).abs() <= 1e-14 * t, "kinetic {t} vs {t_trig}");
+        let (p, p_trig) = (model.tip(&theta), model.tip_trig(&trig));
+        assert!((p[0] - p_trig[0]).abs() < 1e-14 && (p[1] - p_trig[1]).abs() < 1e-14);
+    }
+}
