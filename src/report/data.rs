@@ -10,25 +10,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// One row of a testbed / servo log (1 kHz; SI units, angles in rad).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LogSample {
-    pub t: f64,
-    pub q1c: f64,
-    pub q1cdot: f64,
-    pub q2c: f64,
-    pub q2cdot: f64,
-    pub q1_enc: f64,
-    pub q2_enc: f64,
-    pub q1dot_tach: f64,
-    pub q2dot_tach: f64,
-    pub tau1: f64,
-    pub tau2: f64,
-    pub q1_true: f64,
-    pub q2_true: f64,
-    pub tip_x: f64,
-    pub tip_y: f64,
-}
+/// One row of a testbed / servo log (1 kHz; SI units, angles in rad): the testbed's row.
+pub use crate::testbed::ServoLogRow as LogSample;
 
 /// A testbed log, `testbed_<strategy>.csv`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -37,65 +20,28 @@ pub struct TestbedLog {
 }
 
 impl TestbedLog {
-    /// Parse log CSV text (columns found by name); checks finite values and increasing time.
+    /// Parse log CSV text with the testbed's reader (columns by name, finite values,
+    /// increasing time), at least 2 rows.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<TestbedLog, ReportError> {
-        let invalid = |line: usize, message: String| ReportError::Invalid {
-            path: origin.into(),
-            line,
-            message,
-        };
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut samples: Vec<LogSample> = Vec::new();
-        for rec in r.deserialize::<LogSample>() {
-            let line = samples.len() + 2;
-            let s = rec.map_err(|e| {
-                invalid(
-                    e.position().map_or(line, |p| p.line() as usize),
-                    format!(
-                        "{e} (expected columns t,q1c,q1cdot,q2c,q2cdot,q1_enc,q2_enc,\
-                         q1dot_tach,q2dot_tach,tau1,tau2,q1_true,q2_true,tip_x,tip_y)"
-                    ),
-                )
-            })?;
-            let v = [
-                s.t,
-                s.q1c,
-                s.q1cdot,
-                s.q2c,
-                s.q2cdot,
-                s.q1_enc,
-                s.q2_enc,
-                s.q1dot_tach,
-                s.q2dot_tach,
-                s.tau1,
-                s.tau2,
-                s.q1_true,
-                s.q2_true,
-                s.tip_x,
-                s.tip_y,
-            ];
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(invalid(line, "non-finite value (NaN or inf)".into()));
-            }
-            if let Some(p) = samples.last() {
-                if s.t <= p.t {
-                    return Err(invalid(
-                        line,
-                        format!("time {} s is not after the previous {} s", s.t, p.t),
-                    ));
-                }
-            }
-            samples.push(s);
+        let log = crate::testbed::ServoLog::from_csv_str(text, origin).map_err(|e| match e {
+            crate::testbed::ServoLogError::Invalid { line, message, .. } => ReportError::Invalid {
+                path: origin.into(),
+                line: line as usize,
+                message: format!(
+                    "{message} (expected columns t,q1c,q1cdot,q2c,q2cdot,q1_enc,q2_enc,\
+                     q1dot_tach,q2dot_tach,tau1,tau2,q1_true,q2_true,tip_x,tip_y)"
+                ),
+            },
+            crate::testbed::ServoLogError::Io { path, source } => ReportError::Io { path, source },
+        })?;
+        if log.rows.len() < 2 {
+            return Err(ReportError::Invalid {
+                path: origin.into(),
+                line: 1,
+                message: format!("{} data rows; at least 2", log.rows.len()),
+            });
         }
-        if samples.len() < 2 {
-            return Err(invalid(
-                1,
-                format!("{} data rows; at least 2", samples.len()),
-            ));
-        }
-        Ok(TestbedLog { samples })
+        Ok(TestbedLog { samples: log.rows })
     }
 }
 
