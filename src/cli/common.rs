@@ -1,4 +1,3 @@
-#![allow(dead_code)] // used by the subcommands as they are written
 //! What every subcommand shares: loading the robot, printing JSON.
 
 use anyhow::Context;
