@@ -87,32 +87,10 @@ impl JointCommands {
             line,
             message,
         };
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut samples: Vec<CommandSample> = Vec::new();
-        for rec in r.deserialize::<CommandSample>() {
-            let line = samples.len() as u64 + 2;
-            let s = rec.map_err(|e| err(e.position().map_or(line, |p| p.line()), e.to_string()))?;
-            if ![s.t, s.q1c, s.q1cdot, s.q2c, s.q2cdot]
-                .iter()
-                .all(|v| v.is_finite())
-            {
-                return Err(err(line, "non-finite value (NaN or inf)".into()));
-            }
-            if let Some(prev) = samples.last() {
-                if s.t <= prev.t {
-                    return Err(err(
-                        line,
-                        format!(
-                            "time {} s is not after the previous row's {} s",
-                            s.t, prev.t
-                        ),
-                    ));
-                }
-            }
-            samples.push(s);
-        }
+        let samples = crate::io::read_timed_rows(text, |s: &CommandSample| {
+            [s.t, s.q1c, s.q1cdot, s.q2c, s.q2cdot]
+        })
+        .map_err(|e| err(e.line, e.message))?;
         if samples.len() < 2 {
             return Err(err(
                 1,

@@ -25,6 +25,60 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// A rejected row of a CSV file: where, and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowError {
+    /// 1-based line of the file.
+    pub line: u64,
+    pub message: String,
+    /// The row could not be read as numbers at all (as opposed to numbers out of order or
+    /// not finite).
+    pub parse: bool,
+}
+
+/// Rows of `T` from CSV text whose header names the columns (other columns are ignored),
+/// every value finite and the times strictly increasing. `values` lists a row's numbers,
+/// its time first. Each file type wraps the [`RowError`] in its own error with its path.
+pub fn read_timed_rows<T: serde::de::DeserializeOwned, const N: usize>(
+    text: &str,
+    values: impl Fn(&T) -> [f64; N],
+) -> Result<Vec<T>, RowError> {
+    let mut r = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut rows: Vec<T> = Vec::new();
+    let mut prev_t = f64::NEG_INFINITY;
+    for rec in r.deserialize::<T>() {
+        let line = rows.len() as u64 + 2;
+        let row = rec.map_err(|e| RowError {
+            line: e.position().map_or(line, |p| p.line()),
+            message: e.to_string(),
+            parse: true,
+        })?;
+        let v = values(&row);
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(RowError {
+                line,
+                message: "non-finite value (NaN or inf)".into(),
+                parse: false,
+            });
+        }
+        if v[0] <= prev_t {
+            return Err(RowError {
+                line,
+                message: format!(
+                    "time {} s is not after the previous row's {} s (times must increase)",
+                    v[0], prev_t
+                ),
+                parse: false,
+            });
+        }
+        prev_t = v[0];
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -92,42 +92,24 @@ impl Trajectory {
 
     /// Parse trajectory CSV text; `origin` names the source in messages.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<Trajectory, TrajectoryError> {
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut samples: Vec<TrajectorySample> = Vec::new();
-        for rec in r.deserialize::<TrajectorySample>() {
-            let s = rec.map_err(|e| TrajectoryError::Parse {
-                path: origin.into(),
-                line: e.position().map_or(0, |p| p.line()),
-                message: e.to_string(),
-            })?;
-            let line = samples.len() as u64 + 2;
-            let vals = [
+        let samples = crate::io::read_timed_rows(text, |s: &TrajectorySample| {
+            [
                 s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot, s.q1ddot, s.q2ddot, s.tip_x,
                 s.tip_y,
-            ];
-            if vals.iter().any(|v| !v.is_finite()) {
-                return Err(TrajectoryError::Invalid {
-                    path: origin.into(),
-                    line,
-                    message: "non-finite value (NaN or inf)".into(),
-                });
-            }
-            if let Some(prev) = samples.last() {
-                if s.t <= prev.t {
-                    return Err(TrajectoryError::Invalid {
-                        path: origin.into(),
-                        line,
-                        message: format!(
-                            "time {} s is not after the previous row's {} s (times must increase)",
-                            s.t, prev.t
-                        ),
-                    });
-                }
-            }
-            samples.push(s);
-        }
+            ]
+        })
+        .map_err(|e| match e.parse {
+            true => TrajectoryError::Parse {
+                path: origin.into(),
+                line: e.line,
+                message: e.message,
+            },
+            false => TrajectoryError::Invalid {
+                path: origin.into(),
+                line: e.line,
+                message: e.message,
+            },
+        })?;
         if samples.len() < 2 {
             return Err(TrajectoryError::Invalid {
                 path: origin.into(),

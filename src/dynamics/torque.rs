@@ -53,42 +53,22 @@ impl TorqueTable {
             line,
             message,
         };
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut table = TorqueTable {
-            t: Vec::new(),
-            tau: Vec::new(),
-        };
-        for rec in r.deserialize::<Row>() {
-            let line = table.t.len() as u64 + 2;
-            let row = rec.map_err(|e| {
-                err(
-                    e.position().map_or(line, |p| p.line()),
-                    format!("{e} (expected a header t,tau1,tau2 and numbers: s, N·m, N·m)"),
-                )
+        let rows =
+            crate::io::read_timed_rows(text, |r: &Row| [r.t, r.tau1, r.tau2]).map_err(|e| {
+                let hint = if e.parse {
+                    " (expected a header t,tau1,tau2 and numbers: s, N·m, N·m)"
+                } else {
+                    ""
+                };
+                err(e.line, format!("{}{hint}", e.message))
             })?;
-            if ![row.t, row.tau1, row.tau2].iter().all(|v| v.is_finite()) {
-                return Err(err(line, "non-finite value (NaN or inf)".into()));
-            }
-            if let Some(&prev) = table.t.last() {
-                if row.t <= prev {
-                    return Err(err(
-                        line,
-                        format!(
-                            "time {} s is not after the previous row's {} s (times must increase)",
-                            row.t, prev
-                        ),
-                    ));
-                }
-            }
-            table.t.push(row.t);
-            table.tau.push([row.tau1, row.tau2]);
-        }
-        if table.t.is_empty() {
+        if rows.is_empty() {
             return Err(err(1, "no data rows".into()));
         }
-        Ok(table)
+        Ok(TorqueTable {
+            t: rows.iter().map(|r| r.t).collect(),
+            tau: rows.iter().map(|r| [r.tau1, r.tau2]).collect(),
+        })
     }
 
     /// The held torque at time t: the row with the largest time ≤ t (the first row before it).

@@ -98,52 +98,30 @@ impl ServoLog {
 
     /// Parse log CSV text; `origin` names the source in messages.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<ServoLog, ServoLogError> {
-        let err = |line: u64, message: String| ServoLogError::Invalid {
+        let rows = crate::io::read_timed_rows(text, |r: &ServoLogRow| {
+            [
+                r.t,
+                r.q1c,
+                r.q1cdot,
+                r.q2c,
+                r.q2cdot,
+                r.q1_enc,
+                r.q2_enc,
+                r.q1dot_tach,
+                r.q2dot_tach,
+                r.tau1,
+                r.tau2,
+                r.q1_true,
+                r.q2_true,
+                r.tip_x,
+                r.tip_y,
+            ]
+        })
+        .map_err(|e| ServoLogError::Invalid {
             path: origin.into(),
-            line,
-            message,
-        };
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let mut rows: Vec<ServoLogRow> = Vec::new();
-        for rec in r.deserialize::<ServoLogRow>() {
-            let line = rows.len() as u64 + 2;
-            let row =
-                rec.map_err(|e| err(e.position().map_or(line, |p| p.line()), e.to_string()))?;
-            let v = [
-                row.t,
-                row.q1c,
-                row.q1cdot,
-                row.q2c,
-                row.q2cdot,
-                row.q1_enc,
-                row.q2_enc,
-                row.q1dot_tach,
-                row.q2dot_tach,
-                row.tau1,
-                row.tau2,
-                row.q1_true,
-                row.q2_true,
-                row.tip_x,
-                row.tip_y,
-            ];
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(err(line, "non-finite value (NaN or inf)".into()));
-            }
-            if let Some(prev) = rows.last() {
-                if row.t <= prev.t {
-                    return Err(err(
-                        line,
-                        format!(
-                            "time {} s is not after the previous row's {} s",
-                            row.t, prev.t
-                        ),
-                    ));
-                }
-            }
-            rows.push(row);
-        }
+            line: e.line,
+            message: e.message,
+        })?;
         Ok(ServoLog { rows })
     }
 }
