@@ -25,6 +25,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Node positions as CSV text, `t,x0,y0,x1,y1,...`, one row per frame (the animation's
+/// `nodes_<name>.csv`). Frames are assumed to have the first frame's node count.
+pub fn node_frames_csv(times: &[f64], positions: &[Vec<[f64; 2]>]) -> String {
+    use std::fmt::Write as _;
+    let nodes = positions.first().map_or(0, Vec::len);
+    let mut out = String::from("t");
+    for n in 0..nodes {
+        let _ = write!(out, ",x{n},y{n}");
+    }
+    out.push('\n');
+    for (t, frame) in times.iter().zip(positions) {
+        let _ = write!(out, "{t}");
+        for [x, y] in frame {
+            let _ = write!(out, ",{x},{y}");
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// A rejected row of a CSV file: where, and what is wrong.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowError {

@@ -46,11 +46,6 @@ pub fn write_nodes_csv(
             format!("{nodes} nodes per frame; at least 2"),
         ));
     }
-    let mut out = String::from("t");
-    for n in 0..nodes {
-        out.push_str(&format!(",x{n},y{n}"));
-    }
-    out.push('\n');
     for (k, (t, frame)) in times.iter().zip(positions).enumerate() {
         if frame.len() != nodes {
             return Err(invalid(
@@ -69,14 +64,12 @@ pub fn write_nodes_csv(
                 format!("time {t} s is not after the previous {} s", times[k - 1]),
             ));
         }
-        out.push_str(&format!("{t}"));
-        for [x, y] in frame {
-            out.push_str(&format!(",{x},{y}"));
-        }
-        out.push('\n');
     }
-    crate::io::write_atomic(path, out.as_bytes())
-        .map_err(|source| ReportError::Io { path: p, source })
+    crate::io::write_atomic(
+        path,
+        crate::io::node_frames_csv(times, positions).as_bytes(),
+    )
+    .map_err(|source| ReportError::Io { path: p, source })
 }
 
 impl NodeFrames {

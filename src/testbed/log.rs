@@ -139,26 +139,10 @@ pub struct NodeLog {
 impl NodeLog {
     /// Write as CSV (`t,x0,y0,x1,y1,...`), atomically.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let nodes = self.positions.first().map_or(0, |p| p.len());
-        let mut w = csv::Writer::from_writer(Vec::new());
-        let mut head = vec!["t".to_string()];
-        for i in 0..nodes {
-            head.push(format!("x{i}"));
-            head.push(format!("y{i}"));
-        }
-        w.write_record(&head).map_err(std::io::Error::other)?;
-        for (t, p) in self.t.iter().zip(&self.positions) {
-            let mut rec = vec![t.to_string()];
-            for xy in p {
-                rec.push(xy[0].to_string());
-                rec.push(xy[1].to_string());
-            }
-            w.write_record(&rec).map_err(std::io::Error::other)?;
-        }
-        let bytes = w
-            .into_inner()
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        crate::io::write_atomic(path, &bytes)
+        crate::io::write_atomic(
+            path,
+            crate::io::node_frames_csv(&self.t, &self.positions).as_bytes(),
+        )
     }
 }
 
