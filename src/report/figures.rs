@@ -482,28 +482,7 @@ fn fig_precompensated(d: &RunData, joint: usize) -> Made {
         );
     };
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
-    let mut p = Panel::new(
-        "time t, s",
-        if joint == 0 {
-            "hub angle, deg"
-        } else {
-            "elbow angle, deg"
-        },
-    );
-    p.legend = if joint == 0 {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
-    };
-    p.series.push(Series::line(
-        if joint == 0 {
-            "optimal q₁*"
-        } else {
-            "optimal q₂*"
-        },
-        palette::BLACK,
-        traj(tr, |s| DEG * q(s)),
-    ));
+    let mut p = optimal_joint_panel(tr, joint);
     p.series.push(
         Series::line(
             "precompensated command θ_c",
@@ -546,6 +525,32 @@ fn fig_precompensated(d: &RunData, joint: usize) -> Made {
     fig(name, title, caption.into(), vec![p, diff], vec![3, 2], TALL)
 }
 
+/// A joint-angle panel (degrees) with the optimal history q*_joint drawn in black.
+fn optimal_joint_panel(tr: &Trajectory, joint: usize) -> Panel {
+    let (label, legend, series) = if joint == 0 {
+        (
+            "hub angle, deg",
+            SeriesLabelPosition::LowerRight,
+            "optimal q₁*",
+        )
+    } else {
+        (
+            "elbow angle, deg",
+            SeriesLabelPosition::UpperRight,
+            "optimal q₂*",
+        )
+    };
+    let mut p = Panel::new("time t, s", label);
+    p.legend = legend;
+    let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
+    p.series.push(Series::line(
+        series,
+        palette::BLACK,
+        traj(tr, |s| DEG * q(s)),
+    ));
+    p
+}
+
 fn fig_tracking(d: &RunData, joint: usize) -> Made {
     let (name, title) = if joint == 0 {
         (
@@ -568,28 +573,7 @@ fn fig_tracking(d: &RunData, joint: usize) -> Made {
     };
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
     let enc = |s: &super::data::LogSample| if joint == 0 { s.q1_enc } else { s.q2_enc };
-    let mut p = Panel::new(
-        "time t, s",
-        if joint == 0 {
-            "hub angle, deg"
-        } else {
-            "elbow angle, deg"
-        },
-    );
-    p.legend = if joint == 0 {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
-    };
-    p.series.push(Series::line(
-        if joint == 0 {
-            "optimal q₁*"
-        } else {
-            "optimal q₂*"
-        },
-        palette::BLACK,
-        traj(tr, |s| DEG * q(s)),
-    ));
+    let mut p = optimal_joint_panel(tr, joint);
     p.series.push(
         Series::line(
             "encoder (strategy C)",
