@@ -101,6 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             serde_json::json!({"method": "versine", "K2": v.k2, "Omega": v.omega, "t0": v.t0})
         }
         ElbowMethod::WindowInverse(tf) => serde_json::json!({"method": "window_inverse", "tf": tf}),
+        ElbowMethod::ServoModel(m) => serde_json::json!({"method": "servo_model", "servo": m}),
     };
     if args.json {
         super::common::print_json(&serde_json::json!({

@@ -65,6 +65,9 @@ pub struct OptimizeSettings {
     /// Modal rest: flexible modes (hub and elbow free) below this frequency are brought to
     /// rest, Hz. Default 25.
     pub cutoff_hz: f64,
+    /// Modal rest: also the paper's joint-rate rows q̇_1(t_f) = q̇_2(t_f) = 0 (Eq. 3), which
+    /// stop the joints' share of the modes above the cutoff. Default true.
+    pub modal_joint_rates: bool,
     /// Path tracking tolerance. Default RMS 1 mm, ε = (1e-3 m)² t_f.
     pub path: PathTolerance,
     /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
@@ -115,6 +118,7 @@ impl Default for OptimizeSettings {
             steps: 200,
             rest: RestCondition::Modal,
             cutoff_hz: 25.0,
+            modal_joint_rates: true,
             path: PathTolerance::Rms(1e-3),
             search: SearchSettings::default(),
             sqp_iterations: 250,

@@ -227,6 +227,25 @@ impl RestRows {
         })
     }
 
+    /// Append the paper's joint-rate rows q̇_1 = q̇_2 = 0 (Eq. 3) for the elbow between nodes
+    /// `elbow_node` and `elbow_node + 1`. With the modal rows they bring the part of the joint
+    /// rates carried by the modes above the cutoff to zero at t_f (the modal rows alone leave
+    /// 0.2–0.5 rad/s of 39–161 Hz motion in the joints on the default arm).
+    pub fn add_joint_rates(&mut self, elbow_node: usize) {
+        let n = self.theta.ncols();
+        let r = self.len();
+        let grow = |m: &DMatrix<f64>| m.clone().resize_vertically(r + 2, 0.0);
+        self.theta = grow(&self.theta);
+        self.accel = grow(&self.accel);
+        self.rate = grow(&self.rate);
+        self.rate[(r, 0)] = 1.0;
+        self.rate[(r + 1, elbow_node + 1)] = 1.0;
+        self.rate[(r + 1, elbow_node)] = -1.0;
+        debug_assert!(elbow_node + 1 < n);
+        self.names.push("hub rate".into());
+        self.names.push("elbow rate".into());
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.names.len()

@@ -195,7 +195,10 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
     let model = FeModel::new(robot);
     let theta0 = model.undeformed(q_start);
     let theta_end = model.undeformed(q_end);
-    let rest = RestRows::new(&model, settings.rest, &theta_end, settings.cutoff_hz)?;
+    let mut rest = RestRows::new(&model, settings.rest, &theta_end, settings.cutoff_hz)?;
+    if settings.rest == RestCondition::Modal && settings.modal_joint_rates {
+        rest.add_joint_rates(model.elbow_node);
+    }
     let controls = Controls::new(settings.knots, settings.interpolation, tau_max);
     let sim = Simulator::new(
         model,

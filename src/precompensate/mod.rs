@@ -37,9 +37,11 @@
 pub mod elbow;
 pub mod hub;
 pub mod search;
+pub mod servo_model;
 
 pub use elbow::{active_window, blend, Versine, PAPER_VERSINE};
 pub use search::{search_versine, SearchResult, SearchStatus, VersineSearch};
+pub use servo_model::ServoModel;
 
 use crate::commands::{CommandSample, JointCommands};
 use crate::identify::{TfError, TransferFunction};
@@ -55,6 +57,9 @@ pub enum HubMethod {
     Optimal,
     /// θ_c = G⁻¹ q_1* with the identified hub operator.
     Inverse(TransferFunction),
+    /// The inverse of the known servo loop with the optimal torque τ_1* as its load
+    /// ([`servo_model`]).
+    ServoModel(ServoModel),
 }
 
 /// The elbow command.
@@ -66,6 +71,9 @@ pub enum ElbowMethod {
     Versine(Versine),
     /// The inverse of an Eq. (7) operator identified on the elbow, inside the active window.
     WindowInverse(TransferFunction),
+    /// The inverse of the known servo loop with the optimal torque τ_2* as its load
+    /// ([`servo_model`]), over the whole trajectory (no window).
+    ServoModel(ServoModel),
 }
 
 /// Settings of [`precompensate`]; defaults documented per field.
@@ -135,6 +143,13 @@ pub enum PrecompError {
         dt: f64,
         h: f64,
     },
+    #[error("{which} servo model: {field} = {value} is not accepted ({expected})")]
+    Servo {
+        which: &'static str,
+        field: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
     #[error("trajectory has {0} samples; at least 2 are needed")]
     TooShort(usize),
     #[error("setting {field} = {value} is not accepted ({expected})")]
@@ -172,13 +187,14 @@ pub fn precompensate(
     let col = |f: fn(&crate::trajectory::TrajectorySample) -> f64| -> Vec<f64> {
         tr.samples.iter().map(f).collect()
     };
-    let (mut t, mut q1, mut q1d, mut q1dd) = (
+    let (mut t, mut q1, mut q1d, mut q1dd, mut tau1) = (
         col(|s| s.t),
         col(|s| s.q1),
         col(|s| s.q1dot),
         col(|s| s.q1ddot),
+        col(|s| s.tau1),
     );
-    let (mut q2, mut q2d, mut q2dd, tau2) = (
+    let (mut q2, mut q2d, mut q2dd, mut tau2) = (
         col(|s| s.q2),
         col(|s| s.q2dot),
         col(|s| s.q2ddot),
@@ -191,28 +207,52 @@ pub fn precompensate(
         which: "hub",
         source,
     };
-    // The tail: θ_d held at its final value, at rest.
-    let mut tail_s = 0.0;
-    if let HubMethod::Inverse(tf) = hub {
-        let (qc, _) = hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
-        let (mn, mx) = q1
+    for (which, m) in [
+        ("hub", hub_servo_model(hub)),
+        ("elbow", elbow_servo_model(elbow_method)),
+    ] {
+        if let Some(Err((field, value, expected))) = m.map(|m| m.validate()) {
+            return Err(PrecompError::Servo {
+                which,
+                field,
+                value,
+                expected,
+            });
+        }
+    }
+    // The tail: θ_d held at its final value, at rest, until every filter has settled.
+    let tol = |q: &[f64]| {
+        let (mn, mx) = q
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
             });
-        let tol = s.tail_tolerance * (mx - mn).max(f64::MIN_POSITIVE);
+        s.tail_tolerance * (mx - mn).max(f64::MIN_POSITIVE)
+    };
+    let mut needed: f64 = 0.0;
+    if let HubMethod::Inverse(tf) = hub {
+        let (qc, _) = hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
         let end = q1[n - 1] / tf.dc_gain();
-        let needed = hub::settling_time(tf, qc[n - 1] - end, tol).min(s.tail_max_s);
-        let extra = (needed / h).ceil() as usize;
-        tail_s = extra as f64 * h;
-        let t_end = t[n - 1];
-        for j in 1..=extra {
-            t.push(t_end + j as f64 * h);
-            q1.push(q1[n - 1]);
-            q2.push(q2[n - 1]);
-            for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd] {
-                v.push(0.0);
-            }
+        needed = needed.max(hub::settling_time(tf, qc[n - 1] - end, tol(&q1)));
+    }
+    if let Some(m) = hub_servo_model(hub) {
+        let (e, _) = m.command_offset(h, &hub_motor_torque(&m, &tau1, &q1d, &q1dd));
+        needed = needed.max(m.settling_time(e[n - 1], tol(&q1)));
+    }
+    if let Some(m) = elbow_servo_model(elbow_method) {
+        let u = elbow_motor_torque(&m, &tau2, &q2d, &q1dd, &q2dd);
+        let (e, _) = m.command_offset(h, &u);
+        needed = needed.max(m.settling_time(e[n - 1], tol(&q2)));
+    }
+    let extra = (needed.min(s.tail_max_s) / h).ceil() as usize;
+    let tail_s = extra as f64 * h;
+    let t_end = t[n - 1];
+    for j in 1..=extra {
+        t.push(t_end + j as f64 * h);
+        q1.push(q1[n - 1]);
+        q2.push(q2[n - 1]);
+        for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd, &mut tau1, &mut tau2] {
+            v.push(0.0);
         }
     }
     if s.smoothing_s > 0.0 {
@@ -220,15 +260,33 @@ pub fn precompensate(
             smooth(v, h, s.smoothing_s);
         }
     }
+    let with_offset = |q: &[f64], qd: &[f64], (e, ed): (Vec<f64>, Vec<f64>)| {
+        (
+            q.iter().zip(&e).map(|(a, b)| a + b).collect::<Vec<_>>(),
+            qd.iter().zip(&ed).map(|(a, b)| a + b).collect::<Vec<_>>(),
+        )
+    };
     let (q1c, q1cd) = match hub {
         HubMethod::Optimal => (q1.clone(), q1d.clone()),
         HubMethod::Inverse(tf) => hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?,
+        HubMethod::ServoModel(m) => with_offset(
+            &q1,
+            &q1d,
+            m.command_offset(h, &hub_motor_torque(m, &tau1, &q1d, &q1dd)),
+        ),
     };
     let window = match elbow_method {
-        ElbowMethod::Optimal => None,
-        _ => active_window(&t[..n], &tau2, s.elbow_threshold, tau2_max),
+        ElbowMethod::Optimal | ElbowMethod::ServoModel(_) => None,
+        _ => active_window(&t[..n], &tau2[..n], s.elbow_threshold, tau2_max),
     };
-    let (mut q2c, mut q2cd) = (q2.clone(), q2d.clone());
+    let (mut q2c, mut q2cd) = match elbow_method {
+        ElbowMethod::ServoModel(m) => with_offset(
+            &q2,
+            &q2d,
+            m.command_offset(h, &elbow_motor_torque(m, &tau2, &q2d, &q1dd, &q2dd)),
+        ),
+        _ => (q2.clone(), q2d.clone()),
+    };
     if let Some(win) = window {
         let inverse = match elbow_method {
             ElbowMethod::WindowInverse(tf) => Some(hub::inverse(tf, h, &q2, &q2d, &q2dd).map_err(
@@ -274,6 +332,40 @@ pub fn precompensate(
         tail_s,
         trajectory_samples: n,
     })
+}
+
+fn hub_servo_model(hub: &HubMethod) -> Option<ServoModel> {
+    match hub {
+        HubMethod::ServoModel(m) => Some(*m),
+        _ => None,
+    }
+}
+
+fn elbow_servo_model(elbow: &ElbowMethod) -> Option<ServoModel> {
+    match elbow {
+        ElbowMethod::ServoModel(m) => Some(*m),
+        _ => None,
+    }
+}
+
+/// The hub motor's torque: the rotor turns with q_1.
+fn hub_motor_torque(m: &ServoModel, tau: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
+    (0..tau.len())
+        .map(|i| m.motor_torque(tau[i], qdd[i], qd[i]))
+        .collect()
+}
+
+/// The elbow motor's torque: its rotor turns with the outboard link, q̈_1 + q̈_2.
+fn elbow_motor_torque(
+    m: &ServoModel,
+    tau: &[f64],
+    q2d: &[f64],
+    q1dd: &[f64],
+    q2dd: &[f64],
+) -> Vec<f64> {
+    (0..tau.len())
+        .map(|i| m.motor_torque(tau[i], q1dd[i] + q2dd[i], q2d[i]))
+        .collect()
 }
 
 /// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
