@@ -3,7 +3,10 @@
 //! hub operator on B's log (Eq. 7, 8) → precompensate the hub (inverse of Eq. 7) and re-run
 //! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
 //! and the windowed inverse of an Eq. 7 operator identified on the elbow; the better is
-//! kept) → strategy C → files, summary and report.
+//! kept) → strategy C with the identified operators; then strategy C with the inverse of
+//! the known servo loops carrying the optimal torques ([`crate::precompensate::servo_model`]);
+//! the better of the two C runs (smaller maximum tip deviation) is reported as C, both are
+//! kept → files, summary and report.
 //!
 //! [`run_pipeline`] writes every file of the output folder (see `write_outputs`); the CLI's
 //! `flexslew run` is a thin wrapper around it.
@@ -18,8 +21,8 @@ use crate::fem::{inverse_kinematics, FeModel};
 use crate::identify::{self, Fit, IdentifySettings};
 use crate::plan::{optimize, OptimizeResult, OptimizeSettings};
 use crate::precompensate::{
-    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult, Versine,
-    VersineSearch,
+    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult,
+    ServoModel, Versine, VersineSearch,
 };
 use crate::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
 use crate::trajectory::Trajectory;
@@ -43,6 +46,13 @@ pub struct PipelineSettings {
     /// inverse turns that into saturated commands: on the default arm strategy C's maximum
     /// tip deviation is 11.9 cm and its final tip error 85 cm, against 7.0 cm and 5 cm).
     pub precompensate: Option<PrecompSettings>,
+    /// Standard deviation of the Gaussian smoothing of the desired histories before the
+    /// servo-model inverse, s. Default 0.015: it removes the design model's 40–160 Hz
+    /// ringing, which the truth model does not share (on the default arm 0.26 cm maximum
+    /// tip deviation, against 0.77 cm unsmoothed, 0.40 cm at 0.01 s and 0.32 cm at 0.02 s).
+    pub servo_model_smoothing_s: f64,
+    /// Which precompensation strategy C reports. Default [`CChoice::Best`].
+    pub strategy_c: CChoice,
     /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
     /// (started from the paper's Table 3).
     pub versine_search: VersineSearch,
@@ -62,10 +72,34 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
+            servo_model_smoothing_s: 0.015,
+            strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
             report: true,
             continue_unconverged: false,
+        }
+    }
+}
+
+/// The precompensation behind strategy C.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CChoice {
+    /// The paper's: inverses of the operators identified on the testbed (Eq. 7–9).
+    Identified,
+    /// The inverse of the known servo loops with the optimal torques as their load.
+    ServoModel,
+    /// Whichever of the two gives the smaller maximum tip deviation.
+    Best,
+}
+
+impl CChoice {
+    /// The name used in files and summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CChoice::Identified => "identified",
+            CChoice::ServoModel => "servo_model",
+            CChoice::Best => "best",
         }
     }
 }
@@ -82,6 +116,7 @@ pub enum Stage {
     ElbowVersine,
     ElbowInverse,
     TestbedC,
+    ServoModel,
     Report,
 }
 
@@ -97,13 +132,14 @@ impl Stage {
             Stage::TestbedHub => "testbed, hub precompensated",
             Stage::ElbowVersine => "elbow: search K2, Omega, t0 of Eq. (9)",
             Stage::ElbowInverse => "elbow: windowed inverse of Eq. (7)",
-            Stage::TestbedC => "testbed, strategy C (precompensated)",
+            Stage::TestbedC => "testbed, strategy C (identified operators)",
+            Stage::ServoModel => "testbed, strategy C (servo-model inverse)",
             Stage::Report => "report",
         }
     }
 
     /// All stages in order.
-    pub const ALL: [Stage; 10] = [
+    pub const ALL: [Stage; 11] = [
         Stage::Modes,
         Stage::Optimize,
         Stage::TestbedA,
@@ -113,6 +149,7 @@ impl Stage {
         Stage::ElbowVersine,
         Stage::ElbowInverse,
         Stage::TestbedC,
+        Stage::ServoModel,
         Stage::Report,
     ];
 }
@@ -152,7 +189,14 @@ pub struct PipelineResult {
     pub b: TestbedRun,
     /// The run with only the hub precompensated.
     pub hub_only: TestbedRun,
+    /// Strategy C: the better (or the chosen) of `c_identified` and `c_servo_model`.
     pub c: TestbedRun,
+    /// Which one `c` is: [`CChoice::Identified`] or [`CChoice::ServoModel`].
+    pub c_method: CChoice,
+    /// C with the identified operators (the paper's method).
+    pub c_identified: TestbedRun,
+    /// C with the servo-model inverse on both joints.
+    pub c_servo_model: TestbedRun,
     pub hub_fit: Fit,
     /// The elbow operator identified on the hub-precompensated run (if the fit succeeded).
     pub elbow_fit: Option<Fit>,
@@ -162,8 +206,10 @@ pub struct PipelineResult {
     pub elbow_choice: usize,
     /// The elbow's active window, s.
     pub elbow_window: Option<(f64, f64)>,
-    /// Strategy C's commands.
+    /// Strategy C's commands, and those of the two alternatives.
     pub commands_c: JointCommands,
+    pub commands_c_identified: JointCommands,
+    pub commands_c_servo_model: JointCommands,
     /// Wall time of each stage, s.
     pub stage_seconds: Vec<(Stage, f64)>,
     pub total_seconds: f64,
@@ -380,8 +426,40 @@ pub fn run_pipeline(
     progress(Event::Started(Stage::TestbedC));
     let t0 = Instant::now();
     let c_cmd = precompensate(tr, &hub, &candidates[elbow_choice].elbow, &precomp)?;
-    let c = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
+    let c_identified = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
     timed(Stage::TestbedC, progress, t0);
+
+    progress(Event::Started(Stage::ServoModel));
+    let t0 = Instant::now();
+    let servo_cmd = precompensate(
+        tr,
+        &HubMethod::ServoModel(ServoModel::of(robot, 0)),
+        &ElbowMethod::ServoModel(ServoModel::of(robot, 1)),
+        &PrecompSettings {
+            smoothing_s: settings.servo_model_smoothing_s,
+            ..precomp
+        },
+    )?;
+    let c_servo_model = testbed(
+        "C, servo model",
+        Strategy::C(servo_cmd.commands.clone()),
+        &settings.testbed,
+    )?;
+    timed(Stage::ServoModel, progress, t0);
+    let c_method = match settings.strategy_c {
+        CChoice::Best
+            if c_servo_model.metrics.max_tip_deviation_m
+                < c_identified.metrics.max_tip_deviation_m =>
+        {
+            CChoice::ServoModel
+        }
+        CChoice::Best => CChoice::Identified,
+        other => other,
+    };
+    let (c, commands_c) = match c_method {
+        CChoice::ServoModel => (c_servo_model.clone(), servo_cmd.commands.clone()),
+        _ => (c_identified.clone(), c_cmd.commands.clone()),
+    };
 
     let mut result = PipelineResult {
         robot: robot.clone(),
@@ -392,13 +470,18 @@ pub fn run_pipeline(
         b,
         hub_only,
         c,
+        c_method,
+        c_identified,
+        c_servo_model,
         hub_fit,
         elbow_fit,
         versine,
         elbow_candidates: candidates,
         elbow_choice,
         elbow_window: window,
-        commands_c: c_cmd.commands,
+        commands_c,
+        commands_c_identified: c_cmd.commands,
+        commands_c_servo_model: servo_cmd.commands,
         stage_seconds: Vec::new(),
         total_seconds: 0.0,
         files: Vec::new(),

@@ -1,6 +1,8 @@
 //! The output folder of [`super::run_pipeline`] (every file written atomically):
 //! `robot.toml`, `modes.json`, `trajectory.csv`, `optimize.json`, `testbed_{A,B,C}.csv`, `testbed_hub.csv`,
-//! `commands_C.csv`, `nodes_optimal.csv`, `nodes_{A,B,C}.csv` (truth model), `summary.json`.
+//! `commands_C.csv`, the two C alternatives (`testbed_C_identified.csv`,
+//! `testbed_C_servo_model.csv`, `commands_C_identified.csv`, `commands_C_servo_model.csv`),
+//! `nodes_optimal.csv`, `nodes_{A,B,C}.csv` (truth model), `summary.json`.
 
 use super::{PipelineError, PipelineResult, PipelineSettings};
 use crate::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
@@ -60,7 +62,14 @@ pub(super) fn write_outputs(
     opt["decision"] = r.optimum.decision_json();
     write(out.join("optimize.json"), &pretty(&opt), &mut files)?;
 
-    for (name, run) in [("A", &r.a), ("B", &r.b), ("C", &r.c), ("hub", &r.hub_only)] {
+    for (name, run) in [
+        ("A", &r.a),
+        ("B", &r.b),
+        ("C", &r.c),
+        ("hub", &r.hub_only),
+        ("C_identified", &r.c_identified),
+        ("C_servo_model", &r.c_servo_model),
+    ] {
         let p = out.join(format!("testbed_{name}.csv"));
         run.log.write_csv(&p).map_err(io_err(&p))?;
         files.push(p);
@@ -70,9 +79,15 @@ pub(super) fn write_outputs(
         run.nodes.write_csv(&p).map_err(io_err(&p))?;
         files.push(p);
     }
-    let p = out.join("commands_C.csv");
-    r.commands_c.write_csv(&p).map_err(io_err(&p))?;
-    files.push(p);
+    for (name, cmd) in [
+        ("C", &r.commands_c),
+        ("C_identified", &r.commands_c_identified),
+        ("C_servo_model", &r.commands_c_servo_model),
+    ] {
+        let p = out.join(format!("commands_{name}.csv"));
+        cmd.write_csv(&p).map_err(io_err(&p))?;
+        files.push(p);
+    }
 
     // The optimal motion's node positions (design model, optimal torques) for the animation.
     let table = TorqueTable {
@@ -155,7 +170,13 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "path_max_m": r.optimum.path_max_m,
             "residual_vibration_m": r.optimum.residual_vibration_m,
         },
-        "strategies": { "A": metrics(&r.a), "B": metrics(&r.b), "C": metrics(&r.c), "hub_only": metrics(&r.hub_only) },
+        "strategies": {
+            "A": metrics(&r.a), "B": metrics(&r.b), "C": metrics(&r.c),
+            "hub_only": metrics(&r.hub_only),
+            "C_identified": metrics(&r.c_identified),
+            "C_servo_model": metrics(&r.c_servo_model),
+        },
+        "C_method": r.c_method.name(),
         "paper": {
             "max_tip_deviation_m": { "A": "> 0.11", "B": 0.13, "C": "< 0.025" },
             "max_joint_error_deg": 1.0,

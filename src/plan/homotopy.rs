@@ -86,6 +86,8 @@ pub struct SearchOutcome {
 }
 
 struct Eval {
+    /// Whether `jr` and `jc` were computed.
+    with_jacobian: bool,
     /// Scaled residuals and their Jacobian (free knots only).
     r: DVector<f64>,
     jr: DMatrix<f64>,
@@ -98,15 +100,18 @@ struct Eval {
     raw_violation: f64,
 }
 
+/// The scaled residuals and rows at x; their Jacobians only `with_jacobian` (otherwise
+/// zero: a value-only simulation, a quarter of the cost).
 fn evaluate(
     problem: &mut SlewProblem,
     x: &[f64],
     row_scale: &[f64],
     eval: &mut rqp::Evaluation,
+    with_jacobian: bool,
 ) -> Result<Eval, SimError> {
     let t_f = x[0];
     let eps = problem.path.epsilon(t_f);
-    problem.sim.run(x, true)?;
+    problem.sim.run(x, with_jacobian)?;
     // Values and Jacobians of the terminal rows through the problem's own fill.
     problem.fill_pass(x, eval);
     let pass = problem.sim.pass();
@@ -135,6 +140,7 @@ fn evaluate(
     let phi_f = 0.5 * r.norm_squared();
     let raw_violation = eval.c.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
     Ok(Eval {
+        with_jacobian,
         raw_violation,
         r,
         jr,
@@ -181,8 +187,10 @@ pub fn min_path(
         tol,
         cap,
         12,
+        None,
         &mut iterations,
     )?;
+    e = with_jacobian(problem, x, &row_scale, &mut buf, e)?;
     let mut lambda = 1e-2;
     let nc = e.c.len();
     for _ in 0..settings.max_inner_iterations {
@@ -227,13 +235,14 @@ pub fn min_path(
             tol,
             cap,
             4,
+            Some(&e.jc),
             &mut iterations,
         );
         match trial {
             Ok(et) if et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation) => {
                 let decrease = (e.phi_f - et.phi_f) / e.phi_f.max(1e-300);
                 x.copy_from_slice(&xt);
-                e = et;
+                e = with_jacobian(problem, x, &row_scale, &mut buf, et)?;
                 lambda = (lambda / 3.0).max(1e-6);
                 if decrease < 1e-9 || step.amax() < 1e-10 {
                     break;
@@ -260,7 +269,10 @@ pub fn min_path(
 }
 
 /// Drive the terminal rows to zero from x (updated in place) by minimum-norm Newton steps
-/// with a line search on ‖c‖₁, at most `max_it` of them.
+/// with a line search on ‖c‖₁, at most `max_it` of them. The steps use the row Jacobian
+/// `frozen` (from a nearby point; `None`: computed at x) and value-only simulations, the
+/// Jacobian being refreshed only when a step fails; the result may carry no Jacobians
+/// (see [`with_jacobian`]).
 #[allow(clippy::too_many_arguments)]
 fn restore(
     problem: &mut SlewProblem,
@@ -270,17 +282,22 @@ fn restore(
     tol: f64,
     cap: f64,
     max_it: usize,
+    frozen: Option<&DMatrix<f64>>,
     iterations: &mut usize,
 ) -> Result<Eval, SimError> {
     let m = x.len() - 1;
-    let mut e = evaluate(problem, x, row_scale, buf)?;
-    for _ in 0..max_it {
-        if e.raw_violation <= tol {
-            break;
-        }
+    let mut e = evaluate(problem, x, row_scale, buf, frozen.is_none())?;
+    let mut jc = match frozen {
+        Some(j) => j.clone(),
+        None => e.jc.clone(),
+    };
+    let mut fresh = frozen.is_none();
+    let mut it = 0;
+    while it < max_it && e.raw_violation > tol {
+        it += 1;
         *iterations += 1;
         let nc = e.c.len();
-        let mut cct = &e.jc * e.jc.transpose();
+        let mut cct = &jc * jc.transpose();
         let tr = cct.trace().max(1e-300);
         for i in 0..nc {
             cct[(i, i)] += 1e-12 * tr;
@@ -288,7 +305,7 @@ fn restore(
         let Some(y) = cct.lu().solve(&e.c) else {
             break;
         };
-        let mut step = -(e.jc.transpose() * y);
+        let mut step = -(jc.transpose() * y);
         let big = step.amax();
         if big > cap {
             step *= cap / big;
@@ -301,7 +318,7 @@ fn restore(
             for j in 0..m {
                 xt[j + 1] = (x[j + 1] + t * step[j]).clamp(-PI, PI);
             }
-            if let Ok(et) = evaluate(problem, &xt, row_scale, buf) {
+            if let Ok(et) = evaluate(problem, &xt, row_scale, buf, false) {
                 if et.c.lp_norm(1) < (1.0 - 1e-4 * t) * c1 {
                     accepted = Some((xt, et));
                     break;
@@ -309,13 +326,37 @@ fn restore(
             }
             t *= 0.5;
         }
-        let Some((xt, et)) = accepted else {
-            break;
-        };
-        x.copy_from_slice(&xt);
-        e = et;
+        match accepted {
+            Some((xt, et)) => {
+                x.copy_from_slice(&xt);
+                e = et;
+                fresh = false;
+            }
+            None if !fresh => {
+                // The frozen Jacobian is too far off: refresh it here and try again.
+                e = evaluate(problem, x, row_scale, buf, true)?;
+                jc = e.jc.clone();
+                fresh = true;
+            }
+            None => break,
+        }
     }
     Ok(e)
+}
+
+/// `e` at x with its Jacobians (one sensitivity pass if it has none).
+fn with_jacobian(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+    e: Eval,
+) -> Result<Eval, SimError> {
+    if e.with_jacobian {
+        Ok(e)
+    } else {
+        evaluate(problem, x, row_scale, buf, true)
+    }
 }
 
 /// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (x0[0] = its
@@ -456,6 +497,8 @@ pub struct SqpOutcome {
 }
 
 struct Full {
+    /// Whether `jr` and `jc` were computed.
+    with_jacobian: bool,
     /// R_k with ‖R‖² = ∫ d² dt / ε_ref, and ∂R/∂x (all columns).
     r: DVector<f64>,
     jr: DMatrix<f64>,
@@ -472,8 +515,9 @@ fn evaluate_full(
     x: &[f64],
     row_scale: &[f64],
     buf: &mut rqp::Evaluation,
+    with_jacobian: bool,
 ) -> Result<Full, SimError> {
-    problem.sim.run(x, true)?;
+    problem.sim.run(x, with_jacobian)?;
     problem.fill_pass(x, buf);
     let pass = problem.sim.pass();
     let n = problem.sim.steps;
@@ -505,6 +549,7 @@ fn evaluate_full(
         }
     }
     Ok(Full {
+        with_jacobian,
         r,
         jr,
         g: buf.g[0],
@@ -515,7 +560,9 @@ fn evaluate_full(
 }
 
 /// Restore feasibility at fixed t_f: minimum-norm Newton steps in the knots on the terminal
-/// rows and, when violated, the path row; line search on the ℓ1 violation.
+/// rows and, when violated, the path row; line search on the ℓ1 violation. As [`restore`],
+/// the steps use the Jacobians `frozen` (`None`: computed at x) with value-only simulations,
+/// refreshed when a step fails; the result may carry no Jacobians.
 fn restore_full(
     problem: &mut SlewProblem,
     x: &mut [f64],
@@ -523,26 +570,31 @@ fn restore_full(
     buf: &mut rqp::Evaluation,
     tol: f64,
     max_it: usize,
+    frozen: Option<(&DMatrix<f64>, &DMatrix<f64>)>,
 ) -> Result<Full, SimError> {
     let p = x.len();
-    let mut e = evaluate_full(problem, x, row_scale, buf)?;
+    let mut e = evaluate_full(problem, x, row_scale, buf, frozen.is_none())?;
+    let (mut jr, mut jc) = match frozen {
+        Some((r, c)) => (r.clone(), c.clone()),
+        None => (e.jr.clone(), e.jc.clone()),
+    };
+    let mut fresh = frozen.is_none();
     let viol = |e: &Full| e.c.lp_norm(1) + (-e.g).max(0.0);
-    for _ in 0..max_it {
-        if e.raw_violation <= 0.1 * tol && e.g >= 0.0 {
-            break;
-        }
+    let mut it = 0;
+    while it < max_it && !(e.raw_violation <= 0.1 * tol && e.g >= 0.0) {
+        it += 1;
         let with_g = e.g < 0.0;
         let nr = e.c.len() + usize::from(with_g);
         let mut a = DMatrix::zeros(nr, p - 1);
         let mut b = DVector::zeros(nr);
         for i in 0..e.c.len() {
             for j in 1..p {
-                a[(i, j - 1)] = e.jc[(i, j)];
+                a[(i, j - 1)] = jc[(i, j)];
             }
             b[i] = e.c[i];
         }
         if with_g {
-            let gg = -2.0 * e.jr.transpose() * &e.r;
+            let gg = -2.0 * jr.transpose() * &e.r;
             for j in 1..p {
                 a[(nr - 1, j - 1)] = gg[j];
             }
@@ -570,7 +622,7 @@ fn restore_full(
             for j in 1..p {
                 xt[j] = (x[j] + t * step[j - 1]).clamp(-PI, PI);
             }
-            if let Ok(et) = evaluate_full(problem, &xt, row_scale, buf) {
+            if let Ok(et) = evaluate_full(problem, &xt, row_scale, buf, false) {
                 if viol(&et) < (1.0 - 1e-4 * t) * v0 {
                     accepted = Some((xt, et));
                     break;
@@ -578,11 +630,20 @@ fn restore_full(
             }
             t *= 0.5;
         }
-        let Some((xt, et)) = accepted else {
-            break;
-        };
-        x.copy_from_slice(&xt);
-        e = et;
+        match accepted {
+            Some((xt, et)) => {
+                x.copy_from_slice(&xt);
+                e = et;
+                fresh = false;
+            }
+            None if !fresh => {
+                e = evaluate_full(problem, x, row_scale, buf, true)?;
+                jr = e.jr.clone();
+                jc = e.jc.clone();
+                fresh = true;
+            }
+            None => break,
+        }
     }
     Ok(e)
 }
@@ -615,7 +676,10 @@ pub fn gn_sqp(
         })
         .collect();
     let (t_lo, t_hi) = problem.t_bounds;
-    let mut e = restore_full(problem, &mut x, &row_scale, &mut buf, tol, 10)?;
+    let mut e = restore_full(problem, &mut x, &row_scale, &mut buf, tol, 10, None)?;
+    if !e.with_jacobian {
+        e = evaluate_full(problem, &x, &row_scale, &mut buf, true)?;
+    }
     let nc = e.c.len();
     let mut mu: f64 = f64::NAN;
     let mut lambda = 1e-3;
@@ -692,7 +756,15 @@ pub fn gn_sqp(
             xt[j] = (x[j] + step[j]).clamp(-PI, PI);
         }
         let t = 1.0;
-        let trial = restore_full(problem, &mut xt, &row_scale, &mut buf, tol, 12);
+        let trial = restore_full(
+            problem,
+            &mut xt,
+            &row_scale,
+            &mut buf,
+            tol,
+            12,
+            Some((&e.jr, &e.jc)),
+        );
         let ok = match &trial {
             Ok(et) => et.raw_violation <= tol && et.g >= -tol && xt[0] < x[0] + 1e-12,
             Err(_) => false,
@@ -704,7 +776,10 @@ pub fn gn_sqp(
             }
             continue;
         }
-        let et = trial?;
+        let mut et = trial?;
+        if !et.with_jacobian {
+            et = evaluate_full(problem, &xt, &row_scale, &mut buf, true)?;
+        }
         lambda = if scale == 1.0 {
             (lambda / 3.0).max(1e-8)
         } else {

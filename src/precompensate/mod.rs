@@ -251,7 +251,9 @@ pub fn precompensate(
         t.push(t_end + j as f64 * h);
         q1.push(q1[n - 1]);
         q2.push(q2[n - 1]);
-        for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd, &mut tau1, &mut tau2] {
+        for v in [
+            &mut q1d, &mut q1dd, &mut q2d, &mut q2dd, &mut tau1, &mut tau2,
+        ] {
             v.push(0.0);
         }
     }

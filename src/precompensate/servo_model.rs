@@ -135,15 +135,15 @@ mod tests {
         // ė is the derivative of e: central differences agree to O(h²) of the signal.
         for k in 1..1500 {
             let fd = (e[k + 1] - e[k - 1]) / (2.0 * h);
-            assert!((fd - ed[k]).abs() < 2e-3 * 7.0 / m.kp / m.time_constant(), "k {k}");
+            assert!(
+                (fd - ed[k]).abs() < 2e-3 * 7.0 / m.kp / m.time_constant(),
+                "k {k}"
+            );
         }
         // Constant torque 0.5 N·m for 1.2 s = 12 time constants: e → u/K_p.
         assert!((e[1999] - 0.5 / m.kp).abs() < 1e-6 * 0.5 / m.kp);
         assert!((m.settling_time(1e-2, 1e-2 * (-3.0f64).exp()) - 0.3).abs() < 1e-12);
         assert!(m.validate().is_ok());
-        assert_eq!(
-            ServoModel { kd: 0.0, ..m }.validate().unwrap_err().0,
-            "kd"
-        );
+        assert_eq!(ServoModel { kd: 0.0, ..m }.validate().unwrap_err().0, "kd");
     }
 }
