@@ -37,13 +37,20 @@ fn default_problem_from_cold_start_and_replay() {
     let r = solve(&robot, &settings);
     assert_feasible(&r, "modal");
     // DESIGN.md section 3: rigid-arm bound about 0.87 s; the flexible optimum lies above
-    // it (best known 0.885 s); ours must be a real improvement on the initial guess.
+    // it (best known 0.885 s without the joint-rate rows, which the default adds: 0.913 s
+    // measured); ours must be a real improvement on the initial guess.
     assert!(
         (r.rigid_bound_t_f - 0.866).abs() < 0.005,
         "{}",
         r.rigid_bound_t_f
     );
-    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.91, "t_f {} s", r.t_f);
+    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.92, "t_f {} s", r.t_f);
+    // Issue requirement: the joints at rest at t_f.
+    assert!(
+        r.final_joint_rates.iter().all(|v| v.abs() < 1e-3),
+        "final joint rates {:?}",
+        r.final_joint_rates
+    );
     assert!(
         r.residual_vibration_m < 1e-3,
         "residual vibration {} m",

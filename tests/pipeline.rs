@@ -46,6 +46,26 @@ fn run_writes_the_whole_output_folder() {
             2
         );
     }
+    // Issue requirements measured on the default arm (README): C under the paper's 2.5 cm
+    // and under half of B. The joints: hub within the paper's 1.0°, the elbow within 1.5°
+    // (1.21° measured; the paper's 1.0° is not met, see the README).
+    let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
+    assert!(dev("C") < 0.025, "C {}", dev("C"));
+    assert!(dev("C") < 0.5 * dev("B"), "C {} B {}", dev("C"), dev("B"));
+    let joints = |s: &str, j: usize| {
+        v["strategies"][s]["max_joint_error_deg"][j]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(
+        joints("C", 0) < 1.0 && joints("C", 1) < 1.5,
+        "{}",
+        v["strategies"]["C"]
+    );
+    let method = v["C_method"].as_str().unwrap();
+    assert!(method == "identified" || method == "servo_model");
+    let chosen = format!("C_{method}");
+    assert_eq!(v["strategies"]["C"], v["strategies"][chosen.as_str()]);
     for key in ["K", "n0", "d1", "d0"] {
         assert!(
             v["hub_tf"][key].as_f64().unwrap().is_finite(),
@@ -65,6 +85,10 @@ fn run_writes_the_whole_output_folder() {
         "testbed_B.csv",
         "testbed_C.csv",
         "commands_C.csv",
+        "testbed_C_identified.csv",
+        "testbed_C_servo_model.csv",
+        "commands_C_identified.csv",
+        "commands_C_servo_model.csv",
         "nodes_optimal.csv",
         "report.html",
     ] {

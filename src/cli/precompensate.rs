@@ -1,10 +1,13 @@
 //! `flexslew precompensate`: the 1 kHz command file (t, q1c, q1cdot, q2c, q2cdot) from a
 //! trajectory, the identified hub operator and, for the elbow, Eq. (9) or an Eq. (7)
-//! inverse applied in its active window.
+//! inverse applied in its active window; or, with `--servo-model`, the inverse of both
+//! known servo loops carrying the trajectory's torques.
 
 use anyhow::Context;
 use flexslew::identify::TransferFunction;
-use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings, Versine};
+use flexslew::precompensate::{
+    precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine,
+};
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
 
@@ -17,8 +20,16 @@ pub struct Args {
     #[arg(long)]
     pub trajectory: PathBuf,
     /// Hub operator of Eq. (7): K,n0,d1,d0.
-    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true)]
-    pub hub_tf: TransferFunction,
+    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, required_unless_present = "servo_model")]
+    pub hub_tf: Option<TransferFunction>,
+    /// Both joints by the inverse of their servo loops (the robot file's K_p, K_D, J_m,
+    /// B_m) with the trajectory's torques as the load, instead of identified operators.
+    #[arg(long, conflicts_with_all = ["hub_tf", "elbow_tf", "elbow_versine"])]
+    pub servo_model: bool,
+    /// Standard deviation of a Gaussian smoothing of the desired histories, s (0: none;
+    /// `flexslew run` uses 0.03 with identified operators, 0.015 with --servo-model).
+    #[arg(long, default_value_t = 0.0)]
+    pub smoothing_s: f64,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
     #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
     pub elbow_tf: Option<TransferFunction>,
@@ -80,17 +91,23 @@ pub fn parse_versine(s: &str) -> Result<Versine, String> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let tr = Trajectory::read_csv(&args.trajectory)?;
-    let elbow = match (args.elbow_tf, args.elbow_versine) {
-        (Some(tf), _) => ElbowMethod::WindowInverse(tf),
-        (None, Some(v)) => ElbowMethod::Versine(v),
-        (None, None) => ElbowMethod::Optimal,
+    let elbow = match (args.servo_model, args.elbow_tf, args.elbow_versine) {
+        (true, _, _) => ElbowMethod::ServoModel(ServoModel::of(&robot, 1)),
+        (false, Some(tf), _) => ElbowMethod::WindowInverse(tf),
+        (false, None, Some(v)) => ElbowMethod::Versine(v),
+        (false, None, None) => ElbowMethod::Optimal,
+    };
+    let hub = match args.hub_tf {
+        Some(tf) if !args.servo_model => HubMethod::Inverse(tf),
+        _ => HubMethod::ServoModel(ServoModel::of(&robot, 0)),
     };
     let settings = PrecompSettings {
         elbow_threshold: args.elbow_threshold,
         tau2_max: Some(robot.motors[1].torque_max),
+        smoothing_s: args.smoothing_s,
         ..Default::default()
     };
-    let p = precompensate(&tr, &HubMethod::Inverse(args.hub_tf), &elbow, &settings)
+    let p = precompensate(&tr, &hub, &elbow, &settings)
         .with_context(|| format!("precompensating {}", args.trajectory.display()))?;
     p.commands
         .write_csv(&args.out)
@@ -109,7 +126,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "samples": p.commands.samples.len(),
             "trajectory_samples": p.trajectory_samples,
             "tail_s": p.tail_s,
+            "hub": match hub {
+                HubMethod::Inverse(tf) => serde_json::json!({"method": "inverse", "tf": tf}),
+                HubMethod::ServoModel(m) => serde_json::json!({"method": "servo_model", "servo": m}),
+                HubMethod::Optimal => serde_json::json!({"method": "optimal"}),
+            },
             "hub_tf": args.hub_tf,
+            "smoothing_s": settings.smoothing_s,
             "elbow": elbow_json,
             "elbow_window_s": p.elbow_window.map(|(a, b)| [a, b]),
             "elbow_threshold": settings.elbow_threshold,
@@ -117,7 +140,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }))?;
     } else {
         println!(
-            "wrote {} ({} samples: {} from the trajectory, then a {:.3} s tail while the hub inverse settles)",
+            "wrote {} ({} samples: {} from the trajectory, then a {:.3} s tail while the inverse settles)",
             args.out.display(),
             p.commands.samples.len(),
             p.trajectory_samples,
@@ -130,6 +153,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
             None if matches!(elbow, ElbowMethod::Optimal) => {
                 println!("elbow: optimal command (no precompensation)")
+            }
+            None if matches!(elbow, ElbowMethod::ServoModel(_)) => {
+                println!("both joints: inverse of the servo loops (robot file's gains and motors)")
             }
             None => println!(
                 "elbow: no sample with |τ2| ≥ {} × {} N·m; elbow command left at the optimal one",

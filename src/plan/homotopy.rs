@@ -153,10 +153,15 @@ fn evaluate(
 
 /// Minimize the path integral at the fixed t_f = x[0] over the knots, from x (updated in
 /// place).
+///
+/// With `chord`, the restorations after each step are chord iterations from the step's
+/// starting Jacobian (value-only simulations, a quarter of the cost each); without it,
+/// Newton iterations with fresh Jacobians.
 pub fn min_path(
     problem: &mut SlewProblem,
     x: &mut [f64],
     settings: &SearchSettings,
+    chord: bool,
 ) -> Result<InnerSolve, SimError> {
     let dims = rqp::Problem::dims(problem);
     let mut buf = rqp::Evaluation::new(dims);
@@ -235,7 +240,7 @@ pub fn min_path(
             tol,
             cap,
             4,
-            Some(&e.jc),
+            chord.then_some(&e.jc),
             &mut iterations,
         );
         match trial {
@@ -269,10 +274,10 @@ pub fn min_path(
 }
 
 /// Drive the terminal rows to zero from x (updated in place) by minimum-norm Newton steps
-/// with a line search on ‖c‖₁, at most `max_it` of them. The steps use the row Jacobian
-/// `frozen` (from a nearby point; `None`: computed at x) and value-only simulations, the
-/// Jacobian being refreshed only when a step fails; the result may carry no Jacobians
-/// (see [`with_jacobian`]).
+/// with a line search on ‖c‖₁, at most `max_it` of them, each with a fresh Jacobian; or,
+/// given the row Jacobian `frozen` of a nearby point, chord steps with value-only
+/// simulations, the Jacobian refreshed only when a step fails. The result may carry no
+/// Jacobians (see [`with_jacobian`]).
 #[allow(clippy::too_many_arguments)]
 fn restore(
     problem: &mut SlewProblem,
@@ -327,10 +332,16 @@ fn restore(
             t *= 0.5;
         }
         match accepted {
-            Some((xt, et)) => {
+            Some((xt, et)) if frozen.is_some() => {
                 x.copy_from_slice(&xt);
                 e = et;
                 fresh = false;
+            }
+            Some((xt, _)) => {
+                // Newton proper (no Jacobian given): a fresh Jacobian at every point.
+                x.copy_from_slice(&xt);
+                e = evaluate(problem, x, row_scale, buf, true)?;
+                jc = e.jc.clone();
             }
             None if !fresh => {
                 // The frozen Jacobian is too far off: refresh it here and try again.
@@ -392,7 +403,14 @@ pub fn search(
             }
         }
         x_work[0] = t;
-        let out = match min_path(problem, &mut x_work, settings) {
+        let x_start = x_work.clone();
+        let mut out = min_path(problem, &mut x_work, settings, true);
+        if !matches!(out, Ok(o) if o.feasible && o.h <= 0.0) {
+            // The cheap chord restorations can stall where Newton's do not: retry.
+            x_work.copy_from_slice(&x_start);
+            out = min_path(problem, &mut x_work, settings, false);
+        }
+        let out = match out {
             Ok(o) => o,
             Err(_) => InnerSolve {
                 t_f: t,

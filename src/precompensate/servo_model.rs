@@ -132,8 +132,9 @@ mod tests {
             let mean = 0.5 * (u[k] + u[k + 1]);
             assert!((pd - mean).abs() < 1e-12, "k {k}: {pd} vs {mean}");
         }
-        // ė is the derivative of e: central differences agree to O(h²) of the signal.
-        for k in 1..1500 {
+        // ė is the derivative of e: central differences agree to O(h²) of the signal (away
+        // from the torque's step at 0.8 s).
+        for k in (1..790).chain(810..1990) {
             let fd = (e[k + 1] - e[k - 1]) / (2.0 * h);
             assert!(
                 (fd - ed[k]).abs() < 2e-3 * 7.0 / m.kp / m.time_constant(),
@@ -141,9 +142,66 @@ mod tests {
             );
         }
         // Constant torque 0.5 N·m for 1.2 s = 12 time constants: e → u/K_p.
-        assert!((e[1999] - 0.5 / m.kp).abs() < 1e-6 * 0.5 / m.kp);
+        assert!((e[1999] - 0.5 / m.kp).abs() < 1e-5 * 0.5 / m.kp); // e^-12 = 6e-6
         assert!((m.settling_time(1e-2, 1e-2 * (-3.0f64).exp()) - 0.3).abs() < 1e-12);
         assert!(m.validate().is_ok());
         assert_eq!(ServoModel { kd: 0.0, ..m }.validate().unwrap_err().0, "kd");
+    }
+
+    /// A rigid joint (load inertia J_L, motor J_m, B_m of Eq. 4) under the sampled PD law of
+    /// Eq. (5) with a zero-order hold follows a rest-to-rest motion of 1 rad in 0.8 s to
+    /// within 1e-4 rad when commanded by the servo-model inverse with τ* = J_L θ̈_d; the same
+    /// loop commanded with θ_d itself (strategy B) lags by more than 0.05 rad.
+    #[test]
+    fn inverse_makes_a_rigid_joint_follow_the_motion() {
+        let (jl, h, tf) = (1.36, 1e-3, 0.8);
+        let m = ServoModel {
+            kp: 30.0,
+            kd: 3.0,
+            rotor_inertia: 0.003,
+            friction: 0.05,
+        };
+        // Quintic rest-to-rest motion and its derivatives.
+        let motion = |t: f64| {
+            let s = (t / tf).clamp(0.0, 1.0);
+            let q = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+            let qd = 30.0 * s * s * (1.0 - s) * (1.0 - s) / tf;
+            let qdd = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (tf * tf);
+            (q, qd, qdd)
+        };
+        let n = 1200;
+        let des: Vec<_> = (0..n).map(|k| motion(k as f64 * h)).collect();
+        let u: Vec<f64> = des
+            .iter()
+            .map(|&(_, qd, qdd)| m.motor_torque(jl * qdd, qdd, qd))
+            .collect();
+        let (e, ed) = m.command_offset(h, &u);
+        let run = |cmd: &dyn Fn(usize) -> (f64, f64)| {
+            // (J_L + J_m) θ̈ = τ − B_m θ̇, τ held over each period; RK4 with 20 sub-steps.
+            let (mut th, mut om, mut worst) = (0.0f64, 0.0f64, 0.0f64);
+            for k in 0..n - 1 {
+                worst = worst.max((th - des[k].0).abs());
+                let (c, cd) = cmd(k);
+                let tau = m.kp * (c - th) + m.kd * (cd - om);
+                let f = |w: f64| (tau - m.friction * w) / (jl + m.rotor_inertia);
+                let dt = h / 20.0;
+                for _ in 0..20 {
+                    let k1 = (om, f(om));
+                    let k2 = (om + 0.5 * dt * k1.1, f(om + 0.5 * dt * k1.1));
+                    let k3 = (om + 0.5 * dt * k2.1, f(om + 0.5 * dt * k2.1));
+                    let k4 = (om + dt * k3.1, f(om + dt * k3.1));
+                    th += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+                    om += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+                }
+            }
+            worst
+        };
+        let with_inverse = run(&|k| (des[k].0 + e[k], des[k].1 + ed[k]));
+        let plain = run(&|k| (des[k].0, des[k].1));
+        assert!(
+            with_inverse < 1e-4,
+            "servo-model inverse: {with_inverse} rad"
+        );
+        assert!(plain > 0.05, "plain PD: {plain} rad");
     }
 }

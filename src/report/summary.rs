@@ -59,16 +59,23 @@ pub fn summary_table(s: &Summary) -> String {
         "{:<5}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
         "", "cm", "cm", "mm", "mm", "hub", "elbow", "hub", "elbow", "max dev"
     ));
-    for name in STRATEGIES {
+    // The two precompensations behind C, when the summary has them.
+    let variants = [("C_identified", "C id."), ("C_servo_model", "C srv")];
+    let rows = STRATEGIES.iter().map(|&n| (n, n)).chain(
+        variants
+            .into_iter()
+            .filter(|(key, _)| s.strategies.contains_key(*key)),
+    );
+    for (name, label) in rows {
         let Some(m) = s.strategies.get(name) else {
-            line(format!("{name:<5}{:>8}{:>54}", "-", paper_deviation(name)));
+            line(format!("{label:<5}{:>8}{:>54}", "-", paper_deviation(name)));
             continue;
         };
         let j = |i: usize| m.max_joint_error_deg.map(|v| v[i]);
         let sat = |i: usize| m.saturation_s.map(|v| v[i]);
         line(format!(
             "{:<5}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
-            name,
+            label,
             num(m.max_tip_deviation_m, 100.0, 2),
             num(m.rms_tip_deviation_m, 100.0, 2),
             num(m.final_tip_error_m, 1000.0, 2),
@@ -82,6 +89,16 @@ pub fn summary_table(s: &Summary) -> String {
     }
     line("A open-loop torques; B PD servos on q*; C precompensated. Paper: C joints".into());
     line("within 1.0 deg.".into());
+    if let Some(method) = s.extra.get("C_method").and_then(|v| v.as_str()) {
+        line(format!(
+            "C id.: identified operators (Eq. 7-9); C srv: servo-model inverse; C is {}.",
+            if method == "servo_model" {
+                "C srv"
+            } else {
+                "C id."
+            }
+        ));
+    }
     line(String::new());
     line(format!(
         "{:<26}{:>10}{:>12}{:>12}{:>12}",
