@@ -179,8 +179,8 @@ mod tests {
         let run = |cmd: &dyn Fn(usize) -> (f64, f64)| {
             // (J_L + J_m) θ̈ = τ − B_m θ̇, τ held over each period; RK4 with 20 sub-steps.
             let (mut th, mut om, mut worst) = (0.0f64, 0.0f64, 0.0f64);
-            for k in 0..n - 1 {
-                worst = worst.max((th - des[k].0).abs());
+            for (k, d) in des.iter().enumerate().take(n - 1) {
+                worst = worst.max((th - d.0).abs());
                 let (c, cd) = cmd(k);
                 let tau = m.kp * (c - th) + m.kd * (cd - om);
                 let f = |w: f64| (tau - m.friction * w) / (jl + m.rotor_inertia);
