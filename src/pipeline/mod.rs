@@ -189,9 +189,8 @@ pub struct PipelineResult {
     pub b: TestbedRun,
     /// The run with only the hub precompensated.
     pub hub_only: TestbedRun,
-    /// Strategy C: the better (or the chosen) of `c_identified` and `c_servo_model`.
-    pub c: TestbedRun,
-    /// Which one `c` is: [`CChoice::Identified`] or [`CChoice::ServoModel`].
+    /// Which run is strategy C ([`PipelineResult::c`]): [`CChoice::Identified`] or
+    /// [`CChoice::ServoModel`].
     pub c_method: CChoice,
     /// C with the identified operators (the paper's method).
     pub c_identified: TestbedRun,
@@ -206,8 +205,7 @@ pub struct PipelineResult {
     pub elbow_choice: usize,
     /// The elbow's active window, s.
     pub elbow_window: Option<(f64, f64)>,
-    /// Strategy C's commands, and those of the two alternatives.
-    pub commands_c: JointCommands,
+    /// The commands of the two C alternatives.
     pub commands_c_identified: JointCommands,
     pub commands_c_servo_model: JointCommands,
     /// Wall time of each stage, s.
@@ -456,10 +454,6 @@ pub fn run_pipeline(
         CChoice::Best => CChoice::Identified,
         other => other,
     };
-    let (c, commands_c) = match c_method {
-        CChoice::ServoModel => (c_servo_model.clone(), servo_cmd.commands.clone()),
-        _ => (c_identified.clone(), c_cmd.commands.clone()),
-    };
 
     let mut result = PipelineResult {
         robot: robot.clone(),
@@ -469,7 +463,6 @@ pub fn run_pipeline(
         a,
         b,
         hub_only,
-        c,
         c_method,
         c_identified,
         c_servo_model,
@@ -479,7 +472,6 @@ pub fn run_pipeline(
         elbow_candidates: candidates,
         elbow_choice,
         elbow_window: window,
-        commands_c,
         commands_c_identified: c_cmd.commands,
         commands_c_servo_model: servo_cmd.commands,
         stage_seconds: Vec::new(),
@@ -504,6 +496,24 @@ pub fn run_pipeline(
     // The summary again, now with the stage times.
     outputs::write_summary(&result, out)?;
     Ok(result)
+}
+
+impl PipelineResult {
+    /// Strategy C: the run of [`PipelineResult::c_method`].
+    pub fn c(&self) -> &TestbedRun {
+        match self.c_method {
+            CChoice::ServoModel => &self.c_servo_model,
+            _ => &self.c_identified,
+        }
+    }
+
+    /// Strategy C's commands.
+    pub fn commands_c(&self) -> &JointCommands {
+        match self.c_method {
+            CChoice::ServoModel => &self.commands_c_servo_model,
+            _ => &self.commands_c_identified,
+        }
+    }
 }
 
 /// Joint `j`'s command and encoder angle from a testbed log, for identification.

@@ -65,7 +65,7 @@ pub(super) fn write_outputs(
     for (name, run) in [
         ("A", &r.a),
         ("B", &r.b),
-        ("C", &r.c),
+        ("C", r.c()),
         ("hub", &r.hub_only),
         ("C_identified", &r.c_identified),
         ("C_servo_model", &r.c_servo_model),
@@ -74,13 +74,13 @@ pub(super) fn write_outputs(
         run.log.write_csv(&p).map_err(io_err(&p))?;
         files.push(p);
     }
-    for (name, run) in [("A", &r.a), ("B", &r.b), ("C", &r.c)] {
+    for (name, run) in [("A", &r.a), ("B", &r.b), ("C", r.c())] {
         let p = out.join(format!("nodes_{name}.csv"));
         run.nodes.write_csv(&p).map_err(io_err(&p))?;
         files.push(p);
     }
     for (name, cmd) in [
-        ("C", &r.commands_c),
+        ("C", r.commands_c()),
         ("C_identified", &r.commands_c_identified),
         ("C_servo_model", &r.commands_c_servo_model),
     ] {
@@ -171,7 +171,7 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "residual_vibration_m": r.optimum.residual_vibration_m,
         },
         "strategies": {
-            "A": metrics(&r.a), "B": metrics(&r.b), "C": metrics(&r.c),
+            "A": metrics(&r.a), "B": metrics(&r.b), "C": metrics(r.c()),
             "hub_only": metrics(&r.hub_only),
             "C_identified": metrics(&r.c_identified),
             "C_servo_model": metrics(&r.c_servo_model),
