@@ -23,11 +23,13 @@ fn cold_solve(c: &mut Criterion) {
     let r = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).unwrap();
     let w = r.work;
     eprintln!(
-        "t_f {:.4} s; solve {:.2} s = simulation {:.2} s + sensitivities {:.2} s + solvers {:.2} s; {} simulations ({} with sensitivities), {} iterations",
+        "t_f {:.4} s; solve {:.2} s = simulation {:.2} s + sensitivities {:.2} s + SQP Hessian {:.2} s ({} passes on all threads) + solvers {:.2} s; {} simulations ({} with sensitivities) outside the Hessian, {} iterations",
         r.t_f,
         r.solve_seconds,
         w.simulation_seconds,
         w.sensitivity_seconds,
+        w.hessian_seconds,
+        w.hessian_passes,
         w.solver_seconds,
         w.simulations,
         w.sensitivity_passes,

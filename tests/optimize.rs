@@ -5,7 +5,7 @@
 use flexslew::dynamics::{simulate, Newmark};
 use flexslew::plan::output::torque_law;
 use flexslew::plan::{
-    optimize, Controls, OptimizeResult, OptimizeSettings, PlanError, RestCondition,
+    optimize, Controls, OptimizeResult, OptimizeSettings, PlanError, RestCondition, SqpSettings,
 };
 use flexslew::trajectory::Trajectory;
 use flexslew::Robot;
@@ -37,14 +37,15 @@ fn default_problem_from_cold_start_and_replay() {
     let r = solve(&robot, &settings);
     assert_feasible(&r, "modal");
     // DESIGN.md section 3: rigid-arm bound about 0.87 s; the flexible optimum lies above
-    // it (best known 0.885 s without the joint-rate rows, which the default adds: 0.913 s
-    // measured); ours must be a real improvement on the initial guess.
+    // it. The issue's reference solution reaches about 0.89 s (0.8872 s measured here,
+    // with the joint-rate rows); the SQP must end at a KKT point by its test.
     assert!(
         (r.rigid_bound_t_f - 0.866).abs() < 0.005,
         "{}",
         r.rigid_bound_t_f
     );
-    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.92, "t_f {} s", r.t_f);
+    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.89, "t_f {} s", r.t_f);
+    assert!(r.converged, "{}", r.status);
     // Issue requirement: the joints at rest at t_f.
     assert!(
         r.final_joint_rates.iter().all(|v| v.abs() < 1e-3),
@@ -138,7 +139,10 @@ fn rest_conditions_and_their_residual_vibration() {
                 scope.spawn(move || {
                     let settings = OptimizeSettings {
                         rest,
-                        sqp_iterations: 30,
+                        sqp: SqpSettings {
+                            max_iterations: 30,
+                            ..SqpSettings::default()
+                        },
                         rqp_iterations: 0,
                         ..OptimizeSettings::default()
                     };
@@ -172,7 +176,10 @@ fn a_diagonal_line_converges() {
     robot.maneuver.start = [0.5, -0.5];
     robot.maneuver.end = [0.9, 0.3];
     let settings = OptimizeSettings {
-        sqp_iterations: 40,
+        sqp: SqpSettings {
+            max_iterations: 40,
+            ..SqpSettings::default()
+        },
         rqp_iterations: 0,
         ..OptimizeSettings::default()
     };

@@ -104,8 +104,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "feasible"
                     ),
                     Phase::Sqp => eprintln!(
-                        "SQP on Eq. (3), Gauss-Newton Hessian\n{:>5} {:>12} {:>11} {:>10} {:>10} {:>9} {:>7}",
-                        "iter", "t_f [s]", "path row", "rows", "mu", "step", "alpha"
+                        "SQP on Eq. (3), Hessian by differences of exact gradients\n{:>5} {:>12} {:>11} {:>10} {:>10} {:>10} {:>9} {:>7}",
+                        "iter", "t_f [s]", "path row", "rows", "mu", "optimality", "step", "damping"
                     ),
                     Phase::Rqp => eprintln!("RQP on Eq. (3) from the SQP's point"),
                 }
@@ -126,14 +126,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             if let Some(it) = p.sqp {
                 eprintln!(
-                    "{:>5} {:>12.7} {:>11.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.3}",
+                    "{:>5} {:>12.7} {:>11.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.1e}",
                     it.iteration,
                     it.t_f,
                     it.path_row,
                     it.row_violation,
                     it.multiplier,
+                    it.optimality,
+                    it.predicted_gain,
                     it.step,
-                    it.alpha
+                    it.damping
                 );
             }
             if let Some(info) = p.info {

@@ -5,9 +5,10 @@
 //! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
 //! ∫ d² dt ≤ ε (Eq. 3), solved by recursive quadratic programming ([`rqp`]) with exact
 //! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
-//! solution along the line; a continuation in t_f finds a feasible point, an SQP with a
-//! Gauss–Newton Hessian descends from it, and the quasi-Newton RQP of [`rqp`] checks the end
-//! point ([`homotopy`]).
+//! solution along the line; a continuation in t_f finds a feasible point ([`homotopy`]), an
+//! SQP with the Hessian of the Lagrangian by differences of the exact gradients descends
+//! from it to a KKT point ([`sqp`]), and the quasi-Newton RQP of [`rqp`] checks the end
+//! point.
 //!
 //! - [`controls`]: Eq. (2) on the knot grid;
 //! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;
@@ -15,7 +16,8 @@
 //! - [`sim`]: the transcription (Newmark steps) and its forward sensitivities;
 //! - [`rest`]: the rest conditions at t_f;
 //! - [`problem`]: Eq. (3) as an [`rqp::Problem`];
-//! - [`homotopy`]: fixed-t_f least squares, the continuation in t_f, the Gauss–Newton SQP;
+//! - [`homotopy`]: fixed-t_f least squares and the continuation in t_f;
+//! - [`sqp`]: Newton SQP on Eq. (3) through feasible iterates;
 //! - [`solve`]: [`optimize`], the driver, and its result;
 //! - [`output`]: 1 kHz trajectory, residual vibration, summary.
 //!
@@ -34,6 +36,7 @@ pub mod rest;
 pub mod rigid;
 pub mod sim;
 pub mod solve;
+pub mod sqp;
 pub mod topp;
 
 #[cfg(test)]
@@ -41,12 +44,13 @@ mod tests;
 
 pub use crate::fem::inverse_kinematics;
 pub use controls::{Controls, Interpolation};
-pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings, SqpIteration, SqpOutcome};
+pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
 pub use solve::{optimize, OptimizeResult, Phase, Progress, Shape, WorkCounts};
+pub use sqp::{SqpIteration, SqpOutcome, SqpSettings, SqpStatus};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 
 use crate::dynamics::NewmarkSettings;
@@ -72,9 +76,9 @@ pub struct OptimizeSettings {
     pub path: PathTolerance,
     /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
     pub search: SearchSettings,
-    /// Iterations of the SQP with the Gauss–Newton Hessian ([`homotopy::gn_sqp`]) from the
-    /// continuation's feasible point. Default 250.
-    pub sqp_iterations: usize,
+    /// The SQP from the continuation's feasible point ([`sqp`]). Default
+    /// [`SqpSettings::default`].
+    pub sqp: SqpSettings,
     /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point, as a check of
     /// the KKT conditions and a polish (0: skip). Default 20.
     pub rqp_iterations: usize,
@@ -121,7 +125,7 @@ impl Default for OptimizeSettings {
             modal_joint_rates: true,
             path: PathTolerance::Rms(1e-3),
             search: SearchSettings::default(),
-            sqp_iterations: 250,
+            sqp: SqpSettings::default(),
             rqp_iterations: 20,
             feasibility_tolerance: 1e-7,
             guess_torque_fractions: vec![0.9, 0.75],

@@ -45,6 +45,7 @@ impl PathTolerance {
 }
 
 /// The minimum-time slew as an [`rqp::Problem`].
+#[derive(Clone)]
 pub struct SlewProblem {
     pub sim: Simulator,
     pub rest: RestRows,

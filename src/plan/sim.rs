@@ -101,6 +101,7 @@ pub struct SimCounts {
 }
 
 /// The discretized dynamics of the problem with its workspace (no allocation per step).
+#[derive(Clone)]
 pub struct Simulator {
     pub model: FeModel,
     pub controls: Controls,

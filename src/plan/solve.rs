@@ -9,20 +9,21 @@
 //! 4. continuation in t_f ([`super::homotopy`]): t_f raised from the guess until the best
 //!    tracking (a constrained Gauss–Newton least squares at fixed t_f) meets the path
 //!    tolerance; if none does, the next initial guess is tried;
-//! 5. SQP on Eq. (3) with a Gauss–Newton Hessian from that feasible point, every iterate
-//!    kept feasible;
+//! 5. SQP on Eq. (3) from that feasible point ([`super::sqp`]), every iterate kept
+//!    feasible;
 //! 6. RQP on Eq. (3) from the SQP's point (a check of the KKT conditions; its point is taken
 //!    only if it is feasible and no slower);
 //! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::Controls;
-use super::homotopy::{gn_sqp, search, InnerSolve, SqpIteration};
+use super::homotopy::{search, InnerSolve};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
+use super::sqp::{sqp, SqpIteration};
 use super::topp::{time_optimal, RigidOptimum};
 use super::{OptimizeSettings, PlanError};
 use crate::fem::FeModel;
@@ -35,7 +36,7 @@ use std::time::Instant;
 pub enum Phase {
     /// The continuation in t_f (one report per fixed-t_f solve).
     Search,
-    /// SQP on Eq. (3) with the Gauss–Newton Hessian (one report per iteration).
+    /// SQP on Eq. (3) with the Hessian by differences (one report per accepted iteration).
     Sqp,
     /// The RQP solve of Eq. (3) from the SQP's point (one report per iteration).
     Rqp,
@@ -54,7 +55,7 @@ pub struct Progress<'a> {
     pub violation: f64,
     /// Search: the fixed-t_f solve.
     pub solve: Option<&'a InnerSolve>,
-    /// Gauss–Newton SQP: its iteration.
+    /// SQP: its iteration.
     pub sqp: Option<&'a SqpIteration>,
     /// RQP: the solver's iteration record.
     pub info: Option<&'a rqp::IterationInfo<'a>>,
@@ -69,10 +70,13 @@ pub struct WorkCounts {
     pub solver_iterations: usize,
     pub qp_solves: usize,
     pub failed_evaluations: usize,
-    /// Wall time in the Newmark steps, in the sensitivity recursion, and the rest (solver,
-    /// set-up), s.
+    /// Simulations with sensitivities for the SQP's Hessian (on all threads).
+    pub hessian_passes: usize,
+    /// Wall time in the Newmark steps and in the sensitivity recursion (outside the
+    /// Hessian), in the Hessian's parallel passes, and the rest (solvers, set-up), s.
     pub simulation_seconds: f64,
     pub sensitivity_seconds: f64,
+    pub hessian_seconds: f64,
     pub solver_seconds: f64,
 }
 
@@ -97,8 +101,8 @@ pub struct Shape {
 /// The result of [`optimize`].
 #[derive(Debug, Clone)]
 pub struct OptimizeResult {
-    /// Every constraint is met and an optimality test passed (the Gauss–Newton SQP's step
-    /// vanished, or the RQP solve converged).
+    /// Every constraint is met and an optimality test passed (the SQP's, see
+    /// [`super::SqpSettings`], or the RQP solve's).
     pub converged: bool,
     /// Every constraint is met at [`super::OptimizeSettings::feasibility_tolerance`] (the
     /// trajectory is usable even when `converged` is false: the solve stopped at its
@@ -310,7 +314,7 @@ pub fn optimize(
         });
     };
     let x_start = outcome.x.clone().unwrap_or_default();
-    // SQP with the Gauss–Newton Hessian from the continuation's feasible point.
+    // SQP from the continuation's feasible point.
     let mut sqp_report = |it: &SqpIteration| {
         progress(&Progress {
             guess: used_guess,
@@ -323,10 +327,10 @@ pub fn optimize(
             info: None,
         });
     };
-    let sqp = gn_sqp(
+    let sqp = sqp(
         &mut problem,
         &x_start,
-        settings.sqp_iterations,
+        &settings.sqp,
         settings.feasibility_tolerance,
         &mut sqp_report,
     )?;
@@ -374,11 +378,12 @@ pub fn optimize(
     }
     iterations += rqp_iterations;
     let (feasible, values) = row_check(&mut problem, &x_final, settings.feasibility_tolerance)?;
-    let converged = feasible && (rqp_converged || sqp.converged);
+    let converged = feasible && (rqp_converged || sqp.converged());
     let status = format!(
-        "Gauss-Newton SQP {} after {} iterations; RQP {rqp_status} after {rqp_iterations} iterations",
-        if sqp.converged { "converged" } else { "stopped" },
+        "SQP {:?} after {} iterations (optimality {:.1e}); RQP {rqp_status} after {rqp_iterations} iterations",
+        sqp.status,
         sqp.iterations,
+        sqp.optimality,
     );
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
@@ -391,10 +396,13 @@ pub fn optimize(
         failed_evaluations: problem.failures,
         simulation_seconds: counts.simulation_time.as_secs_f64(),
         sensitivity_seconds: counts.sensitivity_time.as_secs_f64(),
+        hessian_passes: sqp.hessian_passes,
+        hessian_seconds: sqp.hessian_seconds,
         solver_seconds: (solve_seconds
             - counts.simulation_time.as_secs_f64()
-            - counts.sensitivity_time.as_secs_f64())
-        .max(0.0),
+            - counts.sensitivity_time.as_secs_f64()
+            - sqp.hessian_seconds)
+            .max(0.0),
     };
     let names = problem.row_names();
     let tol = settings.feasibility_tolerance;

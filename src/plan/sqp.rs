@@ -1,0 +1,635 @@
+//! SQP on Eq. (3) from the continuation's feasible point, with the Hessian of the
+//! Lagrangian by differences of the exact gradients.
+//!
+//! Each iteration:
+//! 1. the multipliers y of the rows A (the path row, active at every minimum-time solution,
+//!    and the terminal rows) by least squares on ∇t_f = Aᵀ y, and the optimality residual
+//!    ‖∇t_f − Aᵀ y‖∞;
+//! 2. the Hessian of the Lagrangian ∇²L = −∇(Aᵀ y) by forward differences of the exact
+//!    row Jacobians, one sensitivity pass per decision variable, split across threads;
+//! 3. the Newton step of the equality QP in null-space form: a minimum-norm step onto the
+//!    linearized rows (using up the path row's slack), then the reduced Newton step with
+//!    the reduced Hessian's eigenvalues made positive (|λ|, floored) plus a
+//!    Levenberg–Marquardt shift ν λ_max, the step capped per variable;
+//! 4. restoration of the rows at the new t_f by steps in the knots (Gauss–Newton on the
+//!    tracking while the path row is violated, then minimum-norm onto the terminal rows;
+//!    value-only simulations with the iteration's Jacobians, refreshed when they stall);
+//!    the step is accepted when the restored point is feasible and t_f did not grow, else
+//!    ν grows and the step is tried again.
+//!
+//! Every iterate is feasible, so stopping early still gives a usable trajectory. The test
+//! of convergence: the reduced Hessian positive definite and the undamped Newton step's
+//! predicted gain in t_f below [`SqpSettings::gain_tolerance`] (or the optimality residual
+//! below [`SqpSettings::optimality_tolerance`]).
+
+use super::problem::{PathTolerance, SlewProblem};
+use super::sim::SimError;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Settings of [`sqp`] (part of [`super::OptimizeSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SqpSettings {
+    /// Iterations allowed. Default 60.
+    pub max_iterations: usize,
+    /// Converged at a feasible point when ‖∇t_f − Aᵀ y‖∞ (the rows scaled to unit gradient
+    /// at the start) and the path row's complementarity y_g·g are below this. Default 1e-6.
+    pub optimality_tolerance: f64,
+    /// Or when the reduced Hessian is positive definite and the undamped Newton step would
+    /// lower t_f by less than this fraction of t_f (the local quadratic model's estimate of
+    /// the gain left). Default 2e-5 (18 µs on a 0.9 s slew).
+    pub gain_tolerance: f64,
+    /// Difference step of the Hessian: rad for knots, relative for t_f. Default 1e-6.
+    pub hessian_step: f64,
+    /// Largest change of a knot per step, rad. Default 0.3.
+    pub max_knot_step: f64,
+    /// Largest relative change of t_f per step. Default 0.02.
+    pub max_time_step: f64,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        SqpSettings {
+            max_iterations: 60,
+            optimality_tolerance: 1e-6,
+            gain_tolerance: 2e-5,
+            hessian_step: 1e-6,
+            max_knot_step: 0.3,
+            max_time_step: 0.02,
+        }
+    }
+}
+
+/// One accepted iteration of [`sqp`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SqpIteration {
+    pub iteration: usize,
+    pub t_f: f64,
+    /// Path row g (≥ 0 feasible, scaled as in [`super::problem`]).
+    pub path_row: f64,
+    /// Largest unscaled terminal row.
+    pub row_violation: f64,
+    /// Multiplier of the path row (0 while it is not active).
+    pub multiplier: f64,
+    /// Optimality residual at the iteration's start point (see
+    /// [`SqpSettings::optimality_tolerance`]).
+    pub optimality: f64,
+    /// The t_f decrease the undamped Newton step predicted there, s.
+    pub predicted_gain: f64,
+    /// Infinity norm of the step taken and the damping ν it was computed with.
+    pub step: f64,
+    pub damping: f64,
+}
+
+/// How [`sqp`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SqpStatus {
+    /// The optimality test passed at a feasible point.
+    Converged,
+    /// The iteration limit was reached.
+    IterationLimit,
+    /// No damped Newton step could be restored to a feasible point with a smaller t_f.
+    StepFailed,
+}
+
+/// What [`sqp`] ended with.
+#[derive(Debug, Clone)]
+pub struct SqpOutcome {
+    /// The last accepted point (feasible if `feasible`).
+    pub x: Vec<f64>,
+    pub status: SqpStatus,
+    pub iterations: usize,
+    pub feasible: bool,
+    /// Optimality residual at `x`.
+    pub optimality: f64,
+    /// The t_f decrease the last undamped Newton step predicted, s.
+    pub predicted_gain: f64,
+    /// Sensitivity passes for the Hessian, and their wall time, s.
+    pub hessian_passes: usize,
+    pub hessian_seconds: f64,
+}
+
+impl SqpOutcome {
+    pub fn converged(&self) -> bool {
+        self.status == SqpStatus::Converged
+    }
+}
+
+struct Full {
+    /// Whether `jr` and `jc` were computed.
+    with_jacobian: bool,
+    /// R_k with ‖R‖² = ∫ d² dt / ε_ref, and ∂R/∂x (all columns).
+    r: DVector<f64>,
+    jr: DMatrix<f64>,
+    /// Path row g = a t_f + b − ‖R‖².
+    g: f64,
+    /// Scaled terminal rows and their Jacobian (all columns).
+    c: DVector<f64>,
+    jc: DMatrix<f64>,
+    raw_violation: f64,
+}
+
+fn evaluate_full(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+    with_jacobian: bool,
+) -> Result<Full, SimError> {
+    problem.sim.run(x, with_jacobian)?;
+    problem.fill_pass(x, buf);
+    let pass = problem.sim.pass();
+    let n = problem.sim.steps;
+    let p = x.len();
+    let t_f = x[0];
+    let eps_ref = match problem.path {
+        PathTolerance::Rms(r) => r * r,
+        PathTolerance::Integral(e) => e,
+    };
+    let mut r = DVector::zeros(n + 1);
+    let mut jr = DMatrix::zeros(n + 1, p);
+    for k in 0..=n {
+        let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+        let a = (w / n as f64 / eps_ref).sqrt(); // R_k = a √t_f d_k
+        let st = t_f.sqrt();
+        r[k] = a * st * pass.path_d[k];
+        for j in 0..p {
+            jr[(k, j)] = a * st * pass.path_jac[(k, j)];
+        }
+        jr[(k, 0)] += a * pass.path_d[k] / (2.0 * st);
+    }
+    let nc = buf.c.len();
+    let mut c = DVector::zeros(nc);
+    let mut jc = DMatrix::zeros(nc, p);
+    for i in 0..nc {
+        c[i] = buf.c[i] / row_scale[i];
+        for j in 0..p {
+            jc[(i, j)] = buf.jac_c[(i, j)] / row_scale[i];
+        }
+    }
+    Ok(Full {
+        with_jacobian,
+        r,
+        jr,
+        g: buf.g[0],
+        c,
+        jc,
+        raw_violation: buf.c.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+    })
+}
+
+/// Restore feasibility at fixed t_f by steps in the knots: while the path row is violated,
+/// Gauss–Newton steps on the tracking under the linearized terminal rows
+/// ([`tracking_step`]); once it is met, minimum-norm steps onto the terminal rows that keep
+/// it ([`projection_step`]); line search on the ℓ1 violation. The steps use the Jacobians
+/// `frozen` (`None`: computed at x) with value-only simulations, refreshed when a step fails
+/// or contracts the violation by less than 4; the result may carry no Jacobians.
+fn restore_full(
+    problem: &mut SlewProblem,
+    x: &mut [f64],
+    row_scale: &[f64],
+    buf: &mut rqp::Evaluation,
+    tol: f64,
+    max_it: usize,
+    frozen: Option<(&DMatrix<f64>, &DMatrix<f64>)>,
+) -> Result<Full, SimError> {
+    let p = x.len();
+    let mut e = evaluate_full(problem, x, row_scale, buf, frozen.is_none())?;
+    let (mut jr, mut jc) = match frozen {
+        Some((r, c)) => (r.clone(), c.clone()),
+        None => (e.jr.clone(), e.jc.clone()),
+    };
+    let mut fresh = frozen.is_none();
+    let viol = |e: &Full| e.c.lp_norm(1) + (-e.g).max(0.0);
+    let mut it = 0;
+    while it < max_it && !(e.raw_violation <= 0.1 * tol && e.g >= 0.0) {
+        it += 1;
+        let mut step = if e.g < 0.0 {
+            tracking_step(&jr, &e.r, &jc, &e.c)
+        } else {
+            projection_step(&jr, &e.r, &jc, &e.c, tol)
+        };
+        let big = step.amax();
+        if big > 0.3 {
+            step *= 0.3 / big;
+        }
+        let v0 = viol(&e);
+        let mut t = 1.0;
+        let mut accepted = None;
+        for _ in 0..8 {
+            let mut xt = x.to_vec();
+            for j in 1..p {
+                xt[j] = (x[j] + t * step[j - 1]).clamp(-PI, PI);
+            }
+            if let Ok(et) = evaluate_full(problem, &xt, row_scale, buf, false) {
+                if viol(&et) < (1.0 - 1e-4 * t) * v0 {
+                    accepted = Some((xt, et));
+                    break;
+                }
+            }
+            t *= 0.5;
+        }
+        match accepted {
+            Some((xt, et)) => {
+                x.copy_from_slice(&xt);
+                if viol(&et) > 0.25 * v0 {
+                    // Slow contraction: the Jacobians are too far off; refresh them here.
+                    e = evaluate_full(problem, x, row_scale, buf, true)?;
+                    jr = e.jr.clone();
+                    jc = e.jc.clone();
+                    fresh = true;
+                } else {
+                    e = et;
+                    fresh = false;
+                }
+            }
+            None if !fresh => {
+                e = evaluate_full(problem, x, row_scale, buf, true)?;
+                jr = e.jr.clone();
+                jc = e.jc.clone();
+                fresh = true;
+            }
+            None => break,
+        }
+    }
+    Ok(e)
+}
+
+/// A Gauss–Newton step in the knots on the tracking, min ‖R + J_R s‖² subject to the
+/// linearized terminal rows C s = −c: the path row's restoration when it is violated.
+fn tracking_step(
+    jr: &DMatrix<f64>,
+    r: &DVector<f64>,
+    jc: &DMatrix<f64>,
+    c: &DVector<f64>,
+) -> DVector<f64> {
+    let m = jr.ncols() - 1;
+    let nc = c.len();
+    let jrk = jr.columns(1, m);
+    let h = jrk.transpose() * jrk;
+    let dmax = (0..m).map(|j| h[(j, j)]).fold(0.0, f64::max).max(1e-300);
+    let mut kkt = DMatrix::zeros(m + nc, m + nc);
+    let mut rhs = DVector::zeros(m + nc);
+    kkt.view_mut((0, 0), (m, m)).copy_from(&h);
+    for j in 0..m {
+        kkt[(j, j)] += 1e-6 * dmax;
+    }
+    rhs.rows_mut(0, m).copy_from(&(-(jrk.transpose() * r)));
+    for i in 0..nc {
+        for j in 0..m {
+            kkt[(m + i, j)] = jc[(i, j + 1)];
+            kkt[(j, m + i)] = jc[(i, j + 1)];
+        }
+        kkt[(m + i, m + i)] = -1e-14;
+        rhs[m + i] = -c[i];
+    }
+    match kkt.lu().solve(&rhs) {
+        Some(sol) => sol.rows(0, m).into_owned(),
+        None => DVector::zeros(m),
+    }
+}
+
+/// The minimum-norm step in the knots onto the linearized terminal rows that keeps the
+/// (met) path row from falling to first order.
+fn projection_step(
+    jr: &DMatrix<f64>,
+    r: &DVector<f64>,
+    jc: &DMatrix<f64>,
+    c: &DVector<f64>,
+    tol: f64,
+) -> DVector<f64> {
+    let m = jr.ncols() - 1;
+    let nr = c.len() + 1;
+    let mut a = DMatrix::zeros(nr, m);
+    let mut b = DVector::zeros(nr);
+    for i in 0..c.len() {
+        for j in 0..m {
+            a[(i, j)] = jc[(i, j + 1)];
+        }
+        b[i] = c[i];
+    }
+    let gg = -2.0 * jr.transpose() * r;
+    for j in 0..m {
+        a[(nr - 1, j)] = gg[j + 1];
+    }
+    // Aim slightly inside, so the next point stays feasible despite curvature.
+    b[nr - 1] = -1e-3 * tol;
+    let mut aat = &a * a.transpose();
+    let tr = aat.trace().max(1e-300);
+    for i in 0..nr {
+        aat[(i, i)] += 1e-12 * tr;
+    }
+    match aat.lu().solve(&b) {
+        Some(y) => -(a.transpose() * y),
+        None => DVector::zeros(m),
+    }
+}
+
+/// The active rows A (the path row, then the terminal rows) and their values. The path
+/// row is active at every minimum-time solution, so it is kept in the model throughout (a
+/// negative multiplier is a KKT violation the steps remove).
+fn active_rows(e: &Full, rms_mode: bool) -> (DMatrix<f64>, DVector<f64>) {
+    let p = e.jc.ncols();
+    let nc = e.c.len();
+    let mut a = DMatrix::zeros(1 + nc, p);
+    let mut b = DVector::zeros(1 + nc);
+    let mut gg = -2.0 * e.jr.transpose() * &e.r;
+    if rms_mode {
+        gg[0] += 1.0;
+    }
+    a.set_row(0, &gg.transpose());
+    b[0] = e.g;
+    for i in 0..nc {
+        a.set_row(1 + i, &e.jc.row(i));
+        b[1 + i] = e.c[i];
+    }
+    (a, b)
+}
+
+/// Least-squares multipliers of ∇t_f = e_0 ≈ Aᵀ y.
+fn multipliers(a: &DMatrix<f64>) -> DVector<f64> {
+    let mut m = a * a.transpose();
+    let tr = m.trace().max(1e-300);
+    for i in 0..m.nrows() {
+        m[(i, i)] += 1e-14 * tr;
+    }
+    let rhs = a.column(0).into_owned();
+    match m.cholesky() {
+        Some(ch) => ch.solve(&rhs),
+        None => DVector::zeros(a.nrows()),
+    }
+}
+
+/// The quadratic model of one iteration: active rows, their values, ∇²L, the path row's
+/// multiplier.
+struct Model {
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    hess: DMatrix<f64>,
+    mu: f64,
+}
+
+/// Hessian columns by index.
+type Columns = Vec<(usize, DVector<f64>)>;
+
+/// A problem copy per thread for the Hessian's difference passes.
+struct Worker {
+    problem: SlewProblem,
+    buf: rqp::Evaluation,
+}
+
+/// ∇²L at x, symmetrized: column j is −(A(x + h e_j)ᵀ y − A(x)ᵀ y)/h.
+#[allow(clippy::too_many_arguments)]
+fn hessian(
+    workers: &mut [Worker],
+    x: &[f64],
+    a: &DMatrix<f64>,
+    y: &DVector<f64>,
+    rms_mode: bool,
+    row_scale: &[f64],
+    h: f64,
+) -> Result<DMatrix<f64>, SimError> {
+    let p = x.len();
+    let base = a.transpose() * y;
+    let n = workers.len();
+    let parts: Vec<Result<Columns, SimError>> = workers
+        .par_iter_mut()
+        .enumerate()
+        .map(|(t, w)| {
+            let mut out = Vec::new();
+            for j in (t..p).step_by(n) {
+                let step = if j == 0 { h * x[0] } else { h };
+                let mut xj = x.to_vec();
+                xj[j] += step;
+                let e = evaluate_full(&mut w.problem, &xj, row_scale, &mut w.buf, true)?;
+                let (aj, _) = active_rows(&e, rms_mode);
+                out.push((j, (&base - aj.transpose() * y) / step));
+            }
+            Ok(out)
+        })
+        .collect();
+    let mut hm = DMatrix::zeros(p, p);
+    for part in parts {
+        for (j, col) in part? {
+            hm.set_column(j, &col);
+        }
+    }
+    Ok((&hm + hm.transpose()) * 0.5)
+}
+
+/// The Newton step of min t_f s.t. the active rows, in null-space form (see the module
+/// documentation), uncapped, and the smallest eigenvalue of the reduced Hessian.
+/// With `damping` ν, the reduced Hessian's eigenvalues are max(|λ|, 1e-8 λ_max) + ν λ_max
+/// (Levenberg–Marquardt in the null space).
+fn newton_step(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    hess: &DMatrix<f64>,
+    damping: f64,
+) -> (DVector<f64>, f64) {
+    let p = a.ncols();
+    let svd = a.clone().svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return (DVector::zeros(p), f64::NAN);
+    };
+    let sv = &svd.singular_values;
+    let smax = sv.max();
+    let mut s = DVector::zeros(p);
+    let mut proj = DMatrix::identity(p, p);
+    for k in 0..sv.len() {
+        if sv[k] <= 1e-10 * smax {
+            continue;
+        }
+        let v = vt.row(k).transpose();
+        s -= &v * (u.column(k).dot(b) / sv[k]);
+        proj -= &v * v.transpose();
+    }
+    // Orthonormal basis Z of the null space: the projector's unit eigenvectors.
+    let pe = SymmetricEigen::new(proj);
+    let cols: Vec<usize> = (0..p).filter(|&i| pe.eigenvalues[i] > 0.5).collect();
+    if cols.is_empty() {
+        return (s, f64::INFINITY);
+    }
+    let z = DMatrix::from_fn(p, cols.len(), |i, k| pe.eigenvectors[(i, cols[k])]);
+    let mut grad = hess * &s;
+    grad[0] += 1.0;
+    let rhs = z.transpose() * grad;
+    let hz = z.transpose() * hess * &z;
+    let he = SymmetricEigen::new((&hz + hz.transpose()) * 0.5);
+    let lmax = he.eigenvalues.amax().max(1e-300);
+    let q = &he.eigenvectors;
+    let mut w = q.transpose() * rhs;
+    for i in 0..w.len() {
+        w[i] /= he.eigenvalues[i].abs().max(1e-8 * lmax) + damping * lmax;
+    }
+    (s - z * (q * w), he.eigenvalues.min())
+}
+
+/// SQP on Eq. (3) from x0 (feasible, or nearly: it is restored first). `report` sees
+/// every accepted iteration.
+pub fn sqp(
+    problem: &mut SlewProblem,
+    x0: &[f64],
+    settings: &SqpSettings,
+    tol: f64,
+    report: &mut dyn FnMut(&SqpIteration),
+) -> Result<SqpOutcome, SimError> {
+    let dims = rqp::Problem::dims(problem);
+    let mut buf = rqp::Evaluation::new(dims);
+    let p = dims.n;
+    let mut x = x0.to_vec();
+    problem.sim.run(&x, true)?;
+    problem.fill_pass(&x, &mut buf);
+    let row_scale: Vec<f64> = (0..dims.n_eq)
+        .map(|i| {
+            let g = (0..p).map(|j| buf.jac_c[(i, j)].abs()).fold(0.0, f64::max);
+            if g > 0.0 {
+                g
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let threads = rayon::current_num_threads().clamp(1, p);
+    let passes_before = problem.sim.counts().simulations;
+    let mut workers: Vec<Worker> = (0..threads)
+        .map(|_| Worker {
+            problem: problem.clone(),
+            buf: rqp::Evaluation::new(dims),
+        })
+        .collect();
+    let (t_lo, t_hi) = problem.t_bounds;
+    let rms_mode = matches!(problem.path, PathTolerance::Rms(_));
+    let mut e = restore_full(problem, &mut x, &row_scale, &mut buf, tol, 10, None)?;
+    if !e.with_jacobian {
+        e = evaluate_full(problem, &x, &row_scale, &mut buf, true)?;
+    }
+    let mut damping = 1e-4;
+    let mut iterations = 0;
+    let mut hessian_seconds = 0.0;
+    let mut status = SqpStatus::IterationLimit;
+    let mut optimality = f64::INFINITY;
+    let mut predicted_gain = f64::INFINITY;
+    // The quadratic model at the current point (kept while damped steps are tried).
+    let mut model: Option<Model> = None;
+    loop {
+        let m = match model.take() {
+            Some(m) => m,
+            None => {
+                if iterations >= settings.max_iterations {
+                    break;
+                }
+                iterations += 1;
+                let (a, b) = active_rows(&e, rms_mode);
+                let y = multipliers(&a);
+                let mu = y[0];
+                let mut lg = -(a.transpose() * &y);
+                lg[0] += 1.0;
+                optimality = lg.amax().max(mu.abs() * e.g.max(0.0)).max(-mu);
+                let feasible = e.raw_violation <= tol && e.g >= -tol;
+                if feasible && optimality <= settings.optimality_tolerance {
+                    status = SqpStatus::Converged;
+                    break;
+                }
+                let t0 = Instant::now();
+                let hess = hessian(
+                    &mut workers,
+                    &x,
+                    &a,
+                    &y,
+                    rms_mode,
+                    &row_scale,
+                    settings.hessian_step,
+                )?;
+                hessian_seconds += t0.elapsed().as_secs_f64();
+                // Converged when the undamped Newton step, on a positive definite reduced
+                // Hessian, would gain less than the tolerance.
+                let (newton, min_eig) = newton_step(&a, &b, &hess, 0.0);
+                predicted_gain = -newton[0];
+                if feasible && min_eig > 0.0 && predicted_gain <= settings.gain_tolerance * x[0] {
+                    status = SqpStatus::Converged;
+                    break;
+                }
+                Model { a, b, hess, mu }
+            }
+        };
+        let (mut step, _) = newton_step(&m.a, &m.b, &m.hess, damping);
+        // Heavy damping shrinks the null-space part only: beyond ν = 16 the whole step
+        // (its range part, onto the linearized rows, too) shrinks with it.
+        let mut scale: f64 = (16.0 / damping).min(1.0);
+        for j in 0..p {
+            let cap = if j == 0 {
+                settings.max_time_step * x[0]
+            } else {
+                settings.max_knot_step
+            };
+            if step[j].abs() > cap {
+                scale = scale.min(cap / step[j].abs());
+            }
+        }
+        step *= scale;
+        let mut xt = x.clone();
+        xt[0] = (x[0] + step[0]).clamp(t_lo, t_hi);
+        for j in 1..p {
+            xt[j] = (x[j] + step[j]).clamp(-PI, PI);
+        }
+        let trial = restore_full(
+            problem,
+            &mut xt,
+            &row_scale,
+            &mut buf,
+            tol,
+            12,
+            Some((&e.jr, &e.jc)),
+        );
+        let accepted = match trial {
+            Ok(et) if et.raw_violation <= tol && et.g >= -tol && xt[0] <= x[0] => Some(et),
+            _ => None,
+        };
+        let Some(mut et) = accepted else {
+            damping = (4.0 * damping).max(1e-8);
+            if step.amax() < 1e-12 {
+                status = SqpStatus::StepFailed;
+                break;
+            }
+            model = Some(m);
+            continue;
+        };
+        if !et.with_jacobian {
+            et = evaluate_full(problem, &xt, &row_scale, &mut buf, true)?;
+        }
+        report(&SqpIteration {
+            iteration: iterations,
+            t_f: xt[0],
+            path_row: et.g,
+            row_violation: et.raw_violation,
+            multiplier: m.mu,
+            optimality,
+            predicted_gain,
+            step: step.amax(),
+            damping,
+        });
+        if step.amax() < 0.5 * settings.max_knot_step {
+            damping /= 3.0;
+        }
+        x = xt;
+        e = et;
+    }
+    let hessian_passes = workers
+        .iter()
+        .map(|w| w.problem.sim.counts().simulations - passes_before)
+        .sum();
+    Ok(SqpOutcome {
+        feasible: e.raw_violation <= tol && e.g >= -tol,
+        x,
+        status,
+        iterations,
+        optimality,
+        predicted_gain,
+        hessian_passes,
+        hessian_seconds,
+    })
+}
