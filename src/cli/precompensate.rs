@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["hub_tf", "elbow_tf", "elbow_versine"])]
     pub servo_model: bool,
     /// Standard deviation of a Gaussian smoothing of the desired histories, s (0: none;
-    /// `flexslew run` uses 0.03 with identified operators, 0.015 with --servo-model).
+    /// `flexslew run` uses 0.03 with identified operators, 0.005 with --servo-model).
     #[arg(long, default_value_t = 0.0)]
     pub smoothing_s: f64,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.

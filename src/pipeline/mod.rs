@@ -47,9 +47,10 @@ pub struct PipelineSettings {
     /// tip deviation is 11.9 cm and its final tip error 85 cm, against 7.0 cm and 5 cm).
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// servo-model inverse, s. Default 0.015: it removes the design model's 40–160 Hz
-    /// ringing, which the truth model does not share (on the default arm 0.26 cm maximum
-    /// tip deviation, against 0.77 cm unsmoothed, 0.40 cm at 0.01 s and 0.32 cm at 0.02 s).
+    /// servo-model inverse, s. Default 0.005: it trades the design model's 40–160 Hz
+    /// ringing, which the truth model does not share, against the elbow's lag (on the
+    /// default arm, maximum tip deviation / elbow error: unsmoothed 0.56 cm / 1.09°, 5 ms
+    /// 0.47 cm / 1.12°, 10 ms 0.32 cm / 1.30°, 15 ms 0.29 cm / 1.60°, 25 ms 0.54 cm / 2.32°).
     pub servo_model_smoothing_s: f64,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,
@@ -72,7 +73,7 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
-            servo_model_smoothing_s: 0.015,
+            servo_model_smoothing_s: 0.005,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,

@@ -79,8 +79,8 @@ pub struct OptimizeSettings {
     /// The SQP from the continuation's feasible point ([`sqp`]). Default
     /// [`SqpSettings::default`].
     pub sqp: SqpSettings,
-    /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point, as a check of
-    /// the KKT conditions and a polish (0: skip). Default 20.
+    /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point when the SQP
+    /// did not converge, as a second attempt at the KKT conditions (0: never). Default 20.
     pub rqp_iterations: usize,
     /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
     /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met

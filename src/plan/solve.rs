@@ -11,8 +11,8 @@
 //!    tolerance; if none does, the next initial guess is tried;
 //! 5. SQP on Eq. (3) from that feasible point ([`super::sqp`]), every iterate kept
 //!    feasible;
-//! 6. RQP on Eq. (3) from the SQP's point (a check of the KKT conditions; its point is taken
-//!    only if it is feasible and no slower);
+//! 6. if the SQP did not converge, RQP on Eq. (3) from its point (its point is taken only
+//!    if it is feasible and no slower);
 //! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
@@ -108,7 +108,7 @@ pub struct OptimizeResult {
     /// trajectory is usable even when `converged` is false: the solve stopped at its
     /// iteration limit while still improving t_f).
     pub feasible: bool,
-    /// How the solve ended (RQP status and continuation outcome).
+    /// How the solve ended (SQP and RQP status).
     pub status: String,
     pub rest: RestCondition,
     /// Final time, s.
@@ -119,7 +119,7 @@ pub struct OptimizeResult {
     pub x: Vec<f64>,
     /// Full knot vectors of α_1, α_2 (ends included), rad.
     pub knots: [Vec<f64>; 2],
-    /// Iterations over all phases: Gauss–Newton iterations of the continuation plus RQP
+    /// Iterations over all phases: Gauss–Newton iterations of the continuation, SQP and RQP
     /// iterations.
     pub iterations: usize,
     pub solve_seconds: f64,
@@ -147,7 +147,8 @@ pub struct OptimizeResult {
     pub search: Vec<InnerSolve>,
     /// The continuation's final bracket on t_f, s.
     pub search_bracket: [f64; 2],
-    /// The RQP solve from the continuation's point: status and iterations.
+    /// The RQP solve from the SQP's point (only when the SQP did not converge): status and
+    /// iterations.
     pub rqp_status: String,
     pub rqp_iterations: usize,
     pub shape: Shape,
@@ -263,8 +264,8 @@ pub(crate) fn initial_guess(
 
 /// Solve the minimum-time problem of DESIGN.md section 4 for `robot`'s maneuver.
 ///
-/// `progress` is called after every fixed-t_f solve of the continuation and every RQP
-/// iteration (return [`rqp::Action::Stop`] to stop the RQP phase).
+/// `progress` is called after every fixed-t_f solve of the continuation, every accepted SQP
+/// iteration and every RQP iteration (return [`rqp::Action::Stop`] to stop the RQP phase).
 pub fn optimize(
     robot: &Robot,
     settings: &OptimizeSettings,
@@ -340,16 +341,21 @@ pub fn optimize(
     } else {
         x_start.clone()
     };
-    // RQP on Eq. (3) from the continuation's point.
+    // RQP on Eq. (3) from the SQP's point, when the SQP did not converge.
     problem.path = settings.path;
     let mut solver = settings.solver.clone();
     solver.max_iterations = settings.rqp_iterations;
-    let mut rqp_status = "skipped".to_string();
+    let mut rqp_status = if sqp.converged() {
+        "skipped (the SQP converged)"
+    } else {
+        "skipped"
+    }
+    .to_string();
     let mut rqp_iterations = 0;
     let mut qp_solves = 0;
     let mut x_final = x_search.clone();
     let mut rqp_converged = false;
-    if settings.rqp_iterations > 0 {
+    if settings.rqp_iterations > 0 && !sqp.converged() {
         let mut obs = |info: &rqp::IterationInfo| {
             progress(&Progress {
                 guess: used_guess,
