@@ -126,7 +126,7 @@ impl Stage {
     pub fn label(&self) -> &'static str {
         match self {
             Stage::Modes => "modes",
-            Stage::Optimize => "minimum-time trajectory (RQP)",
+            Stage::Optimize => "minimum-time trajectory (Eq. 3)",
             Stage::TestbedA => "testbed, strategy A (open loop)",
             Stage::TestbedB => "testbed, strategy B (PD servos)",
             Stage::IdentifyHub => "identify the hub operator",
