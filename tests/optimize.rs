@@ -5,7 +5,8 @@
 use flexslew::dynamics::{simulate, Newmark};
 use flexslew::plan::output::torque_law;
 use flexslew::plan::{
-    optimize, Controls, OptimizeResult, OptimizeSettings, PlanError, RestCondition, SqpSettings,
+    optimize, optimize_from, Controls, OptimizeResult, OptimizeSettings, PlanError, RestCondition,
+    SqpSettings,
 };
 use flexslew::trajectory::Trajectory;
 use flexslew::Robot;
@@ -62,6 +63,22 @@ fn default_problem_from_cold_start_and_replay() {
         assert!(s.tau1.abs() <= 7.0 + 1e-12 && s.tau2.abs() <= 2.25 + 1e-12);
     }
     assert!(r.trajectory.samples[0].tau1.abs() < 1e-12);
+
+    // Warm start from the optimum: the SQP's test passes at once, t_f unchanged.
+    let again = optimize_from(&robot, &settings, &r.x, &mut |_| rqp::Action::Continue).unwrap();
+    assert!(again.converged, "{}", again.status);
+    assert!(
+        (again.t_f - r.t_f).abs() < 1e-6,
+        "{} vs {}",
+        again.t_f,
+        r.t_f
+    );
+    assert!(again.search.is_empty());
+    assert!(
+        again.work.hessian_passes <= 2 * r.x.len(),
+        "{} Hessian passes",
+        again.work.hessian_passes
+    );
 
     // Replay 1: the optimal torque law through `simulate` at the optimizer's step gives
     // back the optimizer's end state (the same Newmark code path).
@@ -233,4 +250,19 @@ fn bad_settings_name_the_field() {
     };
     let e = optimize(&Robot::sandia(), &settings, &mut |_| rqp::Action::Continue).unwrap_err();
     assert!(e.to_string().contains("`knots` = 2"), "{e}");
+    // A warm start of the wrong length, or with t_f out of bounds, is named as such.
+    let settings = OptimizeSettings::default();
+    let e = optimize_from(&Robot::sandia(), &settings, &[0.9, 0.1], &mut |_| {
+        rqp::Action::Continue
+    })
+    .unwrap_err();
+    assert!(matches!(e, PlanError::WarmStart(_)), "{e}");
+    assert!(e.to_string().contains("2 entries, expected 39"), "{e}");
+    let mut x = vec![0.0; 39];
+    x[0] = 100.0;
+    let e = optimize_from(&Robot::sandia(), &settings, &x, &mut |_| {
+        rqp::Action::Continue
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("outside"), "{e}");
 }

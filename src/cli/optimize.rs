@@ -1,13 +1,16 @@
 //! `flexslew optimize`: the minimum-time straight-line trajectory (Eq. 2, 3) of the robot's
 //! maneuver. Writes `trajectory.csv` (1 kHz), `optimize.json` (summary) and `decision.json`
-//! (t_f and the α knots) into `--out`; prints the summary with `--json`.
+//! (t_f and the α knots) into `--out`; prints the summary with `--json`. `--warm-start`
+//! starts from an earlier `decision.json` instead of the continuation.
 
 use super::common::{load_robot, print_json};
 use anyhow::Context;
 use flexslew::plan::{
-    optimize, Interpolation, OptimizeSettings, PathTolerance, Phase, Progress, RestCondition,
+    optimize, optimize_from, Interpolation, OptimizeSettings, PathTolerance, Phase, Progress,
+    RestCondition,
 };
 use std::io::IsTerminal;
+use std::path::Path;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -33,6 +36,10 @@ pub struct Args {
     /// Interpolation of α between knots: linear (default) or cubic.
     #[arg(long, value_parser = parse_interpolation)]
     pub interpolation: Option<Interpolation>,
+    /// Start from this decision.json (an earlier result's decision vector `x`, same knot
+    /// count) instead of the continuation from the rigid-arm guess.
+    #[arg(long)]
+    pub warm_start: Option<PathBuf>,
     /// Output folder for trajectory.csv, optimize.json and decision.json.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -42,6 +49,31 @@ pub struct Args {
     /// Print the solver's iteration table on stderr.
     #[arg(short, long)]
     pub verbose: bool,
+}
+
+/// The decision vector `x` of a decision.json.
+fn read_decision(path: &Path) -> anyhow::Result<Vec<f64>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read warm start {}", path.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("warm start {}: not valid JSON", path.display()))?;
+    let x = value.get("x").and_then(|x| x.as_array()).with_context(|| {
+        format!(
+            "warm start {}: no array `x` (the decision vector of a decision.json)",
+            path.display()
+        )
+    })?;
+    x.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            v.as_f64().with_context(|| {
+                format!(
+                    "warm start {}: x[{i}] = {v} is not a number",
+                    path.display()
+                )
+            })
+        })
+        .collect()
 }
 
 fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
@@ -79,6 +111,7 @@ pub fn settings(args: &Args) -> OptimizeSettings {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = load_robot(args.robot.as_deref())?;
     let settings = settings(&args);
+    let warm = args.warm_start.as_deref().map(read_decision).transpose()?;
     let bar = (!args.verbose && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new_spinner();
         b.set_style(
@@ -156,7 +189,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         rqp::Action::Continue
     };
-    let result = optimize(&robot, &settings, &mut progress)?;
+    let result = match &warm {
+        Some(x0) => optimize_from(&robot, &settings, x0, &mut progress)?,
+        None => optimize(&robot, &settings, &mut progress)?,
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -18,10 +18,10 @@
 //!
 //! [`super::sqp`] descends from that point to a KKT point of Eq. (3).
 
+use super::controls::ALPHA_BOUND;
 use super::problem::{PathTolerance, SlewProblem};
 use super::sim::SimError;
 use nalgebra::{DMatrix, DVector};
-use std::f64::consts::PI;
 
 /// Settings of the continuation (part of [`super::OptimizeSettings`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -228,7 +228,7 @@ pub fn min_path(
         }
         let mut xt = x.to_vec();
         for j in 0..m {
-            xt[j + 1] = (x[j + 1] + step[j]).clamp(-PI, PI);
+            xt[j + 1] = (x[j + 1] + step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
         }
         let trial = restore(
             problem,
@@ -299,16 +299,7 @@ fn restore(
     while it < max_it && e.raw_violation > tol {
         it += 1;
         *iterations += 1;
-        let nc = e.c.len();
-        let mut cct = &jc * jc.transpose();
-        let tr = cct.trace().max(1e-300);
-        for i in 0..nc {
-            cct[(i, i)] += 1e-12 * tr;
-        }
-        let Some(y) = cct.lu().solve(&e.c) else {
-            break;
-        };
-        let mut step = -(jc.transpose() * y);
+        let mut step = min_norm_step(&jc, &e.c);
         let big = step.amax();
         if big > cap {
             step *= cap / big;
@@ -319,7 +310,7 @@ fn restore(
         for _ in 0..8 {
             let mut xt = x.to_vec();
             for j in 0..m {
-                xt[j + 1] = (x[j + 1] + t * step[j]).clamp(-PI, PI);
+                xt[j + 1] = (x[j + 1] + t * step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
             }
             if let Ok(et) = evaluate(problem, &xt, row_scale, buf, false) {
                 if et.c.lp_norm(1) < (1.0 - 1e-4 * t) * c1 {
@@ -351,6 +342,17 @@ fn restore(
         }
     }
     Ok(e)
+}
+
+/// The minimum-norm solution s of A s = −b (rows of A nearly dependent are solved in the
+/// least-squares sense: singular values below 1e-13 σ_max are dropped).
+pub(super) fn min_norm_step(a: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
+    let svd = a.clone().svd(true, true);
+    let eps = 1e-13 * svd.singular_values.max();
+    match svd.solve(b, eps) {
+        Ok(s) => -s,
+        Err(_) => DVector::zeros(a.ncols()),
+    }
 }
 
 /// `e` at x with its Jacobians (one sensitivity pass if it has none).
@@ -396,7 +398,7 @@ pub fn search(
         }
         let c2 = (t / x_work[0]).powi(2);
         for a in x_work.iter_mut().skip(1) {
-            if a.abs() <= PI / 2.0 {
+            if a.abs() <= std::f64::consts::FRAC_PI_2 {
                 *a = (a.sin() / c2).clamp(-1.0, 1.0).asin();
             }
         }

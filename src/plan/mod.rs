@@ -49,7 +49,7 @@ pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
-pub use solve::{optimize, OptimizeResult, Phase, Progress, Shape, WorkCounts};
+pub use solve::{optimize, optimize_from, OptimizeResult, Phase, Progress, Shape, WorkCounts};
 pub use sqp::{SqpIteration, SqpOutcome, SqpSettings, SqpStatus};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 
@@ -177,6 +177,8 @@ pub enum PlanError {
         best_rms_m: f64,
         row_violation: f64,
     },
+    #[error("warm start: {0}")]
+    WarmStart(String),
     #[error("rest condition: {0}")]
     Rest(#[from] rest::RestError),
     #[error("simulation failed: {0}")]

@@ -5,13 +5,14 @@
 //!     subject to r_tip(t_f) − B = 0                       (2 rows)
 //!                rest rows at t_f = 0                      (see [`super::rest`])
 //!                ε − ∫ d² dt ≥ 0                           (path, scaled)
-//!                t_min ≤ t_f ≤ t_max,  −π ≤ α ≤ π
+//!                t_min ≤ t_f ≤ t_max,  |α| ≤ 2π (sin α is periodic)
 //! ```
 //!
 //! The path row is scaled to seconds, g = t_f − ∫ d² dt / d_rms² for an RMS tolerance
 //! (ε = d_rms² t_f), or to a fraction, g = 1 − ∫ d² dt / ε, for a fixed ε. Values and exact
 //! gradients come from one simulation with sensitivities.
 
+use super::controls::ALPHA_BOUND;
 use super::rest::RestRows;
 use super::sim::{Pass, Simulator};
 use nalgebra::DMatrix;
@@ -147,8 +148,8 @@ impl rqp::Problem for SlewProblem {
         lower[0] = self.t_bounds.0;
         upper[0] = self.t_bounds.1;
         for j in 1..lower.len() {
-            lower[j] = -std::f64::consts::PI;
-            upper[j] = std::f64::consts::PI;
+            lower[j] = -ALPHA_BOUND;
+            upper[j] = ALPHA_BOUND;
         }
     }
 

@@ -17,7 +17,7 @@
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::Controls;
-use super::homotopy::{search, InnerSolve};
+use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
@@ -271,12 +271,88 @@ pub fn optimize(
     settings: &OptimizeSettings,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
+    solve(robot, settings, None, progress)
+}
+
+/// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
+/// [`OptimizeResult::x`]), e.g. an earlier optimum solved again under other settings: the
+/// continuation is skipped and the SQP restores `x0` to feasibility first.
+pub fn optimize_from(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    x0: &[f64],
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
+    solve(robot, settings, Some(x0), progress)
+}
+
+fn solve(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    warm: Option<&[f64]>,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
     let Setup { mut problem, rigid } = set_up(robot, settings)?;
     let mut iterations = 0;
-    let mut found = None;
     let mut all_solves = Vec::new();
-    let mut used_guess = 0;
+    let (x_start, used_guess, search_bracket) = match warm {
+        Some(x0) => {
+            check_start(&problem, x0)?;
+            (x0.to_vec(), 0, [f64::NAN, f64::NAN])
+        }
+        None => {
+            let (outcome, guess) =
+                continuation(robot, settings, &mut problem, &mut all_solves, progress)?;
+            iterations += outcome.iterations;
+            let x = outcome.x.clone().unwrap_or_default();
+            (x, guess, [outcome.t_lo, outcome.t_hi])
+        }
+    };
+    finish(
+        settings,
+        problem,
+        rigid.t_f,
+        x_start,
+        used_guess,
+        search_bracket,
+        all_solves,
+        iterations,
+        start,
+        progress,
+    )
+}
+
+/// A warm start must have the layout's length, finite entries and t_f inside the bounds.
+fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
+    let expected = problem.sim.layout.len();
+    let (t_lo, t_hi) = problem.t_bounds;
+    let reason = if x0.len() != expected {
+        format!(
+            "{} entries, expected {expected} (t_f and {} free knots per joint)",
+            x0.len(),
+            problem.sim.layout.free
+        )
+    } else if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        format!("entry {i} is {}", x0[i])
+    } else if !(t_lo..=t_hi).contains(&x0[0]) {
+        format!("t_f = {} s is outside [{t_lo:.4}, {t_hi:.4}] s", x0[0])
+    } else {
+        return Ok(());
+    };
+    Err(PlanError::WarmStart(reason))
+}
+
+/// The continuation from each initial guess in turn until one reaches a feasible point;
+/// the outcome and the guess's number.
+fn continuation(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    problem: &mut SlewProblem,
+    all_solves: &mut Vec<InnerSolve>,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<(SearchOutcome, usize), PlanError> {
+    let mut iterations = 0;
     for (guess, &fraction) in settings.guess_torque_fractions.iter().enumerate() {
         let x0 = initial_guess(robot, settings, &problem.sim.controls, fraction)?;
         let mut report = |s: &InnerSolve| {
@@ -291,30 +367,42 @@ pub fn optimize(
                 info: None,
             });
         };
-        let out = search(&mut problem, &x0, &settings.search, true, &mut report)?;
+        let mut out = search(problem, &x0, &settings.search, true, &mut report)?;
         iterations += out.iterations;
         all_solves.extend(out.solves.iter().copied());
-        used_guess = guess;
         if out.x.is_some() {
-            found = Some(out);
-            break;
+            out.iterations = iterations;
+            return Ok((out, guess));
         }
     }
-    let Some(outcome) = found else {
-        return Err(PlanError::NoFeasiblePoint {
-            t_max: problem.t_bounds.1,
-            best_rms_m: all_solves
-                .iter()
-                .filter(|s| s.feasible)
-                .map(|s| s.path_rms_m)
-                .fold(f64::INFINITY, f64::min),
-            row_violation: all_solves
-                .iter()
-                .map(|s| s.row_violation)
-                .fold(f64::INFINITY, f64::min),
-        });
-    };
-    let x_start = outcome.x.clone().unwrap_or_default();
+    Err(PlanError::NoFeasiblePoint {
+        t_max: problem.t_bounds.1,
+        best_rms_m: all_solves
+            .iter()
+            .filter(|s| s.feasible)
+            .map(|s| s.path_rms_m)
+            .fold(f64::INFINITY, f64::min),
+        row_violation: all_solves
+            .iter()
+            .map(|s| s.row_violation)
+            .fold(f64::INFINITY, f64::min),
+    })
+}
+
+/// SQP (and, if it did not converge, RQP) from `x_start`, then the result.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    settings: &OptimizeSettings,
+    mut problem: SlewProblem,
+    rigid_bound_t_f: f64,
+    x_start: Vec<f64>,
+    used_guess: usize,
+    search_bracket: [f64; 2],
+    all_solves: Vec<InnerSolve>,
+    mut iterations: usize,
+    start: Instant,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
     // SQP from the continuation's feasible point.
     let mut sqp_report = |it: &SqpIteration| {
         progress(&Progress {
@@ -438,14 +526,14 @@ pub fn optimize(
             converged,
             feasible,
             status,
-            rigid_bound_t_f: rigid.t_f,
+            rigid_bound_t_f,
             iterations,
             solve_seconds,
             work,
             constraints,
             violations,
             search: all_solves,
-            search_bracket: [outcome.t_lo, outcome.t_hi],
+            search_bracket,
             rqp_status,
             rqp_iterations,
         },

@@ -22,17 +22,18 @@
 //! predicted gain in t_f below [`SqpSettings::gain_tolerance`] (or the optimality residual
 //! below [`SqpSettings::optimality_tolerance`]).
 
+use super::controls::ALPHA_BOUND;
+use super::homotopy::min_norm_step;
 use super::problem::{PathTolerance, SlewProblem};
 use super::sim::SimError;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use rayon::prelude::*;
-use std::f64::consts::PI;
 use std::time::Instant;
 
 /// Settings of [`sqp`] (part of [`super::OptimizeSettings`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SqpSettings {
-    /// Iterations allowed. Default 60.
+    /// Iterations allowed. Default 150.
     pub max_iterations: usize,
     /// Converged at a feasible point when ‖∇t_f − Aᵀ y‖∞ (the rows scaled to unit gradient
     /// at the start) and the path row's complementarity y_g·g are below this. Default 1e-6.
@@ -41,6 +42,9 @@ pub struct SqpSettings {
     /// lower t_f by less than this fraction of t_f (the local quadratic model's estimate of
     /// the gain left). Default 2e-5 (18 µs on a 0.9 s slew).
     pub gain_tolerance: f64,
+    /// Iterations over which t_f must fall by the gain tolerance, else the SQP stops as
+    /// stalled. Default 20.
+    pub stall_iterations: usize,
     /// Difference step of the Hessian: rad for knots, relative for t_f. Default 1e-6.
     pub hessian_step: f64,
     /// Largest change of a knot per step, rad. Default 0.3.
@@ -52,9 +56,10 @@ pub struct SqpSettings {
 impl Default for SqpSettings {
     fn default() -> Self {
         SqpSettings {
-            max_iterations: 60,
+            max_iterations: 150,
             optimality_tolerance: 1e-6,
             gain_tolerance: 2e-5,
+            stall_iterations: 20,
             hessian_step: 1e-6,
             max_knot_step: 0.3,
             max_time_step: 0.02,
@@ -91,6 +96,9 @@ pub enum SqpStatus {
     Converged,
     /// The iteration limit was reached.
     IterationLimit,
+    /// t_f fell by less than [`SqpSettings::gain_tolerance`] · t_f over the last
+    /// [`SqpSettings::stall_iterations`] iterations.
+    Stalled,
     /// No damped Newton step could be restored to a feasible point with a smaller t_f.
     StepFailed,
 }
@@ -207,11 +215,26 @@ fn restore_full(
     let mut it = 0;
     while it < max_it && !(e.raw_violation <= 0.1 * tol && e.g >= 0.0) {
         it += 1;
-        let mut step = if e.g < 0.0 {
-            tracking_step(&jr, &e.r, &jc, &e.c)
-        } else {
-            projection_step(&jr, &e.r, &jc, &e.c, tol)
+        let knot_step = |jr: &DMatrix<f64>, jc: &DMatrix<f64>| {
+            if e.g < 0.0 {
+                tracking_step(jr, &e.r, jc, &e.c)
+            } else {
+                projection_step(jr, &e.r, jc, &e.c, tol)
+            }
         };
+        let mut step = knot_step(&jr, &jc);
+        // Knots on their bound that the step pushes outward stay where they are.
+        let out: Vec<usize> = (1..p)
+            .filter(|&j| at_bound(x[j]) && x[j] * step[j - 1] > 0.0)
+            .collect();
+        if !out.is_empty() {
+            let (mut jr0, mut jc0) = (jr.clone(), jc.clone());
+            for &j in &out {
+                jr0.column_mut(j).fill(0.0);
+                jc0.column_mut(j).fill(0.0);
+            }
+            step = knot_step(&jr0, &jc0);
+        }
         let big = step.amax();
         if big > 0.3 {
             step *= 0.3 / big;
@@ -222,7 +245,7 @@ fn restore_full(
         for _ in 0..8 {
             let mut xt = x.to_vec();
             for j in 1..p {
-                xt[j] = (x[j] + t * step[j - 1]).clamp(-PI, PI);
+                xt[j] = (x[j] + t * step[j - 1]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
             }
             if let Ok(et) = evaluate_full(problem, &xt, row_scale, buf, false) {
                 if viol(&et) < (1.0 - 1e-4 * t) * v0 {
@@ -256,6 +279,28 @@ fn restore_full(
         }
     }
     Ok(e)
+}
+
+/// Whether a knot sits on its bound ±[`ALPHA_BOUND`].
+fn at_bound(alpha: f64) -> bool {
+    alpha.abs() >= ALPHA_BOUND * (1.0 - 1e-12)
+}
+
+/// `a` with a unit row for each knot in `pinned` (held fixed by the step), `b` with zeros.
+fn with_pinned(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    pinned: &[usize],
+) -> (DMatrix<f64>, DVector<f64>) {
+    let (m, p) = a.shape();
+    let mut ap = DMatrix::zeros(m + pinned.len(), p);
+    ap.rows_mut(0, m).copy_from(a);
+    for (k, &j) in pinned.iter().enumerate() {
+        ap[(m + k, j)] = 1.0;
+    }
+    let mut bp = DVector::zeros(m + pinned.len());
+    bp.rows_mut(0, m).copy_from(b);
+    (ap, bp)
 }
 
 /// A Gauss–Newton step in the knots on the tracking, min ‖R + J_R s‖² subject to the
@@ -317,34 +362,28 @@ fn projection_step(
     }
     // Aim slightly inside, so the next point stays feasible despite curvature.
     b[nr - 1] = -1e-3 * tol;
-    let mut aat = &a * a.transpose();
-    let tr = aat.trace().max(1e-300);
-    for i in 0..nr {
-        aat[(i, i)] += 1e-12 * tr;
-    }
-    match aat.lu().solve(&b) {
-        Some(y) => -(a.transpose() * y),
-        None => DVector::zeros(m),
-    }
+    min_norm_step(&a, &b)
 }
 
-/// The active rows A (the path row, then the terminal rows) and their values. The path
-/// row is active at every minimum-time solution, so it is kept in the model throughout (a
-/// negative multiplier is a KKT violation the steps remove).
-fn active_rows(e: &Full, rms_mode: bool) -> (DMatrix<f64>, DVector<f64>) {
+/// The active rows A (the path row when `with_path`, then the terminal rows) and their
+/// values.
+fn active_rows(e: &Full, rms_mode: bool, with_path: bool) -> (DMatrix<f64>, DVector<f64>) {
     let p = e.jc.ncols();
     let nc = e.c.len();
-    let mut a = DMatrix::zeros(1 + nc, p);
-    let mut b = DVector::zeros(1 + nc);
-    let mut gg = -2.0 * e.jr.transpose() * &e.r;
-    if rms_mode {
-        gg[0] += 1.0;
+    let off = usize::from(with_path);
+    let mut a = DMatrix::zeros(off + nc, p);
+    let mut b = DVector::zeros(off + nc);
+    if with_path {
+        let mut gg = -2.0 * e.jr.transpose() * &e.r;
+        if rms_mode {
+            gg[0] += 1.0;
+        }
+        a.set_row(0, &gg.transpose());
+        b[0] = e.g;
     }
-    a.set_row(0, &gg.transpose());
-    b[0] = e.g;
     for i in 0..nc {
-        a.set_row(1 + i, &e.jc.row(i));
-        b[1 + i] = e.c[i];
+        a.set_row(off + i, &e.jc.row(i));
+        b[off + i] = e.c[i];
     }
     (a, b)
 }
@@ -370,6 +409,7 @@ struct Model {
     b: DVector<f64>,
     hess: DMatrix<f64>,
     mu: f64,
+    with_path: bool,
 }
 
 /// Hessian columns by index.
@@ -389,6 +429,7 @@ fn hessian(
     a: &DMatrix<f64>,
     y: &DVector<f64>,
     rms_mode: bool,
+    with_path: bool,
     row_scale: &[f64],
     h: f64,
 ) -> Result<DMatrix<f64>, SimError> {
@@ -405,7 +446,7 @@ fn hessian(
                 let mut xj = x.to_vec();
                 xj[j] += step;
                 let e = evaluate_full(&mut w.problem, &xj, row_scale, &mut w.buf, true)?;
-                let (aj, _) = active_rows(&e, rms_mode);
+                let (aj, _) = active_rows(&e, rms_mode, with_path);
                 out.push((j, (&base - aj.transpose() * y) / step));
             }
             Ok(out)
@@ -513,6 +554,8 @@ pub fn sqp(
     let mut status = SqpStatus::IterationLimit;
     let mut optimality = f64::INFINITY;
     let mut predicted_gain = f64::INFINITY;
+    // t_f at the start of every iteration.
+    let mut history = Vec::new();
     // The quadratic model at the current point (kept while damped steps are tried).
     let mut model: Option<Model> = None;
     loop {
@@ -522,11 +565,44 @@ pub fn sqp(
                 if iterations >= settings.max_iterations {
                     break;
                 }
+                history.push(x[0]);
+                let k = settings.stall_iterations;
+                if k > 0
+                    && history.len() > k
+                    && history[history.len() - 1 - k] - x[0] < settings.gain_tolerance * x[0]
+                {
+                    status = SqpStatus::Stalled;
+                    break;
+                }
                 iterations += 1;
-                let (a, b) = active_rows(&e, rms_mode);
-                let y = multipliers(&a);
-                let mu = y[0];
-                let mut lg = -(a.transpose() * &y);
+                // The path row is active at minimum-time solutions and kept in the model,
+                // its slack used by the step, unless its multiplier is negative with a
+                // slack over 5 % of t_f (as when other rows decide t_f).
+                let (mut a, mut b) = active_rows(&e, rms_mode, true);
+                let with_path = !(multipliers(&a)[0] < 0.0 && e.g > 0.05 * x[0]);
+                if !with_path {
+                    (a, b) = active_rows(&e, rms_mode, false);
+                }
+                // Knots on their bound are held there while their multiplier says the
+                // bound is binding.
+                let rows = a.nrows();
+                let mut pinned: Vec<usize> = (1..p).filter(|&j| at_bound(x[j])).collect();
+                let (mut ap, mut bp) = with_pinned(&a, &b, &pinned);
+                let mut yp = multipliers(&ap);
+                let keep: Vec<usize> = pinned
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, &j)| yp[rows + k] * x[j] <= 0.0)
+                    .map(|(_, &j)| j)
+                    .collect();
+                if keep.len() < pinned.len() {
+                    pinned = keep;
+                    (ap, bp) = with_pinned(&a, &b, &pinned);
+                    yp = multipliers(&ap);
+                }
+                let y = yp.rows(0, rows).into_owned();
+                let mu = if with_path { y[0] } else { 0.0 };
+                let mut lg = -(ap.transpose() * &yp);
                 lg[0] += 1.0;
                 optimality = lg.amax().max(mu.abs() * e.g.max(0.0)).max(-mu);
                 let feasible = e.raw_violation <= tol && e.g >= -tol;
@@ -541,22 +617,41 @@ pub fn sqp(
                     &a,
                     &y,
                     rms_mode,
+                    with_path,
                     &row_scale,
                     settings.hessian_step,
                 )?;
                 hessian_seconds += t0.elapsed().as_secs_f64();
                 // Converged when the undamped Newton step, on a positive definite reduced
                 // Hessian, would gain less than the tolerance.
-                let (newton, min_eig) = newton_step(&a, &b, &hess, 0.0);
+                let (newton, min_eig) = newton_step(&ap, &bp, &hess, 0.0);
                 predicted_gain = -newton[0];
                 if feasible && min_eig > 0.0 && predicted_gain <= settings.gain_tolerance * x[0] {
                     status = SqpStatus::Converged;
                     break;
                 }
-                Model { a, b, hess, mu }
+                Model {
+                    a: ap,
+                    b: bp,
+                    hess,
+                    mu,
+                    with_path,
+                }
             }
         };
-        let (mut step, _) = newton_step(&m.a, &m.b, &m.hess, damping);
+        // The path row's slack is used up by the step in proportion 1/(1 + ν): heavily
+        // damped steps stay near the current point instead of heading for the boundary.
+        // Terminal rows met to the restoration's target are left to it (their tiny
+        // residuals would otherwise steer t_f through the minimum-norm step).
+        let mut b = m.b.clone();
+        let off = usize::from(m.with_path);
+        if m.with_path && b[0] > 0.0 {
+            b[0] /= 1.0 + damping;
+        }
+        if e.raw_violation <= 0.1 * tol {
+            b.rows_mut(off, b.len() - off).fill(0.0);
+        }
+        let (mut step, _) = newton_step(&m.a, &b, &m.hess, damping);
         // Heavy damping shrinks the null-space part only: beyond ν = 16 the whole step
         // (its range part, onto the linearized rows, too) shrinks with it.
         let mut scale: f64 = (16.0 / damping).min(1.0);
@@ -574,7 +669,7 @@ pub fn sqp(
         let mut xt = x.clone();
         xt[0] = (x[0] + step[0]).clamp(t_lo, t_hi);
         for j in 1..p {
-            xt[j] = (x[j] + step[j]).clamp(-PI, PI);
+            xt[j] = (x[j] + step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
         }
         let trial = restore_full(
             problem,
