@@ -30,6 +30,10 @@ pub struct Args {
     /// Modal rest: flexible modes below this frequency are brought to rest, Hz (default 25).
     #[arg(long)]
     pub cutoff_hz: Option<f64>,
+    /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (DESIGN.md section 4 as
+    /// written; the joints may then still turn at t_f).
+    #[arg(long)]
+    pub no_joint_rates: bool,
     /// Path tolerance as the RMS tip distance from the line, mm (default 1).
     #[arg(long)]
     pub path_rms_mm: Option<f64>,
@@ -98,6 +102,9 @@ pub fn settings(args: &Args) -> OptimizeSettings {
     }
     if let Some(f) = args.cutoff_hz {
         s.cutoff_hz = f;
+    }
+    if args.no_joint_rates {
+        s.modal_joint_rates = false;
     }
     if let Some(mm) = args.path_rms_mm {
         s.path = PathTolerance::Rms(mm * 1e-3);

@@ -17,10 +17,9 @@ pub enum Interpolation {
     Cubic,
 }
 
-/// Bound on a knot value |α|, rad. sin α is periodic, so the bound only keeps the knots
-/// finite; it is wide enough (2π) that no optimum sits on it (at ±π the interpolated α
-/// may still pass through the other sign of the torque).
-pub const ALPHA_BOUND: f64 = 2.0 * std::f64::consts::PI;
+/// Bound on a knot value |α|, rad (DESIGN.md section 4: π; a bound at ±π/2 would make
+/// every saturated arc a degenerate bound, since ∂τ/∂α = 0 there).
+pub const ALPHA_BOUND: f64 = std::f64::consts::PI;
 
 /// The knot grid and interpolation of both joints' α (they share one grid).
 #[derive(Debug, Clone)]

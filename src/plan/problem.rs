@@ -5,7 +5,7 @@
 //!     subject to r_tip(t_f) − B = 0                       (2 rows)
 //!                rest rows at t_f = 0                      (see [`super::rest`])
 //!                ε − ∫ d² dt ≥ 0                           (path, scaled)
-//!                t_min ≤ t_f ≤ t_max,  |α| ≤ 2π (sin α is periodic)
+//!                t_min ≤ t_f ≤ t_max,  |α| ≤ π
 //! ```
 //!
 //! The path row is scaled to seconds, g = t_f − ∫ d² dt / d_rms² for an RMS tolerance

@@ -2,9 +2,10 @@
 //! Lagrangian by differences of the exact gradients.
 //!
 //! Each iteration:
-//! 1. the multipliers y of the rows A (the path row, active at every minimum-time solution,
-//!    and the terminal rows) by least squares on ∇t_f = Aᵀ y, and the optimality residual
-//!    ‖∇t_f − Aᵀ y‖∞;
+//! 1. the multipliers y of the rows A (the path row, active at minimum-time solutions unless
+//!    its multiplier is negative with a large slack, the terminal rows, and unit rows for
+//!    knots held on their bound) by least squares on ∇t_f = Aᵀ y, and the optimality
+//!    residual ‖∇t_f − Aᵀ y‖∞;
 //! 2. the Hessian of the Lagrangian ∇²L = −∇(Aᵀ y) by forward differences of the exact
 //!    row Jacobians, one sensitivity pass per decision variable, split across threads;
 //! 3. the Newton step of the equality QP in null-space form: a minimum-norm step onto the
@@ -20,7 +21,8 @@
 //! Every iterate is feasible, so stopping early still gives a usable trajectory. The test
 //! of convergence: the reduced Hessian positive definite and the undamped Newton step's
 //! predicted gain in t_f below [`SqpSettings::gain_tolerance`] (or the optimality residual
-//! below [`SqpSettings::optimality_tolerance`]).
+//! below [`SqpSettings::optimality_tolerance`]); it stops as stalled when t_f fell by less
+//! than the gain tolerance over [`SqpSettings::stall_iterations`] iterations.
 
 use super::controls::ALPHA_BOUND;
 use super::homotopy::min_norm_step;
