@@ -16,7 +16,7 @@
 //! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
-use super::controls::Controls;
+use super::controls::{Controls, ALPHA_BOUND};
 use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
 use super::problem::SlewProblem;
@@ -323,7 +323,8 @@ fn solve(
     )
 }
 
-/// A warm start must have the layout's length, finite entries and t_f inside the bounds.
+/// A warm start must have the layout's length, finite entries, t_f and the knots inside
+/// their bounds.
 fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
     let expected = problem.sim.layout.len();
     let (t_lo, t_hi) = problem.t_bounds;
@@ -337,6 +338,8 @@ fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
         format!("entry {i} is {}", x0[i])
     } else if !(t_lo..=t_hi).contains(&x0[0]) {
         format!("t_f = {} s is outside [{t_lo:.4}, {t_hi:.4}] s", x0[0])
+    } else if let Some(i) = (1..x0.len()).find(|&i| x0[i].abs() > ALPHA_BOUND) {
+        format!("knot entry {i} = {} rad is outside ±π", x0[i])
     } else {
         return Ok(());
     };
