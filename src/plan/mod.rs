@@ -3,12 +3,12 @@
 //! Controls τ_i = τ_i,max sin α_i(σ) (Eq. 2), α_i on a knot grid in normalized time
 //! σ = t/t_f; decision vector x = (t_f, free knots); N fixed Newmark steps of Eq. (1) over
 //! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
-//! ∫ d² dt ≤ ε (Eq. 3), solved by recursive quadratic programming ([`rqp`]) with exact
+//! ∫ d² dt ≤ ε (Eq. 3), solved by recursive (sequential) quadratic programming with exact
 //! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
 //! solution along the line; a continuation in t_f finds a feasible point ([`homotopy`]), an
 //! SQP with the Hessian of the Lagrangian by differences of the exact gradients descends
-//! from it to a KKT point ([`sqp`]), and the quasi-Newton RQP of [`rqp`] checks the end
-//! point.
+//! from it to a KKT point ([`sqp`]), and the quasi-Newton RQP of [`rqp`] takes over when it
+//! does not converge.
 //!
 //! - [`controls`]: Eq. (2) on the knot grid;
 //! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;

@@ -181,7 +181,8 @@ fn fig_torque(d: &RunData, robot: &Robot, joint: usize) -> Made {
         pts,
     ));
     p.hlines = torque_limit_marks(robot.motors[joint].torque_max);
-    let mut caption = "Optimal torque from the RQP solution (Eq. 2: τ = τ_max sin α).".to_string();
+    let mut caption =
+        "Optimal torque from the minimum-time solution (Eq. 2: τ = τ_max sin α).".to_string();
     if joint == 1 {
         match elbow_band(d) {
             Some(b) => {
