@@ -730,3 +730,102 @@ pub fn sqp(
         hessian_seconds,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The KKT solution of min e₀ᵀs + ½ sᵀHs s.t. A s = −b, by one dense solve.
+    fn kkt(a: &DMatrix<f64>, b: &DVector<f64>, h: &DMatrix<f64>) -> DVector<f64> {
+        let (m, p) = a.shape();
+        let mut k = DMatrix::zeros(p + m, p + m);
+        k.view_mut((0, 0), (p, p)).copy_from(h);
+        k.view_mut((p, 0), (m, p)).copy_from(a);
+        k.view_mut((0, p), (p, m)).copy_from(&a.transpose());
+        let mut rhs = DVector::zeros(p + m);
+        rhs[0] = -1.0;
+        rhs.rows_mut(p, m).copy_from(&(-b));
+        k.lu().solve(&rhs).unwrap().rows(0, p).into_owned()
+    }
+
+    fn problem() -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>) {
+        // 5 variables, 2 rows; H positive definite on the null space of A.
+        let a =
+            DMatrix::from_row_slice(2, 5, &[1.0, 0.5, -0.3, 0.2, 0.0, 0.0, 1.0, 0.4, -0.7, 0.9]);
+        let b = DVector::from_row_slice(&[0.02, -0.01]);
+        let l = DMatrix::from_fn(5, 5, |i, j| ((i * 5 + j) as f64 * 0.37).sin());
+        let h = &l * l.transpose() + DMatrix::identity(5, 5) * 0.5;
+        (a, b, h)
+    }
+
+    #[test]
+    fn undamped_newton_step_is_the_equality_qp_solution() {
+        let (a, b, h) = problem();
+        let (s, min_eig) = newton_step(&a, &b, &h, 0.0);
+        let exact = kkt(&a, &b, &h);
+        assert!((&s - &exact).amax() < 1e-12, "{s} vs {exact}");
+        assert!(min_eig > 0.0);
+        // The linearized rows hold.
+        assert!((&a * &s + &b).amax() < 1e-14);
+    }
+
+    #[test]
+    fn negative_curvature_is_flipped_and_damping_shortens_the_step() {
+        let (a, b, h) = problem();
+        let (s0, _) = newton_step(&a, &b, &h, 0.0);
+        let (_, min_eig) = newton_step(&a, &b, &(-&h), 0.0);
+        assert!(min_eig < 0.0);
+        // |λ| of −H's reduced Hessian is H's: the same null-space step.
+        let (s_flip, _) = newton_step(&a, &DVector::zeros(2), &(-&h), 0.0);
+        let (s_ref, _) = newton_step(&a, &DVector::zeros(2), &h, 0.0);
+        assert!((&s_flip - &s_ref).amax() < 1e-12);
+        let (s1, _) = newton_step(&a, &b, &h, 10.0);
+        assert!(s1.norm() < s0.norm());
+        // Damped or not, the step decreases t_f along the null space.
+        assert!(s_ref[0] < 0.0);
+    }
+
+    #[test]
+    fn tracking_step_is_the_constrained_least_squares_solution() {
+        // Columns: t_f (ignored), then 4 knots. min ‖r + J s‖² s.t. C s = −c.
+        let jr = DMatrix::from_fn(7, 5, |i, j| ((i + 2 * j) as f64 * 0.61).cos());
+        let r = DVector::from_fn(7, |i, _| (i as f64 * 0.3).sin() * 0.1);
+        let jc = DMatrix::from_fn(2, 5, |i, j| ((3 * i + j) as f64 * 0.47).sin());
+        let c = DVector::from_row_slice(&[0.01, -0.02]);
+        let s = tracking_step(&jr, &r, &jc, &c);
+        let jk = jr.columns(1, 4).into_owned();
+        let ck = jc.columns(1, 4).into_owned();
+        // Exact: KKT of the least squares problem, with the step's ridge of 1e-6 of the
+        // largest diagonal entry of JᵀJ (which keeps a rank-deficient J solvable).
+        let jtj = jk.transpose() * &jk;
+        let ridge = 1e-6 * (0..4).map(|j| jtj[(j, j)]).fold(0.0, f64::max);
+        let mut k = DMatrix::zeros(6, 6);
+        k.view_mut((0, 0), (4, 4))
+            .copy_from(&(jtj + DMatrix::identity(4, 4) * ridge));
+        k.view_mut((4, 0), (2, 4)).copy_from(&ck);
+        k.view_mut((0, 4), (4, 2)).copy_from(&ck.transpose());
+        let mut rhs = DVector::zeros(6);
+        rhs.rows_mut(0, 4).copy_from(&(-(jk.transpose() * &r)));
+        rhs.rows_mut(4, 2).copy_from(&(-&c));
+        let exact = k.lu().solve(&rhs).unwrap().rows(0, 4).into_owned();
+        assert!((&s - &exact).amax() < 1e-12, "{s} vs {exact}");
+        assert!((&ck * &s + &c).amax() < 1e-12);
+    }
+
+    #[test]
+    fn minimum_norm_step_solves_dependent_rows_in_least_squares() {
+        // Two equal rows with consistent values, and a third independent one.
+        let a = DMatrix::from_row_slice(
+            3,
+            4,
+            &[1.0, 2.0, 0.0, 1.0, 1.0, 2.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0],
+        );
+        let b = DVector::from_row_slice(&[0.3, 0.3, -0.2]);
+        let s = min_norm_step(&a, &b);
+        assert!((&a * &s + &b).amax() < 1e-12);
+        // Minimum norm: s lies in the row space (orthogonal to the null space).
+        let null = DVector::from_row_slice(&[2.0, -1.0, 1.0, 0.0]);
+        assert!((&a * &null).amax() < 1e-15);
+        assert!(s.dot(&null).abs() < 1e-12);
+    }
+}
