@@ -1,6 +1,6 @@
 //! Dynamics of the FE model: Newmark-β–Newton integration of Eq. (1) ([`newmark`]),
-//! fixed-step simulation with recorded histories ([`simulate`]), torque tables from CSV
-//! ([`torque`]) and linearized modes ([`modes`]).
+//! fixed-step simulation with recorded histories ([`mod@simulate`]), torque tables from CSV
+//! ([`torque`]) and linearized modes ([`mod@modes`]).
 
 pub mod lu;
 pub mod modes;

@@ -52,7 +52,7 @@ pub struct FeModel {
     pub joint_friction: [f64; 2],
     /// Arc length of each node, m.
     pub node_s: Vec<f64>,
-    /// Tip position coefficients: r_tip = Σ_n tip_coeff[n] β_n.
+    /// Tip position coefficients: r_tip = Σ_n `tip_coeff[n]` β_n.
     pub tip_coeff: DVector<f64>,
     /// Node position coefficients: r_i = Σ_n node_coeff[(i, n)] β_n.
     pub node_coeff: DMatrix<f64>,

@@ -149,7 +149,7 @@ fn evaluate(
     })
 }
 
-/// Minimize the path integral at the fixed t_f = x[0] over the knots, from x (updated in
+/// Minimize the path integral at the fixed t_f = `x[0]` over the knots, from x (updated in
 /// place).
 ///
 /// With `chord`, the restorations after each step are chord iterations from the step's
@@ -370,7 +370,7 @@ fn with_jacobian(
     }
 }
 
-/// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (x0[0] = its
+/// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (`x0[0]` = its
 /// t_f). `report` sees every fixed-t_f solve.
 /// With `first_feasible`, stop at the first feasible t_f (going up from the guess when the
 /// guess is infeasible).

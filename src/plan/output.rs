@@ -3,7 +3,7 @@
 //!
 //! The trajectory is re-simulated from rest with the continuous torque law of Eq. (2),
 //! τ_i(t) = τ_i,max sin α_i(t/t_f) (zero after t_f), at the output step (1 ms) with the same
-//! Newmark integrator ([`crate::dynamics::simulate`]), so replaying its torques through
+//! Newmark integrator ([`crate::dynamics::simulate()`]), so replaying its torques through
 //! `simulate` at 1 ms gives back the same motion. The constraint figures of the summary are
 //! those of the optimized discretization (N steps over [0, t_f]), and the residual vibration
 //! is its continuation with zero torque at the same step; the 1 kHz re-simulation's figures

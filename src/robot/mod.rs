@@ -2,7 +2,7 @@
 //! point masses and rotary inertias, motors, servos, sensors and the maneuver.
 //!
 //! All values are SI (metres, kilograms, seconds, radians, newton-metres). These are the
-//! validated in-memory types; the TOML file format lives in [`file`], and the embedded
+//! validated in-memory types; the TOML file format lives in [`mod@file`], and the embedded
 //! default (the Sandia arm of DESIGN.md section 3) in [`Robot::sandia`].
 
 pub mod defaults;

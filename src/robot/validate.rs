@@ -1,4 +1,4 @@
-//! From the robot file as written ([`super::raw`]) to a validated [`Robot`]: every value
+//! From the robot file as written (`super::raw`) to a validated [`Robot`]: every value
 //! checked against its accepted range, every error naming the field, its line and what
 //! would be accepted.
 
