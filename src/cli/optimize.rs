@@ -1,7 +1,9 @@
 //! `flexslew optimize`: the minimum-time straight-line trajectory (Eq. 2, 3) of the robot's
 //! maneuver. Writes `trajectory.csv` (1 kHz), `optimize.json` (summary) and `decision.json`
 //! (t_f and the α knots) into `--out`; prints the summary with `--json`. `--warm-start`
-//! starts from an earlier `decision.json` instead of the continuation.
+//! starts from an earlier `decision.json` instead of the continuation. The exit status is
+//! non-zero when the result violates a constraint; a feasible result that did not pass the
+//! optimality test is written, reported as NOT converged (`"converged": false`), and exits 0.
 
 use super::common::{load_robot, print_json};
 use anyhow::Context;
@@ -34,6 +36,9 @@ pub struct Args {
     /// written; the joints may then still turn at t_f).
     #[arg(long)]
     pub no_joint_rates: bool,
+    /// SQP iterations allowed (default 150).
+    #[arg(long)]
+    pub sqp_iterations: Option<usize>,
     /// Path tolerance as the RMS tip distance from the line, mm (default 1).
     #[arg(long)]
     pub path_rms_mm: Option<f64>,
@@ -102,6 +107,9 @@ pub fn settings(args: &Args) -> OptimizeSettings {
     }
     if let Some(f) = args.cutoff_hz {
         s.cutoff_hz = f;
+    }
+    if let Some(n) = args.sqp_iterations {
+        s.sqp.max_iterations = n;
     }
     if args.no_joint_rates {
         s.modal_joint_rates = false;

@@ -222,7 +222,7 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
     let _ = writeln!(
         o,
         "<table><tr><th class=l></th><th>ours</th><th class=l>note</th></tr>\
-         <tr><td class=l>minimum time t_f, s</td><td>{}</td><td class=l>best known on the default problem ≈ 0.885 s</td></tr>\
+         <tr><td class=l>minimum time t_f, s</td><td>{}</td><td class=l>default problem: reference ≈ 0.89 s (0.885 s without the joint-rate rows)</td></tr>\
          <tr><td class=l>rigid-arm time-optimal bound, s</td><td>{}</td><td class=l>≈ 0.87 s for the default arm and line</td></tr>\
          <tr><td class=l>t_f above the rigid bound</td><td>{}</td><td class=l></td></tr></table>",
         fmt(tf, 1.0, 4),
