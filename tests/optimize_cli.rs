@@ -1,0 +1,104 @@
+//! End-to-end behaviour of `flexslew optimize`: the summary the issue specifies, the files,
+//! a warm start from its own decision file, and bad warm starts.
+
+use std::process::Command;
+
+fn flexslew(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flexslew"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+#[test]
+fn optimize_writes_its_summary_files_and_restarts_from_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let v = json(&flexslew(&["optimize", "--json", "--out", out]));
+    for key in [
+        "converged",
+        "rest",
+        "t_f",
+        "rigid_bound_t_f",
+        "iterations",
+        "solve_seconds",
+        "final_tip_error_m",
+        "final_joint_rates",
+        "final_joint_accels",
+        "path_rms_m",
+        "path_max_m",
+        "residual_vibration_m",
+    ] {
+        assert!(v.get(key).is_some(), "summary lacks `{key}`: {v}");
+    }
+    assert_eq!(v["converged"], true, "{}", v["status"]);
+    assert_eq!(v["rest"], "modal");
+    let t_f = v["t_f"].as_f64().unwrap();
+    assert!(t_f > 0.866 && t_f < 0.89, "t_f {t_f}");
+    // The files: the 1 kHz trajectory with the issue's header, the summary, the decision.
+    let csv = std::fs::read_to_string(dir.path().join("trajectory.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y"
+    );
+    let rows = csv.lines().count() - 1;
+    assert!(
+        rows as f64 >= t_f * 1000.0,
+        "{rows} rows for t_f = {t_f} s at 1 kHz"
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("optimize.json")).unwrap())
+            .unwrap();
+    assert_eq!(saved["t_f"], v["t_f"]);
+    // Warm start from the decision file: converged again, same t_f, no continuation.
+    let decision = dir.path().join("decision.json");
+    let w = json(&flexslew(&[
+        "optimize",
+        "--json",
+        "--warm-start",
+        decision.to_str().unwrap(),
+    ]));
+    assert_eq!(w["converged"], true, "{}", w["status"]);
+    assert!((w["t_f"].as_f64().unwrap() - t_f).abs() < 1e-6);
+    assert_eq!(w["search"].as_array().map(|a| a.len()), Some(0));
+}
+
+#[test]
+fn bad_warm_starts_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("missing.json", None, "cannot read warm start"),
+        ("notjson.json", Some("t_f = 1"), "not valid JSON"),
+        ("nox.json", Some("{\"t_f\": 0.9}"), "no array `x`"),
+        (
+            "short.json",
+            Some("{\"x\": [0.9, 0.1]}"),
+            "2 entries, expected 39",
+        ),
+        (
+            "text.json",
+            Some("{\"x\": [0.9, \"a\"]}"),
+            "x[1] = \"a\" is not a number",
+        ),
+    ];
+    for (name, text, expected) in cases {
+        let path = dir.path().join(name);
+        if let Some(t) = text {
+            std::fs::write(&path, t).unwrap();
+        }
+        let out = flexslew(&["optimize", "--warm-start", path.to_str().unwrap()]);
+        assert!(!out.status.success(), "{name}: exit status 0");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+}
