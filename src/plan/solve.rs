@@ -23,7 +23,7 @@ use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
-use super::sqp::{sqp, SqpIteration};
+use super::sqp::{sqp, SqpIteration, SqpOutcome, SqpStatus};
 use super::topp::{time_optimal, RigidOptimum};
 use super::{OptimizeSettings, PlanError};
 use crate::fem::FeModel;
@@ -425,7 +425,18 @@ fn finish(
         &settings.sqp,
         settings.feasibility_tolerance,
         &mut sqp_report,
-    )?;
+    )
+    .unwrap_or_else(|_| SqpOutcome {
+        // A simulation failed at the start point itself: keep it, the RQP may still move.
+        x: x_start.clone(),
+        status: SqpStatus::EvaluationFailed,
+        iterations: 0,
+        feasible: false,
+        optimality: f64::NAN,
+        predicted_gain: f64::NAN,
+        hessian_passes: 0,
+        hessian_seconds: 0.0,
+    });
     iterations += sqp.iterations;
     let x_search = if sqp.feasible && sqp.x[0] <= x_start[0] {
         sqp.x.clone()

@@ -103,6 +103,9 @@ pub enum SqpStatus {
     Stalled,
     /// No damped Newton step could be restored to a feasible point with a smaller t_f.
     StepFailed,
+    /// A simulation next to the current point failed (for the Hessian); the current point
+    /// is kept.
+    EvaluationFailed,
 }
 
 /// What [`sqp`] ended with.
@@ -622,8 +625,13 @@ pub fn sqp(
                     with_path,
                     &row_scale,
                     settings.hessian_step,
-                )?;
+                );
                 hessian_seconds += t0.elapsed().as_secs_f64();
+                let Ok(hess) = hess else {
+                    // A simulation failed next to x: stop here, x is the best point.
+                    status = SqpStatus::EvaluationFailed;
+                    break;
+                };
                 // Converged when the undamped Newton step, on a positive definite reduced
                 // Hessian, would gain less than the tolerance.
                 let (newton, min_eig) = newton_step(&ap, &bp, &hess, 0.0);
@@ -683,10 +691,16 @@ pub fn sqp(
             Some((&e.jr, &e.jc)),
         );
         let accepted = match trial {
-            Ok(et) if et.raw_violation <= tol && et.g >= -tol && xt[0] <= x[0] => Some(et),
+            Ok(et) if et.raw_violation <= tol && et.g >= -tol && xt[0] <= x[0] => {
+                if et.with_jacobian {
+                    Some(et)
+                } else {
+                    evaluate_full(problem, &xt, &row_scale, &mut buf, true).ok()
+                }
+            }
             _ => None,
         };
-        let Some(mut et) = accepted else {
+        let Some(et) = accepted else {
             damping = (4.0 * damping).max(1e-8);
             if step.amax() < 1e-12 {
                 status = SqpStatus::StepFailed;
@@ -695,9 +709,6 @@ pub fn sqp(
             model = Some(m);
             continue;
         };
-        if !et.with_jacobian {
-            et = evaluate_full(problem, &xt, &row_scale, &mut buf, true)?;
-        }
         report(&SqpIteration {
             iteration: iterations,
             t_f: xt[0],
