@@ -23,7 +23,7 @@ use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
-use super::sqp::{sqp, SqpIteration, SqpOutcome, SqpStatus};
+use super::sqp::{restored, sqp, SqpIteration, SqpOutcome, SqpStatus};
 use super::topp::{time_optimal, RigidOptimum};
 use super::{OptimizeSettings, PlanError};
 use crate::fem::FeModel;
@@ -276,7 +276,9 @@ pub fn optimize(
 
 /// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
 /// [`OptimizeResult::x`]), e.g. an earlier optimum solved again under other settings: the
-/// continuation is skipped and the SQP restores `x0` to feasibility first.
+/// SQP starts from `x0` restored to feasibility at its t_f, or, when that fails (a
+/// stricter rest condition, say), from the continuation in t_f that starts at `x0`, and if
+/// that finds no feasible point either, from the cold start's continuation.
 pub fn optimize_from(
     robot: &Robot,
     settings: &OptimizeSettings,
@@ -299,11 +301,45 @@ fn solve(
     let (x_start, used_guess, search_bracket) = match warm {
         Some(x0) => {
             check_start(&problem, x0)?;
-            (x0.to_vec(), 0, [f64::NAN, f64::NAN])
+            match restored(&mut problem, x0, settings.feasibility_tolerance) {
+                Ok(Some(x)) => (x, 0, [f64::NAN, f64::NAN]),
+                _ => {
+                    // Not restorable at its t_f (e.g. under a stricter rest condition):
+                    // the continuation in t_f from it, else the cold start's.
+                    let (outcome, guess) = match continuation(
+                        robot,
+                        settings,
+                        &mut problem,
+                        &mut all_solves,
+                        Some(x0),
+                        progress,
+                    ) {
+                        Ok(found) => found,
+                        Err(PlanError::NoFeasiblePoint { .. }) => continuation(
+                            robot,
+                            settings,
+                            &mut problem,
+                            &mut all_solves,
+                            None,
+                            progress,
+                        )?,
+                        Err(e) => return Err(e),
+                    };
+                    iterations += outcome.iterations;
+                    let x = outcome.x.clone().unwrap_or_default();
+                    (x, guess, [outcome.t_lo, outcome.t_hi])
+                }
+            }
         }
         None => {
-            let (outcome, guess) =
-                continuation(robot, settings, &mut problem, &mut all_solves, progress)?;
+            let (outcome, guess) = continuation(
+                robot,
+                settings,
+                &mut problem,
+                &mut all_solves,
+                None,
+                progress,
+            )?;
             iterations += outcome.iterations;
             let x = outcome.x.clone().unwrap_or_default();
             (x, guess, [outcome.t_lo, outcome.t_hi])
@@ -346,18 +382,29 @@ fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
     Err(PlanError::WarmStart(reason))
 }
 
-/// The continuation from each initial guess in turn until one reaches a feasible point;
-/// the outcome and the guess's number.
+/// Fixed-t_f solves the continuation from a warm start may take (t_f up by about 25 %).
+const WARM_SOLVES: usize = 8;
+
+/// The continuation from each initial guess in turn (the rigid-arm guesses, or `start`)
+/// until one reaches a feasible point; the outcome and the guess's number.
 fn continuation(
     robot: &Robot,
     settings: &OptimizeSettings,
     problem: &mut SlewProblem,
     all_solves: &mut Vec<InnerSolve>,
+    start: Option<&[f64]>,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<(SearchOutcome, usize), PlanError> {
     let mut iterations = 0;
-    for (guess, &fraction) in settings.guess_torque_fractions.iter().enumerate() {
-        let x0 = initial_guess(robot, settings, &problem.sim.controls, fraction)?;
+    let guesses = match start {
+        Some(x) => vec![x.to_vec()],
+        None => settings
+            .guess_torque_fractions
+            .iter()
+            .map(|&f| initial_guess(robot, settings, &problem.sim.controls, f))
+            .collect::<Result<_, _>>()?,
+    };
+    for (guess, x0) in guesses.into_iter().enumerate() {
         let mut report = |s: &InnerSolve| {
             progress(&Progress {
                 guess,
@@ -370,7 +417,12 @@ fn continuation(
                 info: None,
             });
         };
-        let mut out = search(problem, &x0, &settings.search, true, &mut report)?;
+        let mut search_settings = settings.search;
+        if start.is_some() {
+            // From a warm start, a few steps up in t_f; beyond them the cold start is tried.
+            search_settings.max_solves = search_settings.max_solves.min(WARM_SOLVES);
+        }
+        let mut out = search(problem, &x0, &search_settings, true, &mut report)?;
         iterations += out.iterations;
         all_solves.extend(out.solves.iter().copied());
         if out.x.is_some() {

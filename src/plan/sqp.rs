@@ -514,6 +514,40 @@ fn newton_step(
     (s - z * (q * w), he.eigenvalues.min())
 }
 
+/// Row scales: the largest gradient entry of each terminal row at x (1 for a zero row).
+fn row_scales(
+    problem: &mut SlewProblem,
+    x: &[f64],
+    buf: &mut rqp::Evaluation,
+) -> Result<Vec<f64>, SimError> {
+    problem.sim.run(x, true)?;
+    problem.fill_pass(x, buf);
+    let p = x.len();
+    Ok((0..buf.c.len())
+        .map(|i| {
+            let g = (0..p).map(|j| buf.jac_c[(i, j)].abs()).fold(0.0, f64::max);
+            if g > 0.0 {
+                g
+            } else {
+                1.0
+            }
+        })
+        .collect())
+}
+
+/// x0 restored to feasibility at its t_f by the SQP's restoration, if that succeeds.
+pub fn restored(
+    problem: &mut SlewProblem,
+    x0: &[f64],
+    tol: f64,
+) -> Result<Option<Vec<f64>>, SimError> {
+    let mut buf = rqp::Evaluation::new(rqp::Problem::dims(problem));
+    let row_scale = row_scales(problem, x0, &mut buf)?;
+    let mut x = x0.to_vec();
+    let e = restore_full(problem, &mut x, &row_scale, &mut buf, tol, 20, None)?;
+    Ok((e.raw_violation <= tol && e.g >= -tol).then_some(x))
+}
+
 /// SQP on Eq. (3) from x0 (feasible, or nearly: it is restored first). `report` sees
 /// every accepted iteration.
 pub fn sqp(
@@ -527,18 +561,7 @@ pub fn sqp(
     let mut buf = rqp::Evaluation::new(dims);
     let p = dims.n;
     let mut x = x0.to_vec();
-    problem.sim.run(&x, true)?;
-    problem.fill_pass(&x, &mut buf);
-    let row_scale: Vec<f64> = (0..dims.n_eq)
-        .map(|i| {
-            let g = (0..p).map(|j| buf.jac_c[(i, j)].abs()).fold(0.0, f64::max);
-            if g > 0.0 {
-                g
-            } else {
-                1.0
-            }
-        })
-        .collect();
+    let row_scale = row_scales(problem, &x, &mut buf)?;
     let threads = rayon::current_num_threads().clamp(1, p);
     let passes_before = problem.sim.counts().simulations;
     let mut workers: Vec<Worker> = (0..threads)
