@@ -79,6 +79,19 @@ fn default_problem_from_cold_start_and_replay() {
         "{} Hessian passes",
         again.work.hessian_passes
     );
+    // A warm start that cannot be restored at its t_f (5 % below the optimum) goes through
+    // the continuation from it and still ends feasible, near the same optimum.
+    let mut short = r.x.clone();
+    short[0] *= 0.95;
+    let from_short =
+        optimize_from(&robot, &settings, &short, &mut |_| rqp::Action::Continue).unwrap();
+    assert_feasible(&from_short, "warm start below the optimum");
+    assert!(!from_short.search.is_empty());
+    assert!(
+        from_short.t_f > r.rigid_bound_t_f && from_short.t_f < 0.90,
+        "{}",
+        from_short.t_f
+    );
 
     // Replay 1: the optimal torque law through `simulate` at the optimizer's step gives
     // back the optimizer's end state (the same Newmark code path).
