@@ -1,22 +1,8 @@
 //! End-to-end behaviour of `flexslew modes` and `flexslew simulate`.
 
-use std::process::Command;
+mod cli_support;
 
-fn flexslew(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_flexslew"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(out: &std::process::Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use cli_support::{flexslew, json};
 
 #[test]
 fn modes_of_the_default_arm() {

@@ -1,15 +1,11 @@
 //! `flexslew robot export-default` and `flexslew robot check FILE [--json]`, run as a user
 //! would: the built binary, its stdout, stderr and exit status.
 
-use flexslew::Robot;
-use std::process::{Command, Output};
+mod cli_support;
 
-fn flexslew(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexslew"))
-        .args(args)
-        .output()
-        .expect("the flexslew binary runs")
-}
+use cli_support::flexslew;
+use flexslew::Robot;
+use std::process::Output;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).expect("UTF-8 on stdout")

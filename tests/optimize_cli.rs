@@ -1,23 +1,9 @@
 //! End-to-end behaviour of `flexslew optimize`: the summary the issue specifies, the files,
 //! a warm start from its own decision file, and bad warm starts.
 
-use std::process::Command;
+mod cli_support;
 
-fn flexslew(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_flexslew"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(out: &std::process::Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use cli_support::{flexslew, json};
 
 #[test]
 fn optimize_writes_its_summary_files_and_restarts_from_them() {
