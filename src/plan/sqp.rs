@@ -417,6 +417,61 @@ struct Model {
     with_path: bool,
 }
 
+/// The rows of one iteration's model: the path row (active at minimum-time solutions and
+/// kept, its slack used by the step, unless its multiplier is negative with a slack over
+/// 5 % of t_f, as when other rows decide t_f), the terminal rows, and unit rows for the knots
+/// on their bound while their multiplier says the bound is binding.
+struct Rows {
+    /// Path and terminal rows, and their least-squares multipliers.
+    a: DMatrix<f64>,
+    y: DVector<f64>,
+    /// The same with the bound rows appended, and the row values.
+    ap: DMatrix<f64>,
+    bp: DVector<f64>,
+    /// The path row's multiplier (0 when it is not in the model).
+    mu: f64,
+    with_path: bool,
+    /// ‖∇t_f − Aᵀ y‖∞, the path row's complementarity and sign.
+    optimality: f64,
+}
+
+fn model_rows(e: &Full, x: &[f64], rms_mode: bool) -> Rows {
+    let (mut a, mut b) = active_rows(e, rms_mode, true);
+    let with_path = !(multipliers(&a)[0] < 0.0 && e.g > 0.05 * x[0]);
+    if !with_path {
+        (a, b) = active_rows(e, rms_mode, false);
+    }
+    let rows = a.nrows();
+    let mut pinned: Vec<usize> = (1..x.len()).filter(|&j| at_bound(x[j])).collect();
+    let (mut ap, mut bp) = with_pinned(&a, &b, &pinned);
+    let mut yp = multipliers(&ap);
+    let keep: Vec<usize> = pinned
+        .iter()
+        .enumerate()
+        .filter(|&(k, &j)| yp[rows + k] * x[j] <= 0.0)
+        .map(|(_, &j)| j)
+        .collect();
+    if keep.len() < pinned.len() {
+        pinned = keep;
+        (ap, bp) = with_pinned(&a, &b, &pinned);
+        yp = multipliers(&ap);
+    }
+    let y = yp.rows(0, rows).into_owned();
+    let mu = if with_path { y[0] } else { 0.0 };
+    let mut lg = -(ap.transpose() * &yp);
+    lg[0] += 1.0;
+    let optimality = lg.amax().max(mu.abs() * e.g.max(0.0)).max(-mu);
+    Rows {
+        a,
+        y,
+        ap,
+        bp,
+        mu,
+        with_path,
+        optimality,
+    }
+}
+
 /// Hessian columns by index.
 type Columns = Vec<(usize, DVector<f64>)>;
 
@@ -603,36 +658,16 @@ pub fn sqp(
                     break;
                 }
                 iterations += 1;
-                // The path row is active at minimum-time solutions and kept in the model,
-                // its slack used by the step, unless its multiplier is negative with a
-                // slack over 5 % of t_f (as when other rows decide t_f).
-                let (mut a, mut b) = active_rows(&e, rms_mode, true);
-                let with_path = !(multipliers(&a)[0] < 0.0 && e.g > 0.05 * x[0]);
-                if !with_path {
-                    (a, b) = active_rows(&e, rms_mode, false);
-                }
-                // Knots on their bound are held there while their multiplier says the
-                // bound is binding.
-                let rows = a.nrows();
-                let mut pinned: Vec<usize> = (1..p).filter(|&j| at_bound(x[j])).collect();
-                let (mut ap, mut bp) = with_pinned(&a, &b, &pinned);
-                let mut yp = multipliers(&ap);
-                let keep: Vec<usize> = pinned
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, &j)| yp[rows + k] * x[j] <= 0.0)
-                    .map(|(_, &j)| j)
-                    .collect();
-                if keep.len() < pinned.len() {
-                    pinned = keep;
-                    (ap, bp) = with_pinned(&a, &b, &pinned);
-                    yp = multipliers(&ap);
-                }
-                let y = yp.rows(0, rows).into_owned();
-                let mu = if with_path { y[0] } else { 0.0 };
-                let mut lg = -(ap.transpose() * &yp);
-                lg[0] += 1.0;
-                optimality = lg.amax().max(mu.abs() * e.g.max(0.0)).max(-mu);
+                let Rows {
+                    a,
+                    y,
+                    ap,
+                    bp,
+                    mu,
+                    with_path,
+                    optimality: opt,
+                } = model_rows(&e, &x, rms_mode);
+                optimality = opt;
                 let feasible = e.raw_violation <= tol && e.g >= -tol;
                 if feasible && optimality <= settings.optimality_tolerance {
                     status = SqpStatus::Converged;
