@@ -16,8 +16,8 @@ pub struct Args {
     /// Skip the HTML report and figures.
     #[arg(long)]
     pub no_report: bool,
-    /// Go on with the optimizer's best point if it does not converge (the exit status is
-    /// still non-zero).
+    /// Go on with the optimizer's best point if it violates a constraint (the exit status is
+    /// still non-zero). A feasible, not converged optimum always goes on.
     #[arg(long)]
     pub keep_going: bool,
     /// Print one JSON object (the summary) on stdout.
@@ -29,7 +29,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = load_robot(args.robot.as_deref())?;
     let settings = PipelineSettings {
         report: !args.no_report,
-        continue_unconverged: args.keep_going,
+        continue_infeasible: args.keep_going,
         ..PipelineSettings::default()
     };
     // Progress on stderr; indicatif draws nothing when stderr is not a terminal.

@@ -61,9 +61,11 @@ pub struct PipelineSettings {
     pub frame_interval: f64,
     /// Write the HTML report and figures. Default true.
     pub report: bool,
-    /// Run the later stages on the optimizer's best point when it did not converge (the
-    /// summary says so). Default false: stop with the optimizer's report.
-    pub continue_unconverged: bool,
+    /// Run the later stages on the optimizer's best point when it violates a constraint
+    /// (the summary says so). Default false: stop with the optimizer's report. A feasible
+    /// point that did not pass the optimality test always goes on (`optimize.converged` is
+    /// false in the summary).
+    pub continue_infeasible: bool,
 }
 
 impl Default for PipelineSettings {
@@ -78,7 +80,7 @@ impl Default for PipelineSettings {
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
             report: true,
-            continue_unconverged: false,
+            continue_infeasible: false,
         }
     }
 }
@@ -221,8 +223,8 @@ pub struct PipelineResult {
 pub enum PipelineError {
     #[error("minimum-time trajectory: {0}")]
     Plan(#[from] crate::plan::PlanError),
-    #[error("the minimum-time problem did not converge ({status}); best point t_f = {t_f:.4} s; violated: {violations}")]
-    NotConverged {
+    #[error("the minimum-time problem has no feasible point ({status}); best point t_f = {t_f:.4} s; violated: {violations}")]
+    Infeasible {
         status: String,
         t_f: f64,
         violations: String,
@@ -293,8 +295,8 @@ pub fn run_pipeline(
         progress(Event::Tick(Stage::Optimize, iter));
         rqp::Action::Continue
     })?;
-    if !optimum.feasible && !settings.continue_unconverged {
-        return Err(PipelineError::NotConverged {
+    if !optimum.feasible && !settings.continue_infeasible {
+        return Err(PipelineError::Infeasible {
             status: optimum.status.clone(),
             t_f: optimum.t_f,
             violations: optimum.violations.join("; "),
