@@ -5,7 +5,8 @@
 //! from Table 3 (0.006, 5.0, 0.25). Coordinates are scaled by the box, every trial point is
 //! clamped into the box, a non-finite objective value counts as +∞, and an error from the
 //! closure stops the search and is returned. Standard coefficients: reflection 1,
-//! expansion 2, contraction ½, shrink ½.
+//! expansion 2, contraction ½, shrink ½. An initial simplex over which the objective does
+//! not change is grown (4× per try, up to 64×) instead of being taken for convergence.
 
 use super::elbow::{Versine, PAPER_VERSINE};
 
@@ -53,6 +54,9 @@ pub enum SearchStatus {
     Converged,
     /// `max_evaluations` used.
     MaxEvaluations,
+    /// The objective had one value over the initial simplex even with its edges 64× the
+    /// initial step: nothing to descend (the start, or the best of equals, is returned).
+    Flat,
 }
 
 /// The best parameters found.
@@ -111,18 +115,51 @@ where
     let mut simplex: Vec<([f64; 3], f64)> = Vec::with_capacity(4);
     let f0 = f(&u0, &mut evals)?;
     simplex.push((u0, f0));
-    for i in 0..3 {
-        let mut u = u0;
-        let step = s.initial_step[i] / scale[i];
-        // Step inward if the start sits on the upper bound.
-        u[i] = if u[i] + step <= 1.0 {
-            u[i] + step
-        } else {
-            u[i] - step
-        };
-        let u = clamp(u);
-        let v = f(&u, &mut evals)?;
-        simplex.push((u, v));
+    let flat = |simplex: &[([f64; 3], f64)]| {
+        let (lo, hi) = simplex
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v.1), b.max(v.1))
+            });
+        (hi - lo).abs() <= s.f_tolerance * lo.abs().max(1e-300)
+    };
+    // The initial simplex; where the objective does not change over it (a maximum decided
+    // elsewhere, say), its edges grow 4× at a time, up to 64×, before the search goes on.
+    let mut grow = 1.0;
+    loop {
+        simplex.truncate(1);
+        for i in 0..3 {
+            let mut u = u0;
+            let step = (grow * s.initial_step[i] / scale[i]).min(0.5);
+            // Step inward if the start sits on the upper bound.
+            u[i] = if u[i] + step <= 1.0 {
+                u[i] + step
+            } else {
+                u[i] - step
+            };
+            let u = clamp(u);
+            let v = f(&u, &mut evals)?;
+            simplex.push((u, v));
+        }
+        if !flat(&simplex) || grow >= 64.0 || evals + 3 > budget {
+            break;
+        }
+        grow *= 4.0;
+    }
+    if flat(&simplex) {
+        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let x = to_x(&simplex[0].0);
+        return Ok(SearchResult {
+            best: Versine {
+                k2: x[0],
+                omega: x[1],
+                t0: x[2],
+            },
+            value: simplex[0].1,
+            start_value: f0,
+            evaluations: evals,
+            status: SearchStatus::Flat,
+        });
     }
     let mut status = SearchStatus::MaxEvaluations;
     while evals < budget {
@@ -250,5 +287,22 @@ mod tests {
         );
         assert_eq!(r.unwrap_err(), "testbed failed");
         assert_eq!(n, 6);
+    }
+
+    #[test]
+    fn a_flat_start_grows_the_simplex_instead_of_stopping() {
+        // Flat within 2 rad/s of the start's Ω, descending beyond (a maximum decided
+        // elsewhere until the versine's frequency moves far enough).
+        let f =
+            |_k: f64, w: f64, _t: f64| Ok::<_, ()>(1.0 - 0.1 * ((w - 5.0).abs() - 2.0).max(0.0));
+        let r = search_versine(f, &VersineSearch::default()).unwrap();
+        assert_ne!(r.status, SearchStatus::Flat);
+        assert!(r.value < 0.5, "{r:?}");
+        // A constant objective is reported as flat, after the initial simplex and its three
+        // enlargements (4 + 3·3 evaluations), not as converged.
+        let r = search_versine(|_, _, _| Ok::<_, ()>(2.0), &VersineSearch::default()).unwrap();
+        assert_eq!(r.status, SearchStatus::Flat);
+        assert_eq!(r.evaluations, 13);
+        assert_eq!(r.value, 2.0);
     }
 }
