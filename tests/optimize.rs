@@ -263,6 +263,15 @@ fn bad_settings_name_the_field() {
     };
     let e = optimize(&Robot::sandia(), &settings, &mut |_| rqp::Action::Continue).unwrap_err();
     assert!(e.to_string().contains("`knots` = 2"), "{e}");
+    let settings = OptimizeSettings {
+        sqp: SqpSettings {
+            hessian_step: 0.0,
+            ..SqpSettings::default()
+        },
+        ..OptimizeSettings::default()
+    };
+    let e = optimize(&Robot::sandia(), &settings, &mut |_| rqp::Action::Continue).unwrap_err();
+    assert!(e.to_string().contains("`sqp.hessian_step` = 0"), "{e}");
     // A warm start of the wrong length, or with t_f out of bounds, is named as such.
     let settings = OptimizeSettings::default();
     let e = optimize_from(&Robot::sandia(), &settings, &[0.9, 0.1], &mut |_| {

@@ -271,9 +271,20 @@ impl OptimizeSettings {
             ("knot_step", self.knot_step),
             ("vibration_window", self.vibration_window),
             ("output_rate_hz", self.output_rate_hz),
+            ("sqp.hessian_step", self.sqp.hessian_step),
+            ("sqp.max_knot_step", self.sqp.max_knot_step),
+            ("sqp.max_time_step", self.sqp.max_time_step),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(field, v.to_string(), "a positive, finite number");
+            }
+        }
+        for (field, v) in [
+            ("sqp.optimality_tolerance", self.sqp.optimality_tolerance),
+            ("sqp.gain_tolerance", self.sqp.gain_tolerance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v.to_string(), "a finite number ≥ 0");
             }
         }
         Ok(())
