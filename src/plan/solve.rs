@@ -298,48 +298,46 @@ fn solve(
     let Setup { mut problem, rigid } = set_up(robot, settings)?;
     let mut iterations = 0;
     let mut all_solves = Vec::new();
-    let (x_start, used_guess, search_bracket) = match warm {
+    // A warm start restored at its t_f; else the continuation from it, else the cold
+    // start's (a warm start under a stricter rest condition, say).
+    let restored_start = match warm {
         Some(x0) => {
             check_start(&problem, x0)?;
-            match restored(&mut problem, x0, settings.feasibility_tolerance) {
-                Ok(Some(x)) => (x, 0, [f64::NAN, f64::NAN]),
-                _ => {
-                    // Not restorable at its t_f (e.g. under a stricter rest condition):
-                    // the continuation in t_f from it, else the cold start's.
-                    let (outcome, guess) = match continuation(
-                        robot,
-                        settings,
-                        &mut problem,
-                        &mut all_solves,
-                        Some(x0),
-                        progress,
-                    ) {
-                        Ok(found) => found,
-                        Err(PlanError::NoFeasiblePoint { .. }) => continuation(
-                            robot,
-                            settings,
-                            &mut problem,
-                            &mut all_solves,
-                            None,
-                            progress,
-                        )?,
-                        Err(e) => return Err(e),
-                    };
-                    iterations += outcome.iterations;
-                    let x = outcome.x.clone().unwrap_or_default();
-                    (x, guess, [outcome.t_lo, outcome.t_hi])
-                }
-            }
+            restored(&mut problem, x0, settings.feasibility_tolerance)
+                .ok()
+                .flatten()
         }
+        None => None,
+    };
+    let (x_start, used_guess, search_bracket) = match restored_start {
+        Some(x) => (x, 0, [f64::NAN, f64::NAN]),
         None => {
-            let (outcome, guess) = continuation(
-                robot,
-                settings,
-                &mut problem,
-                &mut all_solves,
-                None,
-                progress,
-            )?;
+            let from_warm = match warm {
+                Some(x0) => match continuation(
+                    robot,
+                    settings,
+                    &mut problem,
+                    &mut all_solves,
+                    Some(x0),
+                    progress,
+                ) {
+                    Ok(found) => Some(found),
+                    Err(PlanError::NoFeasiblePoint { .. }) => None,
+                    Err(e) => return Err(e),
+                },
+                None => None,
+            };
+            let (outcome, guess) = match from_warm {
+                Some(found) => found,
+                None => continuation(
+                    robot,
+                    settings,
+                    &mut problem,
+                    &mut all_solves,
+                    None,
+                    progress,
+                )?,
+            };
             iterations += outcome.iterations;
             let x = outcome.x.clone().unwrap_or_default();
             (x, guess, [outcome.t_lo, outcome.t_hi])

@@ -146,23 +146,12 @@ where
         }
         grow *= 4.0;
     }
-    if flat(&simplex) {
-        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let x = to_x(&simplex[0].0);
-        return Ok(SearchResult {
-            best: Versine {
-                k2: x[0],
-                omega: x[1],
-                t0: x[2],
-            },
-            value: simplex[0].1,
-            start_value: f0,
-            evaluations: evals,
-            status: SearchStatus::Flat,
-        });
-    }
-    let mut status = SearchStatus::MaxEvaluations;
-    while evals < budget {
+    let mut status = if flat(&simplex) {
+        SearchStatus::Flat
+    } else {
+        SearchStatus::MaxEvaluations
+    };
+    while status == SearchStatus::MaxEvaluations && evals < budget {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
         let (best, worst) = (simplex[0].1, simplex[3].1);
         let size = (1..4)
