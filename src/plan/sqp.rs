@@ -407,12 +407,11 @@ fn multipliers(a: &DMatrix<f64>) -> DVector<f64> {
     }
 }
 
-/// The quadratic model of one iteration: active rows, their values, ∇²L, the path row's
-/// multiplier.
+/// The quadratic model of one iteration: the row values, the factored QP, the path row's
+/// multiplier and whether the path row is in the model.
 struct Model {
-    a: DMatrix<f64>,
     b: DVector<f64>,
-    hess: DMatrix<f64>,
+    qp: NullSpaceQp,
     mu: f64,
     with_path: bool,
 }
@@ -521,52 +520,82 @@ fn hessian(
     Ok((&hm + hm.transpose()) * 0.5)
 }
 
-/// The Newton step of min t_f s.t. the active rows, in null-space form (see the module
-/// documentation), uncapped, and the smallest eigenvalue of the reduced Hessian.
-/// With `damping` ν, the reduced Hessian's eigenvalues are max(|λ|, 1e-8 λ_max) + ν λ_max
-/// (Levenberg–Marquardt in the null space).
-fn newton_step(
-    a: &DMatrix<f64>,
-    b: &DVector<f64>,
-    hess: &DMatrix<f64>,
-    damping: f64,
-) -> (DVector<f64>, f64) {
-    let p = a.ncols();
-    let svd = a.clone().svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return (DVector::zeros(p), f64::NAN);
-    };
-    let sv = &svd.singular_values;
-    let smax = sv.max();
-    let mut s = DVector::zeros(p);
-    let mut proj = DMatrix::identity(p, p);
-    for k in 0..sv.len() {
-        if sv[k] <= 1e-10 * smax {
-            continue;
+/// The equality QP of one iteration, min t_f step + ½ sᵀ H s s.t. A s = −b, in null-space
+/// form (see the module documentation), factored once for all the damped steps tried from
+/// the same point: the SVD of A and the eigendecomposition of the reduced Hessian ZᵀHZ.
+struct NullSpaceQp {
+    hess: DMatrix<f64>,
+    /// The range of Aᵀ: left vectors, singular values and right vectors of A kept.
+    u: DMatrix<f64>,
+    sv: Vec<f64>,
+    vt: DMatrix<f64>,
+    /// Orthonormal basis of the null space of A, and ZᵀHZ = Q Λ Qᵀ.
+    z: DMatrix<f64>,
+    q: DMatrix<f64>,
+    lambda: DVector<f64>,
+    /// The smallest eigenvalue of the reduced Hessian (∞ without a null space).
+    min_eig: f64,
+}
+
+impl NullSpaceQp {
+    fn new(a: &DMatrix<f64>, hess: DMatrix<f64>) -> NullSpaceQp {
+        let p = a.ncols();
+        let svd = a.clone().svd(true, true);
+        let smax = svd.singular_values.max();
+        let kept: Vec<usize> = (0..svd.singular_values.len())
+            .filter(|&k| svd.singular_values[k] > 1e-10 * smax)
+            .collect();
+        let (u_all, vt_all) = match (svd.u, svd.v_t) {
+            (Some(u), Some(vt)) => (u, vt),
+            _ => (DMatrix::zeros(a.nrows(), 0), DMatrix::zeros(0, p)),
+        };
+        let u = DMatrix::from_fn(a.nrows(), kept.len(), |i, k| u_all[(i, kept[k])]);
+        let vt = DMatrix::from_fn(kept.len(), p, |k, j| vt_all[(kept[k], j)]);
+        let sv = kept.iter().map(|&k| svd.singular_values[k]).collect();
+        // Orthonormal basis Z of the null space: the projector's unit eigenvectors.
+        let proj = DMatrix::identity(p, p) - vt.transpose() * &vt;
+        let pe = SymmetricEigen::new(proj);
+        let cols: Vec<usize> = (0..p).filter(|&i| pe.eigenvalues[i] > 0.5).collect();
+        let z = DMatrix::from_fn(p, cols.len(), |i, k| pe.eigenvectors[(i, cols[k])]);
+        let hz = z.transpose() * &hess * &z;
+        let he = SymmetricEigen::new((&hz + hz.transpose()) * 0.5);
+        let min_eig = if cols.is_empty() {
+            f64::INFINITY
+        } else {
+            he.eigenvalues.min()
+        };
+        NullSpaceQp {
+            hess,
+            u,
+            sv,
+            vt,
+            z,
+            q: he.eigenvectors,
+            lambda: he.eigenvalues,
+            min_eig,
         }
-        let v = vt.row(k).transpose();
-        s -= &v * (u.column(k).dot(b) / sv[k]);
-        proj -= &v * v.transpose();
     }
-    // Orthonormal basis Z of the null space: the projector's unit eigenvectors.
-    let pe = SymmetricEigen::new(proj);
-    let cols: Vec<usize> = (0..p).filter(|&i| pe.eigenvalues[i] > 0.5).collect();
-    if cols.is_empty() {
-        return (s, f64::INFINITY);
+
+    /// The step for row values b, uncapped. With `damping` ν, the reduced Hessian's
+    /// eigenvalues are max(|λ|, 1e-8 λ_max) + ν λ_max (Levenberg–Marquardt in the null
+    /// space).
+    fn step(&self, b: &DVector<f64>, damping: f64) -> DVector<f64> {
+        let mut s = DVector::zeros(self.vt.ncols());
+        for k in 0..self.sv.len() {
+            s -= self.vt.row(k).transpose() * (self.u.column(k).dot(b) / self.sv[k]);
+        }
+        if self.z.ncols() == 0 {
+            return s;
+        }
+        let mut grad = &self.hess * &s;
+        grad[0] += 1.0;
+        let lmax = self.lambda.amax().max(1e-300);
+        let mut w = self.q.transpose() * (self.z.transpose() * grad);
+        for i in 0..w.len() {
+            w[i] /= self.lambda[i].abs().max(1e-8 * lmax) + damping * lmax;
+        }
+        s - &self.z * (&self.q * w)
     }
-    let z = DMatrix::from_fn(p, cols.len(), |i, k| pe.eigenvectors[(i, cols[k])]);
-    let mut grad = hess * &s;
-    grad[0] += 1.0;
-    let rhs = z.transpose() * grad;
-    let hz = z.transpose() * hess * &z;
-    let he = SymmetricEigen::new((&hz + hz.transpose()) * 0.5);
-    let lmax = he.eigenvalues.amax().max(1e-300);
-    let q = &he.eigenvectors;
-    let mut w = q.transpose() * rhs;
-    for i in 0..w.len() {
-        w[i] /= he.eigenvalues[i].abs().max(1e-8 * lmax) + damping * lmax;
-    }
-    (s - z * (q * w), he.eigenvalues.min())
 }
 
 /// Row scales: the largest gradient entry of each terminal row at x (1 for a zero row).
@@ -692,16 +721,16 @@ pub fn sqp(
                 };
                 // Converged when the undamped Newton step, on a positive definite reduced
                 // Hessian, would gain less than the tolerance.
-                let (newton, min_eig) = newton_step(&ap, &bp, &hess, 0.0);
-                predicted_gain = -newton[0];
-                if feasible && min_eig > 0.0 && predicted_gain <= settings.gain_tolerance * x[0] {
+                let qp = NullSpaceQp::new(&ap, hess);
+                predicted_gain = -qp.step(&bp, 0.0)[0];
+                if feasible && qp.min_eig > 0.0 && predicted_gain <= settings.gain_tolerance * x[0]
+                {
                     status = SqpStatus::Converged;
                     break;
                 }
                 Model {
-                    a: ap,
                     b: bp,
-                    hess,
+                    qp,
                     mu,
                     with_path,
                 }
@@ -719,7 +748,7 @@ pub fn sqp(
         if e.raw_violation <= 0.1 * tol {
             b.rows_mut(off, b.len() - off).fill(0.0);
         }
-        let (mut step, _) = newton_step(&m.a, &b, &m.hess, damping);
+        let mut step = m.qp.step(&b, damping);
         // Heavy damping shrinks the null-space part only: beyond ν = 16 the whole step
         // (its range part, onto the linearized rows, too) shrinks with it.
         let mut scale: f64 = (16.0 / damping).min(1.0);
@@ -830,10 +859,11 @@ mod tests {
     #[test]
     fn undamped_newton_step_is_the_equality_qp_solution() {
         let (a, b, h) = problem();
-        let (s, min_eig) = newton_step(&a, &b, &h, 0.0);
+        let qp = NullSpaceQp::new(&a, h.clone());
+        let s = qp.step(&b, 0.0);
         let exact = kkt(&a, &b, &h);
         assert!((&s - &exact).amax() < 1e-12, "{s} vs {exact}");
-        assert!(min_eig > 0.0);
+        assert!(qp.min_eig > 0.0);
         // The linearized rows hold.
         assert!((&a * &s + &b).amax() < 1e-14);
     }
@@ -841,14 +871,15 @@ mod tests {
     #[test]
     fn negative_curvature_is_flipped_and_damping_shortens_the_step() {
         let (a, b, h) = problem();
-        let (s0, _) = newton_step(&a, &b, &h, 0.0);
-        let (_, min_eig) = newton_step(&a, &b, &(-&h), 0.0);
-        assert!(min_eig < 0.0);
+        let qp = NullSpaceQp::new(&a, h.clone());
+        let flipped = NullSpaceQp::new(&a, -&h);
+        let s0 = qp.step(&b, 0.0);
+        assert!(flipped.min_eig < 0.0);
         // |λ| of −H's reduced Hessian is H's: the same null-space step.
-        let (s_flip, _) = newton_step(&a, &DVector::zeros(2), &(-&h), 0.0);
-        let (s_ref, _) = newton_step(&a, &DVector::zeros(2), &h, 0.0);
+        let s_flip = flipped.step(&DVector::zeros(2), 0.0);
+        let s_ref = qp.step(&DVector::zeros(2), 0.0);
         assert!((&s_flip - &s_ref).amax() < 1e-12);
-        let (s1, _) = newton_step(&a, &b, &h, 10.0);
+        let s1 = qp.step(&b, 10.0);
         assert!(s1.norm() < s0.norm());
         // Damped or not, the step decreases t_f along the null space.
         assert!(s_ref[0] < 0.0);
