@@ -1,4 +1,4 @@
-//! Cold solve of the default minimum-time problem (DESIGN.md section 4), and one simulation
+//! Cold solve of the default minimum-time problem (Eq. 2, 3), and one simulation
 //! with and without sensitivities (where the time of a solve goes).
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -1,4 +1,4 @@
-//! A joint-space and tip trajectory sampled on a uniform time grid (DESIGN.md section 8):
+//! A joint-space and tip trajectory sampled on a uniform time grid (`docs/file-formats.md`):
 //! the optimizer's output and the input of the testbed, precompensation and report.
 //!
 //! CSV columns, SI units: `t, tau1, tau2, q1, q2, q1dot, q2dot, q1ddot, q2ddot, tip_x, tip_y`.

@@ -37,9 +37,8 @@ fn default_problem_from_cold_start_and_replay() {
     let settings = OptimizeSettings::default();
     let r = solve(&robot, &settings);
     assert_feasible(&r, "modal");
-    // DESIGN.md section 3: rigid-arm bound about 0.87 s; the flexible optimum lies above
-    // it. The reference solution reaches about 0.89 s (0.8872 s measured here,
-    // with the joint-rate rows); the SQP must end at a KKT point by its test.
+    // The default arm's rigid-arm bound is about 0.87 s; the flexible optimum lies above
+    // it, near 0.89 s; the SQP must end at a KKT point by its test.
     assert!(
         (r.rigid_bound_t_f - 0.866).abs() < 0.005,
         "{}",

@@ -1,5 +1,5 @@
-//! End-to-end behaviour of `flexslew optimize`: the summary the issue specifies, the files,
-//! a warm start from its own decision file, and bad warm starts.
+//! End-to-end behaviour of `flexslew optimize`: the summary (keys in docs/file-formats.md),
+//! the files, a warm start from its own decision file, and bad warm starts.
 
 mod cli_support;
 
@@ -30,7 +30,7 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
     assert_eq!(v["rest"], "modal");
     let t_f = v["t_f"].as_f64().unwrap();
     assert!(t_f > 0.866 && t_f < 0.89, "t_f {t_f}");
-    // The files: the 1 kHz trajectory with the issue's header, the summary, the decision.
+    // The files: the 1 kHz trajectory with its documented header, the summary, the decision.
     let csv = std::fs::read_to_string(dir.path().join("trajectory.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),

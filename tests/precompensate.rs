@@ -1,4 +1,4 @@
-//! Precompensation (DESIGN.md section 7): the hub inverse against the forward operator, the
+//! Precompensation: the hub inverse against the forward operator, the
 //! elbow window, blending and Eq. (9).
 
 use flexslew::identify::{TransferFunction, PAPER_HUB_TF};

@@ -1,4 +1,4 @@
-//! Robot files: the embedded default against DESIGN.md section 3, the defaults of the
+//! Robot files: the embedded default against the Sandia arm built in code, the defaults of the
 //! optional sections, and a clear error (field, line, accepted range) for each class of
 //! bad input, never a panic.
 
@@ -7,8 +7,8 @@ use flexslew::robot::*;
 use flexslew::Robot;
 use proptest::prelude::*;
 
-/// The Sandia arm built in code from DESIGN.md sections 3 and 5, independently of the file.
-fn design_md_robot() -> Robot {
+/// The Sandia arm built in code (paper values and assumptions), independently of the file.
+fn sandia_in_code() -> Robot {
     let bracket = |name: &str, mass_per_length: f64| Segment {
         kind: SegmentKind::Bracket,
         name: name.into(),
@@ -101,10 +101,10 @@ fn default_file_parses_to_sandia() {
 }
 
 #[test]
-fn sandia_matches_design_md() {
+fn sandia_matches_the_arm_built_in_code() {
     let r = Robot::sandia();
-    let mut expected = design_md_robot();
-    // EI from E h t³ / 12 against DESIGN.md's printed 4 digits.
+    let mut expected = sandia_in_code();
+    // EI from E h t³ / 12 against 4 printed digits (47.94 and 3.564 N·m²).
     for (i, printed) in [(1, 47.94), (4, 3.564)] {
         let ei = r.segments[i].ei;
         assert!(

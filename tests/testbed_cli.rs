@@ -1,4 +1,4 @@
-//! `flexslew testbed` end to end: files, the JSON object of the issue, clear errors.
+//! `flexslew testbed` end to end: files, the documented JSON object, clear errors.
 
 use flexslew::testbed::reference::straight_line_quintic;
 use flexslew::Robot;

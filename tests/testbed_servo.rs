@@ -111,7 +111,7 @@ fn max_error_vs_eq6(rate_hz: f64, step: [f64; 2], ramp: [f64; 2], span: f64) -> 
     err
 }
 
-/// Step: θ_c jumps to S at t = 0 with θ̇_c = 0 (hub and elbow gains of DESIGN.md section 5,
+/// Step: θ_c jumps to S at t = 0 with θ̇_c = 0 (the default hub and elbow gains,
 /// loads J = 1.377 kg·m² (arm about the hub, clamp, rotor) and 0.1 kg·m²; both underdamped,
 /// ζ ≈ 0.24 and 0.25). The 1 kHz zero-order hold acts as a delay of about T/2 = 0.5 ms,
 /// so the expected deviation is about (T/2)·max|θ̇| ≈ 0.5 ms · 3.5 S/s ≈ 0.2% of S for the

@@ -32,8 +32,8 @@ pub struct Args {
     /// Modal rest: flexible modes below this frequency are brought to rest, Hz (default 25).
     #[arg(long)]
     pub cutoff_hz: Option<f64>,
-    /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (DESIGN.md section 4 as
-    /// written; the joints may then still turn at t_f).
+    /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (the modal rows alone; the
+    /// joints may then still turn at t_f).
     #[arg(long)]
     pub no_joint_rates: bool,
     /// SQP iterations allowed (default 150).

@@ -1,4 +1,4 @@
-//! Linearized modes of Eq. (1) about an undeformed configuration (DESIGN.md section 2).
+//! Linearized modes of Eq. (1) about an undeformed configuration.
 //!
 //! About the straight-link configuration θ* with elbow angle q2, at rest, Eq. (1) linearizes
 //! to M_lin δθ̈ + K_lin δθ = 0 with M_lin,mn = M_mn cos(θ*_m − θ*_n) and K_lin = ∂r/∂θ. Hub

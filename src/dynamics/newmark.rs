@@ -1,5 +1,5 @@
 //! Newmark-β integration of Eq. (1) (Newmark, 1959) with Newton's method on the nodal
-//! accelerations (DESIGN.md section 2).
+//! accelerations.
 //!
 //! With γ = ½, β = ¼ (average acceleration), a step of length dt from (θ_k, θ̇_k, θ̈_k) sets
 //! θ_{k+1} = θ_k + dt θ̇_k + dt²(½ − β) θ̈_k + β dt² θ̈_{k+1},

@@ -1,4 +1,4 @@
-//! The finite-element model of the paper's Eq. (1) (DESIGN.md section 2).
+//! The finite-element model of the paper's Eq. (1) (derivation in `docs/model.md`).
 //!
 //! Each node n carries the inertial angle θ_n of the arm's tangent β_n = (cos θ_n, sin θ_n).
 //! Inside an element of length l from node a to node b the tangent *vector* is interpolated

@@ -73,7 +73,7 @@ fn default_robot_frequencies() {
     let free = modes(&m, 0.0, HubBoundary::Clamped, ElbowJoint::Free)
         .unwrap()
         .frequencies_hz;
-    // DESIGN.md section 3: about 1.85 and 5.1 Hz locked; about 3.7 and 12 Hz with a free elbow
+    // The default arm: about 1.85 and 5.1 Hz locked; about 3.7 and 12 Hz with a free elbow
     // (whose first mode is the 0 Hz elbow rotation).
     assert!(
         (locked[0] - 1.85).abs() < 0.05 && (locked[1] - 5.1).abs() < 0.15,

@@ -6,8 +6,8 @@
 //!   only selects the samples whose error is integrated (rectangle rule, Δt Σ e²).
 //! - Parametrization: x = (ln K, ln n_0, ln d_1, ln d_0). The logs make every column of the
 //!   Jacobian relative (the paper's coefficients span 1.7 to 4477), keep K, n_0, d_1, d_0
-//!   positive (a stable, minimum-phase operator with positive gain, which the inverse of
-//!   section 7 needs), and pass smoothly between real and complex poles, where a pole/zero
+//!   positive (a stable, minimum-phase operator with positive gain, which the hub
+//!   inverse needs), and pass smoothly between real and complex poles, where a pole/zero
 //!   parametrization would switch charts. The paper's near-cancelling pair (pole ≈ −2079,
 //!   zero −2583) shows up as a correlation close to ±1 between ln n_0 and ln d_1, which
 //!   is reported ([`Fit::correlation`]; correlations are the same for the logs and for

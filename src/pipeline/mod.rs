@@ -1,4 +1,4 @@
-//! The whole pipeline of DESIGN.md section 1, in the paper's order:
+//! The whole pipeline, in the paper's order:
 //! modes → minimum-time trajectory (Eq. 2, 3) → testbed strategies A and B → identify the
 //! hub operator on B's log (Eq. 7, 8) → precompensate the hub (inverse of Eq. 7) and re-run
 //! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
@@ -42,15 +42,13 @@ pub struct PipelineSettings {
     pub identify: IdentifySettings,
     /// Precompensation. Default (`None`): [`PrecompSettings::default`] with τ_2,max the elbow
     /// motor's peak torque and the desired histories smoothed with σ = 0.03 s before they are
-    /// inverted (the design model's joint histories ring at 40–160 Hz; unsmoothed, the hub
-    /// inverse turns that into saturated commands: on the default arm strategy C's maximum
-    /// tip deviation is 11.9 cm and its final tip error 85 cm, against 7.0 cm and 5 cm).
+    /// inverted (the design model's joint histories ring in its unconstrained stiff modes;
+    /// unsmoothed, the hub inverse turns that ringing into saturated commands).
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// servo-model inverse, s. Default 0.005: it trades the design model's 40–160 Hz
-    /// ringing, which the truth model does not share, against the elbow's lag (on the
-    /// default arm, maximum tip deviation / elbow error: unsmoothed 0.56 cm / 1.09°, 5 ms
-    /// 0.47 cm / 1.12°, 10 ms 0.32 cm / 1.30°, 15 ms 0.29 cm / 1.60°, 25 ms 0.54 cm / 2.32°).
+    /// servo-model inverse, s. Default 0.005: it trades the design model's stiff-mode
+    /// ringing, which the truth model does not share, against the elbow's lag (more
+    /// smoothing lowers the tip deviation up to a point and raises the elbow error).
     pub servo_model_smoothing_s: f64,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,

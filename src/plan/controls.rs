@@ -17,7 +17,7 @@ pub enum Interpolation {
     Cubic,
 }
 
-/// Bound on a knot value |α|, rad (DESIGN.md section 4: π; a bound at ±π/2 would make
+/// Bound on a knot value |α|, rad: π (a bound at ±π/2 would make
 /// every saturated arc a degenerate bound, since ∂τ/∂α = 0 there).
 pub const ALPHA_BOUND: f64 = std::f64::consts::PI;
 

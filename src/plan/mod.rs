@@ -1,4 +1,4 @@
-//! Minimum-time straight-line trajectories (Eq. 2, 3), DESIGN.md section 4.
+//! Minimum-time straight-line trajectories (Eq. 2, 3; formulation: `docs/minimum-time.md`).
 //!
 //! Controls τ_i = τ_i,max sin α_i(σ) (Eq. 2), α_i on a knot grid in normalized time
 //! σ = t/t_f; decision vector x = (t_f, free knots); N fixed Newmark steps of Eq. (1) over

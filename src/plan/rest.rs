@@ -1,4 +1,4 @@
-//! The rest conditions at t_f (DESIGN.md section 4, "Rest at t_f"), each a set of rows
+//! The rest conditions at t_f (why three: `docs/minimum-time.md`), each a set of rows
 //! linear in the final state: R_θ (θ − θ_B) + R_θ̇ θ̇ + R_θ̈ θ̈ = 0.
 //!
 //! - `modal` (default): linearize Eq. (1) about the undeformed arm at q_B with hub and
@@ -230,7 +230,7 @@ impl RestRows {
     /// Append the paper's joint-rate rows q̇_1 = q̇_2 = 0 (Eq. 3) for the elbow between nodes
     /// `elbow_node` and `elbow_node + 1`. With the modal rows they bring the part of the joint
     /// rates carried by the modes above the cutoff to zero at t_f (the modal rows alone leave
-    /// 0.2–0.5 rad/s of 39–161 Hz motion in the joints on the default arm).
+    /// the joints turning with the stiff modes above the cutoff).
     pub fn add_joint_rates(&mut self, elbow_node: usize) {
         let n = self.theta.ncols();
         let r = self.len();

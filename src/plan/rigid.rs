@@ -177,7 +177,7 @@ mod tests {
     fn sandia_inertia_and_start_configuration() {
         let robot = Robot::sandia();
         let arm = RigidArm::new(&robot);
-        // DESIGN.md section 3: inertia about the hub, straight, 1.364 kg·m².
+        // The default arm's inertia about the hub, straight: 1.364 kg·m².
         let m = arm.mass(0.0);
         assert!((m[0][0] - 1.364).abs() < 1e-3, "hub inertia {}", m[0][0]);
         assert!((arm.l1 - 0.569).abs() < 1e-12 && (arm.l2 - 0.503).abs() < 1e-12);

@@ -262,7 +262,7 @@ pub(crate) fn initial_guess(
     Ok(x)
 }
 
-/// Solve the minimum-time problem of DESIGN.md section 4 for `robot`'s maneuver.
+/// Solve the minimum-time problem (Eq. 2, 3, `docs/minimum-time.md`) for `robot`'s maneuver.
 ///
 /// `progress` is called after every fixed-t_f solve of the continuation, every accepted SQP
 /// iteration and every RQP iteration (return [`rqp::Action::Stop`] to stop the RQP phase).

@@ -257,7 +257,7 @@ mod tests {
         let full = time_optimal(&arm, [7.0, 2.25], [0.8, -0.5], [0.8, 0.5], b, 2000).unwrap();
         let half = time_optimal(&arm, [3.5, 1.125], [0.8, -0.5], [0.8, 0.5], b, 2000).unwrap();
         assert!((half.t_f / full.t_f - 2f64.sqrt()).abs() < 1e-9);
-        // DESIGN.md section 3: about 0.87 s.
+        // The default arm's rigid-arm bound: about 0.87 s.
         assert!((full.t_f - 0.87).abs() < 0.01, "t_f {}", full.t_f);
         // Grid convergence: first order.
         let coarse = time_optimal(&arm, [7.0, 2.25], [0.8, -0.5], [0.8, 0.5], b, 1000).unwrap();

@@ -1,7 +1,7 @@
 //! The inverse of Eq. (7) for a joint whose actuator is active throughout (the hub).
 //!
 //! G⁻¹ = (s² + d_1 s + d_0)/(K(s + n_0)) is improper; written as
-//! (1/K)[s + (d_1 − n_0) + c/(s + n_0)], c = d_0 − n_0(d_1 − n_0) (DESIGN.md section 7),
+//! (1/K)[s + (d_1 − n_0) + c/(s + n_0)], c = d_0 − n_0(d_1 − n_0) (polynomial division),
 //! it is evaluated with the exact θ̇_d, θ̈_d of the trajectory and one stable filter state
 //! w = θ_d/(s + n_0), ẇ = −n_0 w + θ_d:
 //!

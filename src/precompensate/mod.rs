@@ -1,4 +1,4 @@
-//! Precompensated joint commands (DESIGN.md section 7): the inverse of Eq. (7) for the hub,
+//! Precompensated joint commands (`docs/identification.md`): the inverse of Eq. (7) for the hub,
 //! Eq. (9) or the windowed inverse of Eq. (7) for the elbow.
 //!
 //! [`precompensate`] turns a 1 kHz [`Trajectory`] (q_1, q̇_1, q̈_1, q_2, q̇_2, q̈_2, τ_2) into
@@ -93,7 +93,7 @@ pub struct PrecompSettings {
     pub tail_max_s: f64,
     /// Standard deviation of a zero-phase Gaussian smoothing of the desired histories
     /// before they are inverted, s (0: none). The design model's joint histories carry the
-    /// ringing of its unconstrained flexible modes (40–160 Hz on the default arm), which a
+    /// ringing of its unconstrained stiff flexible modes (tens to hundreds of hertz), which a
     /// servo of a few hertz cannot follow and an inverse operator amplifies into saturated
     /// commands. Default 0: the exact inverse of the given histories (`flexslew run` uses
     /// 0.03 s; see `pipeline`).

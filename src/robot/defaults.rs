@@ -1,19 +1,19 @@
-//! The defaults of the optional parts of a robot file (DESIGN.md section 5), each stated
+//! The defaults of the optional parts of a robot file (servos, sensors, truth model), each stated
 //! once here. The embedded default file (`default.toml`) repeats them as documentation;
 //! a test checks that it agrees with this module.
 
 use super::{ElbowBranch, Maneuver, Sensors, Servo, TruthModel};
 
 /// Design-model bending damping η, s: 0, the optimizer's model is undamped as in the paper.
-pub const DESIGN_DAMPING: f64 = 0.0;
+pub const MODEL_DAMPING: f64 = 0.0;
 
-/// Motor rotor inertia J_m of the hub and elbow motors, kg·m² (assumed, DESIGN.md 5).
+/// Motor rotor inertia J_m of the hub and elbow motors, kg·m² (assumed, not in the paper).
 pub const ROTOR_INERTIA: [f64; 2] = [0.003, 0.0005];
 
-/// Motor viscous friction B_m of the hub and elbow motors, N·m·s/rad (assumed, DESIGN.md 5).
+/// Motor viscous friction B_m of the hub and elbow motors, N·m·s/rad (assumed, not in the paper).
 pub const FRICTION: [f64; 2] = [0.05, 0.02];
 
-/// PD servo gains (Eq. 5) of the hub and elbow (assumed, DESIGN.md 5):
+/// PD servo gains (Eq. 5) of the hub and elbow (assumed, not in the paper):
 /// hub K_p = 30 N·m/rad, K_D = 3 N·m·s/rad; elbow K_p = 4, K_D = 0.3.
 pub const SERVOS: [Servo; 2] = [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }];
 
@@ -47,7 +47,7 @@ impl Default for TruthModel {
 }
 
 impl Default for Maneuver {
-    /// DESIGN.md section 3: tip from (0.8, −0.5) m to (0.8, +0.5) m, elbow q2 > 0.
+    /// Assumed (not in the paper): tip from (0.8, −0.5) m to (0.8, +0.5) m, elbow q2 > 0.
     fn default() -> Self {
         Maneuver {
             start: [0.8, -0.5],

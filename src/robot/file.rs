@@ -13,7 +13,7 @@ use super::validate::{robot_from_raw, Ctx};
 use super::*;
 use std::sync::OnceLock;
 
-/// The embedded default robot file: the Sandia arm of DESIGN.md section 3, commented.
+/// The embedded default robot file: the Sandia arm (paper values and assumptions), commented.
 pub const DEFAULT_ROBOT_TOML: &str = include_str!("default.toml");
 
 /// What the embedded default is called in messages.
@@ -47,7 +47,7 @@ impl std::fmt::Display for RobotFileError {
 }
 
 impl Robot {
-    /// The embedded default robot: the Sandia two-link arm of DESIGN.md section 3, parsed
+    /// The embedded default robot: the Sandia two-link arm (Table 1 plus assumptions), parsed
     /// from [`DEFAULT_ROBOT_TOML`].
     ///
     /// ```

@@ -3,7 +3,7 @@
 //!
 //! All values are SI (metres, kilograms, seconds, radians, newton-metres). These are the
 //! validated in-memory types; the TOML file format lives in [`mod@file`], and the embedded
-//! default (the Sandia arm of DESIGN.md section 3) in [`Robot::sandia`].
+//! default (the Sandia arm: the paper's Table 1 plus assumptions) in [`Robot::sandia`].
 
 pub mod defaults;
 mod export;
@@ -88,7 +88,7 @@ pub struct Servo {
     pub kd: f64,
 }
 
-/// The joint sensors and the control computer (DESIGN.md section 5).
+/// The joint sensors and the control computer (encoders, tachometer A/D and low-pass).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sensors {
     /// Servo and logging rate, Hz (paper: 1000).

@@ -2,7 +2,7 @@
 
 use super::*;
 
-/// Counts and totals of a robot's model (DESIGN.md section 2 numbering: node 0 at the hub,
+/// Counts and totals of a robot's model (node numbering of [`crate::fem`]: node 0 at the hub,
 /// elbow nodes j and j+1, the last node at the tip).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSummary {

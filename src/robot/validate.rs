@@ -188,7 +188,7 @@ pub(super) fn robot_from_raw(raw: &RawRobot, ctx: &Ctx) -> Result<Robot> {
         "design_damping",
         Rule::NonNegative,
         "s",
-        defaults::DESIGN_DAMPING,
+        defaults::MODEL_DAMPING,
     )?;
     let (segments, elbow) = chain::chain(raw, ctx)?;
     let length: f64 = segments.iter().map(|s| s.length).sum();

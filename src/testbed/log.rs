@@ -1,5 +1,5 @@
 //! The servo log: one row per control period, in the columns a real arm's controller logs
-//! (layout of the shared files): `t, q1c, q1cdot, q2c, q2cdot, q1_enc, q2_enc, q1dot_tach,
+//! (one layout for every servo log): `t, q1c, q1cdot, q2c, q2cdot, q1_enc, q2_enc, q1dot_tach,
 //! q2dot_tach, tau1, tau2, q1_true, q2_true, tip_x, tip_y` — commands θ_c, θ̇_c, encoder
 //! angles after quantization, filtered tachometer rates, motor torques K_i i_a after
 //! saturation, the true joint angles and the true tip position. SI units.

@@ -1,4 +1,4 @@
-//! The figures of merit of a testbed run (DESIGN.md section 5, the paper's Fig. 7, 11, 12),
+//! The figures of merit of a testbed run (the paper's Fig. 7, 11, 12),
 //! all read from the 1 kHz log:
 //!
 //! - maximum and RMS perpendicular distance of the true tip from the line AB on [0, t_f]

@@ -1,4 +1,4 @@
-//! The virtual testbed (DESIGN.md section 5): joint servos and sensors around a truth model
+//! The virtual testbed (`docs/testbed.md`): joint servos and sensors around a truth model
 //! of the arm, standing in for the paper's hardware.
 //!
 //! - Actuators, Eq. (4): J_m θ̈_m + B_m θ̇_m = K_i i_a − τ_L. The amplifier is ideal (the

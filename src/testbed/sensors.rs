@@ -1,4 +1,4 @@
-//! The joint sensors of the paper's testbed (DESIGN.md section 5): incremental encoders
+//! The joint sensors of the paper's testbed: incremental encoders
 //! (12-bit counters, 4096 counts/rev by default), tachometers read through an A/D converter
 //! (12 bits over ±10 rad/s by default) with seeded Gaussian noise, and the 100 Hz low-pass
 //! implemented by Euler integration, y ← y + T·2π·f_c·(u − y).

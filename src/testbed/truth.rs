@@ -1,4 +1,4 @@
-//! The truth model: the testbed's "hardware" (DESIGN.md section 5).
+//! The truth model: the testbed's "hardware".
 //!
 //! The design model of Eq. (1) re-meshed finer (`robot.truth.elements_per_link` elements
 //! per flexible link; brackets keep theirs), with bending damping η = `robot.truth.damping`,

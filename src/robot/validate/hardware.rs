@@ -1,4 +1,4 @@
-//! `[motor.*]` (Eq. 4), `[servo.*]` (Eq. 5), `[sensors]` and `[truth]` (DESIGN.md 5).
+//! `[motor.*]` (Eq. 4), `[servo.*]` (Eq. 5), `[sensors]` and `[truth]` (the testbed).
 
 use super::*;
 
