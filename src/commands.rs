@@ -1,6 +1,7 @@
 //! Joint servo commands on a uniform time grid: what a real controller loads, and what the
 //! testbed's PD servos (Eq. 5) follow. CSV columns, SI units: `t, q1c, q1cdot, q2c, q2cdot`.
 
+use crate::io::Quantity;
 use std::path::Path;
 
 /// One command sample: commanded joint angles θ_c (rad) and rates θ̇_c (rad/s).
@@ -13,6 +14,22 @@ pub struct CommandSample {
     pub q2cdot: f64,
 }
 
+/// The columns of a command file, in file order, and what they hold.
+pub const COLUMNS: [(&str, Quantity); 5] = [
+    ("t", Quantity::Time),
+    ("q1c", Quantity::Angle),
+    ("q1cdot", Quantity::Rate),
+    ("q2c", Quantity::Angle),
+    ("q2cdot", Quantity::Rate),
+];
+
+impl CommandSample {
+    /// The values in the order of [`COLUMNS`].
+    pub fn values(&self) -> [f64; 5] {
+        [self.t, self.q1c, self.q1cdot, self.q2c, self.q2cdot]
+    }
+}
+
 /// Joint commands in increasing time (1 kHz from the precompensator).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct JointCommands {
@@ -22,11 +39,8 @@ pub struct JointCommands {
 /// Errors reading a command file.
 #[derive(Debug, thiserror::Error)]
 pub enum CommandsError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
     #[error(
         "{path}, line {line}: {message} (expected columns t,q1c,q1cdot,q2c,q2cdot in SI units)"
     )]
@@ -54,30 +68,17 @@ impl JointCommands {
         JointCommands { samples }
     }
 
-    /// Write as CSV with a header row, atomically.
+    /// Write as CSV with a header row, atomically, after the check of every output
+    /// ([`crate::io::check_rows`]: finite values in range).
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let mut w = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(Vec::new());
-        w.write_record(["t", "q1c", "q1cdot", "q2c", "q2cdot"])
-            .map_err(std::io::Error::other)?;
-        for s in &self.samples {
-            w.serialize(s).map_err(std::io::Error::other)?;
-        }
-        let bytes = w
-            .into_inner()
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        crate::io::write_atomic(path, &bytes)
+        let rows: Vec<[f64; 5]> = self.samples.iter().map(CommandSample::values).collect();
+        crate::io::write_numeric_csv(path, &COLUMNS, rows.iter().map(|r| &r[..]))
     }
 
     /// Read a command CSV; checks finite values and strictly increasing time.
     pub fn read_csv(path: &Path) -> Result<JointCommands, CommandsError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CommandsError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string())
     }
 
     /// Parse command CSV text; `origin` names the source in messages.
@@ -87,10 +88,8 @@ impl JointCommands {
             line,
             message,
         };
-        let samples = crate::io::read_timed_rows(text, |s: &CommandSample| {
-            [s.t, s.q1c, s.q1cdot, s.q2c, s.q2cdot]
-        })
-        .map_err(|e| err(e.line, e.message))?;
+        let samples = crate::io::read_timed_rows(text, &COLUMNS, CommandSample::values)
+            .map_err(|e| err(e.line, e.message))?;
         if samples.len() < 2 {
             return Err(err(
                 1,

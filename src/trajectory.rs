@@ -3,6 +3,7 @@
 //!
 //! CSV columns, SI units: `t, tau1, tau2, q1, q2, q1dot, q2dot, q1ddot, q2ddot, tip_x, tip_y`.
 
+use crate::io::Quantity;
 use std::path::Path;
 
 /// One sample of a trajectory.
@@ -27,6 +28,31 @@ pub struct TrajectorySample {
     pub tip_y: f64,
 }
 
+/// The columns of a trajectory file, in file order, and what they hold.
+pub const COLUMNS: [(&str, Quantity); 11] = [
+    ("t", Quantity::Time),
+    ("tau1", Quantity::Torque),
+    ("tau2", Quantity::Torque),
+    ("q1", Quantity::Angle),
+    ("q2", Quantity::Angle),
+    ("q1dot", Quantity::Rate),
+    ("q2dot", Quantity::Rate),
+    ("q1ddot", Quantity::Acceleration),
+    ("q2ddot", Quantity::Acceleration),
+    ("tip_x", Quantity::Length),
+    ("tip_y", Quantity::Length),
+];
+
+impl TrajectorySample {
+    /// The values in the order of [`COLUMNS`].
+    pub fn values(&self) -> [f64; 11] {
+        let s = self;
+        [
+            s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot, s.q1ddot, s.q2ddot, s.tip_x, s.tip_y,
+        ]
+    }
+}
+
 /// A trajectory: samples in increasing time (the optimizer writes them at 1 kHz).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
@@ -36,11 +62,8 @@ pub struct Trajectory {
 /// Errors reading a trajectory file.
 #[derive(Debug, thiserror::Error)]
 pub enum TrajectoryError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
     #[error("{path}, line {line}: {message} (expected columns t,tau1,tau2,q1,q2,q1dot,q2dot,q1ddot,q2ddot,tip_x,tip_y, numbers in SI units)")]
     Parse {
         path: String,
@@ -61,55 +84,34 @@ impl Trajectory {
         self.samples.last().map_or(0.0, |s| s.t)
     }
 
-    /// Write the trajectory as CSV with a header row, atomically.
+    /// Write the trajectory as CSV with a header row, atomically, after the check of every
+    /// output ([`crate::io::check_rows`]: finite values in range).
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        for s in &self.samples {
-            w.serialize(s).map_err(std::io::Error::other)?;
-        }
-        if self.samples.is_empty() {
-            w.write_record([
-                "t", "tau1", "tau2", "q1", "q2", "q1dot", "q2dot", "q1ddot", "q2ddot", "tip_x",
-                "tip_y",
-            ])
-            .map_err(std::io::Error::other)?;
-        }
-        let bytes = w
-            .into_inner()
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        crate::io::write_atomic(path, &bytes)
+        let rows: Vec<[f64; 11]> = self.samples.iter().map(TrajectorySample::values).collect();
+        crate::io::write_numeric_csv(path, &COLUMNS, rows.iter().map(|r| &r[..]))
     }
 
     /// Read a trajectory CSV; checks finite values and strictly increasing time.
     pub fn read_csv(path: &Path) -> Result<Trajectory, TrajectoryError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| TrajectoryError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string())
     }
 
     /// Parse trajectory CSV text; `origin` names the source in messages.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<Trajectory, TrajectoryError> {
-        let samples = crate::io::read_timed_rows(text, |s: &TrajectorySample| {
-            [
-                s.t, s.tau1, s.tau2, s.q1, s.q2, s.q1dot, s.q2dot, s.q1ddot, s.q2ddot, s.tip_x,
-                s.tip_y,
-            ]
-        })
-        .map_err(|e| match e.parse {
-            true => TrajectoryError::Parse {
-                path: origin.into(),
-                line: e.line,
-                message: e.message,
-            },
-            false => TrajectoryError::Invalid {
-                path: origin.into(),
-                line: e.line,
-                message: e.message,
-            },
-        })?;
+        let samples = crate::io::read_timed_rows(text, &COLUMNS, TrajectorySample::values)
+            .map_err(|e| match e.parse {
+                true => TrajectoryError::Parse {
+                    path: origin.into(),
+                    line: e.line,
+                    message: e.message,
+                },
+                false => TrajectoryError::Invalid {
+                    path: origin.into(),
+                    line: e.line,
+                    message: e.message,
+                },
+            })?;
         if samples.len() < 2 {
             return Err(TrajectoryError::Invalid {
                 path: origin.into(),

@@ -146,7 +146,13 @@ fn bad_requests_are_errors() {
     let e = identify(&log, &w(0.5, 0.505)).unwrap_err().to_string();
     assert!(e.contains("6 samples") && e.contains("at least 10"), "{e}");
     let e = identify(&log, &w(2.0, 3.0)).unwrap_err().to_string();
-    assert!(e.contains("outside the log"), "{e}");
+    assert!(e.contains("not inside the log"), "{e}");
+    // A window reaching past the log's end is not clipped to it.
+    let e = identify(&log, &w(0.5, 3.0)).unwrap_err().to_string();
+    assert!(
+        e.contains("not inside the log") && e.contains("T1 ≤ 1.2 s"),
+        "{e}"
+    );
     let e = identify(&log, &w(0.8, 0.2)).unwrap_err().to_string();
     assert!(e.contains("T0 < T1"), "{e}");
     let flat = ServoLog::new(

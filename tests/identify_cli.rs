@@ -168,7 +168,8 @@ fn bad_logs_and_options_fail_clearly() {
     write_log(&good, HEADER, None);
     for (args, needle) in [
         (vec!["--window", "0.9,0.2"], "T0 < T1"),
-        (vec!["--window", "5,6"], "outside the log"),
+        (vec!["--window", "5,6"], "not inside the log"),
+        (vec!["--window", "0.5,6"], "not inside the log"),
         (vec!["--joint", "3"], "3"),
     ] {
         let out = bin()

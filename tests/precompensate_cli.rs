@@ -114,7 +114,7 @@ fn bad_options_fail_clearly() {
         (vec!["--hub-tf", "1,-2,3,4"], "n0 must be > 0"),
         (
             vec!["--hub-tf", "1,2,3,4", "--elbow-threshold", "1.5"],
-            "elbow_threshold",
+            "--elbow-threshold 1.5",
         ),
         (
             vec![

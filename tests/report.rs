@@ -222,7 +222,7 @@ fn missing_stages_become_notes() {
     assert!(out.figures.iter().all(|f| f.note.is_some()));
     let notes = out.notes.join("\n");
     assert!(
-        notes.contains("testbed_A.csv could not be read") && notes.contains("line 2"),
+        notes.contains("testbed_A.csv could not be read") && notes.contains("no column `q1cdot`"),
         "{notes}"
     );
     assert!(notes.contains("summary.json could not be read"), "{notes}");
@@ -233,6 +233,17 @@ fn missing_stages_become_notes() {
     assert!(std::fs::read_to_string(&out.html)
         .unwrap()
         .contains("Missing or unreadable inputs"));
+
+    // A folder without any file of a run: an error naming it and the files looked for.
+    let none = tempfile::tempdir().unwrap();
+    std::fs::write(none.path().join("notes.txt"), "x").unwrap();
+    let e = write_report(none.path(), &ReportSettings::default()).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains(&none.path().display().to_string()) && e.contains("trajectory.csv"),
+        "{e}"
+    );
+    assert!(!none.path().join("report.html").exists());
 
     // Not a folder: an error naming it.
     let e = write_report(&empty.path().join("nope"), &ReportSettings::default()).unwrap_err();

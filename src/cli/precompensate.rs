@@ -5,8 +5,9 @@
 
 use anyhow::Context;
 use flexslew::identify::TransferFunction;
+use flexslew::io::{check_range, fmt_num, fmt_text};
 use flexslew::precompensate::{
-    precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine,
+    precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine, MAX_SMOOTHING_S,
 };
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
@@ -20,7 +21,7 @@ pub struct Args {
     #[arg(long)]
     pub trajectory: PathBuf,
     /// Hub operator of Eq. (7): K,n0,d1,d0.
-    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, required_unless_present = "servo_model")]
+    #[arg(long, value_parser = parse_tf, allow_hyphen_values = true)]
     pub hub_tf: Option<TransferFunction>,
     /// Both joints by the inverse of their servo loops (the robot file's K_p, K_D, J_m,
     /// B_m) with the trajectory's torques as the load, instead of identified operators.
@@ -28,7 +29,7 @@ pub struct Args {
     pub servo_model: bool,
     /// Standard deviation of a Gaussian smoothing of the desired histories, s (0: none;
     /// `flexslew run` uses 0.03 with identified operators, 0.005 with --servo-model).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub smoothing_s: f64,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
     #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
@@ -37,7 +38,7 @@ pub struct Args {
     #[arg(long, value_parser = parse_versine, allow_hyphen_values = true)]
     pub elbow_versine: Option<Versine>,
     /// Elbow active where |τ2| ≥ X · τ2,max (τ2,max the elbow motor's peak torque).
-    #[arg(long, default_value_t = PrecompSettings::default().elbow_threshold)]
+    #[arg(long, default_value_t = PrecompSettings::default().elbow_threshold, allow_negative_numbers = true)]
     pub elbow_threshold: f64,
     /// Output command CSV.
     #[arg(long, default_value = "commands.csv")]
@@ -53,9 +54,12 @@ pub fn parse_numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>, String> 
         .split(',')
         .map(|x| x.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("`{s}`: {e}; expected {what}"))?;
+        .map_err(|e| format!("`{}`: {e}; expected {what}", fmt_text(s)))?;
     if v.len() != n || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("`{s}`: expected {n} finite numbers {what}"));
+        return Err(format!(
+            "`{}`: expected {n} finite numbers {what}",
+            fmt_text(s)
+        ));
     }
     Ok(v)
 }
@@ -69,26 +73,53 @@ pub fn parse_tf(s: &str) -> Result<TransferFunction, String> {
         d1: v[2],
         d0: v[3],
     };
+    let s = fmt_text(s);
     tf.validate().map_err(|e| format!("`{s}`: {e}"))?;
     if tf.n0 <= 0.0 {
         return Err(format!(
             "`{s}`: n0 must be > 0 (a zero in the left half plane) to invert"
         ));
     }
+    for (name, x) in [("K", tf.k), ("n0", tf.n0), ("d1", tf.d1), ("d0", tf.d0)] {
+        if x.abs() > MAX_TF_COEFFICIENT {
+            return Err(format!(
+                "`{s}`: {name} = {}; accepted |{name}| ≤ {}",
+                fmt_num(x),
+                fmt_num(MAX_TF_COEFFICIENT)
+            ));
+        }
+    }
     Ok(tf)
 }
+
+/// The largest coefficient magnitude of an Eq. (7) operator accepted on the command line.
+const MAX_TF_COEFFICIENT: f64 = 1e6;
 
 /// `K2,Omega,t0` → Eq. (9)'s parameters.
 pub fn parse_versine(s: &str) -> Result<Versine, String> {
     let v = parse_numbers(s, 3, "K2,Omega,t0")?;
-    Ok(Versine {
+    let v = Versine {
         k2: v[0],
         omega: v[1],
         t0: v[2],
-    })
+    };
+    v.validate().map_err(|e| e.to_string())?;
+    Ok(v)
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.servo_model || args.hub_tf.is_some(),
+        "the hub needs an operator: --hub-tf K,n0,d1,d0 (Eq. 7, e.g. from `flexslew identify`), \
+         or --servo-model to invert the robot file's servo loops"
+    );
+    check_range("--smoothing-s", args.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
+    if !(args.elbow_threshold > 0.0 && args.elbow_threshold <= 1.0) {
+        anyhow::bail!(
+            "--elbow-threshold {}: accepted 0 < X ≤ 1 (a fraction of the elbow's peak torque)",
+            fmt_num(args.elbow_threshold)
+        );
+    }
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let tr = Trajectory::read_csv(&args.trajectory)?;
     let elbow = match (args.servo_model, args.elbow_tf, args.elbow_versine) {

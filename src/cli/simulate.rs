@@ -4,6 +4,7 @@ use super::common::{load_robot, print_json};
 use anyhow::Context;
 use flexslew::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
 use flexslew::fem::{inverse_kinematics, FeModel};
+use flexslew::io::{fmt_num, Quantity, MAX_DURATION_S, MAX_SAMPLES};
 use nalgebra::DVector;
 use serde_json::json;
 use std::path::PathBuf;
@@ -17,7 +18,7 @@ pub struct Args {
     /// trajectory file from `optimize` works as it is.
     #[arg(long)]
     pub torques: PathBuf,
-    /// Simulated time, s (default: the torque table's last time).
+    /// Simulated time, s (default: the torque table's last time; at most 3600).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Newmark time step, s.
@@ -42,20 +43,43 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = load_robot(args.robot.as_deref())?;
     let table = TorqueTable::read_csv(&args.torques)?;
-    let duration = args.duration.unwrap_or_else(|| table.end());
-    anyhow::ensure!(
-        duration.is_finite() && duration > 0.0,
-        "--duration {duration}: must be a positive number of seconds"
-    );
+    let duration = match args.duration {
+        Some(d) => {
+            anyhow::ensure!(
+                d.is_finite() && d > 0.0 && d <= MAX_DURATION_S,
+                "--duration {}: accepted more than 0 and at most {} s",
+                fmt_num(d),
+                fmt_num(MAX_DURATION_S)
+            );
+            d
+        }
+        None => {
+            let end = table.end();
+            anyhow::ensure!(
+                end > 0.0,
+                "{}: the table ends at t = {} s ({} row{}), so it sets no duration; \
+                 give --duration SECONDS or rows up to the end of the motion",
+                args.torques.display(),
+                fmt_num(end),
+                table.t.len(),
+                if table.t.len() == 1 { "" } else { "s" }
+            );
+            end
+        }
+    };
     anyhow::ensure!(
         args.dt.is_finite() && args.dt > 0.0 && args.dt <= duration,
-        "--dt {}: must be positive and at most the duration",
-        args.dt
+        "--dt {}: accepted more than 0 and at most the duration, {} s",
+        fmt_num(args.dt),
+        fmt_num(duration)
     );
+    let steps = duration / args.dt;
     anyhow::ensure!(
-        duration / args.dt <= 1e7,
-        "--duration/--dt = {:.0} steps: at most 1e7",
-        duration / args.dt
+        steps <= MAX_SAMPLES as f64,
+        "--duration / --dt = {} / {} = {} steps: accepted at most {MAX_SAMPLES} steps",
+        fmt_num(duration),
+        fmt_num(args.dt),
+        fmt_num(steps.ceil())
     );
     let q0 = match &args.q0_deg {
         Some(q) => {
@@ -80,15 +104,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         torque(0.0),
     )?;
     let h = simulate(&model, &start, &torque, args.dt, duration, settings)?;
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record([
-            "t", "tau1", "tau2", "q1", "q2", "q1dot", "q2dot", "q1ddot", "q2ddot", "tip_x",
-            "tip_y", "energy", "work",
-        ])?;
-        for k in 0..h.len() {
-            let row = [
+    let rows: Vec<[f64; 13]> = (0..h.len())
+        .map(|k| {
+            [
                 h.t[k],
                 h.tau1[k],
                 h.tau2[k],
@@ -102,11 +120,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 h.tip_y[k],
                 h.energy[k],
                 h.work[k],
-            ];
-            w.write_record(row.iter().map(|v| v.to_string()))?;
-        }
+            ]
+        })
+        .collect();
+    let mut columns = flexslew::trajectory::COLUMNS.to_vec();
+    columns.extend([("energy", Quantity::Energy), ("work", Quantity::Energy)]);
+    flexslew::io::check_rows("simulation", &columns, rows.iter().map(|r| &r[..]))
+        .with_context(|| format!("simulating {}", args.torques.display()))?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("simulation.csv");
-        flexslew::io::write_atomic(&path, &w.into_inner()?)
+        flexslew::io::write_numeric_csv(&path, &columns, rows.iter().map(|r| &r[..]))
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {

@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use flexslew::commands::JointCommands;
-use flexslew::testbed::{run_testbed, Strategy, TestbedSettings};
+use flexslew::testbed::{run_testbed, Strategy, TestbedSettings, MAX_SETTLE_S};
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
 
@@ -32,10 +32,10 @@ pub struct Args {
     #[arg(long)]
     pub robot: Option<PathBuf>,
     /// Seed of the tachometer noise (default: the library's, 1).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: Option<u64>,
-    /// Settling time simulated after t_f, s (default 2).
-    #[arg(long)]
+    /// Settling time simulated after t_f, s (default 2; at most 60).
+    #[arg(long, allow_negative_numbers = true)]
     pub settle: Option<f64>,
     /// Turn the tachometer noise off.
     #[arg(long)]
@@ -49,7 +49,17 @@ pub struct Args {
     pub json: bool,
 }
 
+/// A seed: an integer from 0 to 2⁶⁴ − 1.
+fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim()
+        .parse()
+        .map_err(|_| format!("accepted: an integer from 0 to {}", u64::MAX))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(settle) = args.settle {
+        flexslew::io::check_range("--settle", settle, 0.0, MAX_SETTLE_S, "s")?;
+    }
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let trajectory = Trajectory::read_csv(&args.trajectory)?;
     let strategy = match (args.strategy, &args.commands) {

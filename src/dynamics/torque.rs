@@ -1,6 +1,7 @@
 //! Joint torques from a table (CSV `t,tau1,tau2`), held constant from each row's time until
 //! the next row's.
 
+use crate::io::Quantity;
 use std::path::Path;
 
 /// Torque rows in increasing time; before the first row the first row holds, after the last
@@ -14,11 +15,8 @@ pub struct TorqueTable {
 /// An error reading a torque table.
 #[derive(Debug, thiserror::Error)]
 pub enum TorqueTableError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
     #[error("{path}, line {line}: {message}")]
     Invalid {
         path: String,
@@ -26,6 +24,12 @@ pub enum TorqueTableError {
         message: String,
     },
 }
+
+const COLUMNS: [(&str, Quantity); 3] = [
+    ("t", Quantity::Time),
+    ("tau1", Quantity::Torque),
+    ("tau2", Quantity::Torque),
+];
 
 #[derive(serde::Deserialize)]
 struct Row {
@@ -38,12 +42,8 @@ impl TorqueTable {
     /// Read `t,tau1,tau2` CSV (a header row naming these columns; other columns are ignored,
     /// so a trajectory file is also a torque table).
     pub fn read_csv(path: &Path) -> Result<TorqueTable, TorqueTableError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| TorqueTableError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string())
     }
 
     /// Parse `t,tau1,tau2` CSV text; `origin` names the source in messages.
@@ -53,8 +53,8 @@ impl TorqueTable {
             line,
             message,
         };
-        let rows =
-            crate::io::read_timed_rows(text, |r: &Row| [r.t, r.tau1, r.tau2]).map_err(|e| {
+        let rows = crate::io::read_timed_rows(text, &COLUMNS, |r: &Row| [r.t, r.tau1, r.tau2])
+            .map_err(|e| {
                 let hint = if e.parse {
                     " (expected a header t,tau1,tau2 and numbers: s, N·m, N·m)"
                 } else {

@@ -24,6 +24,7 @@
 use super::lm::{self, LmSettings, LmStatus, Residuals};
 use super::log::{ServoLog, MIN_SAMPLES};
 use super::tf::{TransferFunction, PAPER_HUB_TF};
+use crate::io::fmt_num;
 use nalgebra::{Complex, DMatrix, DVector, Matrix2, SVector, Vector2};
 
 /// Settings of [`identify`]; defaults documented per field.
@@ -86,7 +87,7 @@ pub struct Fit {
 /// Why identification could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IdentifyError {
-    #[error("fitting window [{t0}, {t1}] s: {message}")]
+    #[error("fitting window [{}, {}] s: {message}", fmt_num(*t0), fmt_num(*t1))]
     Window { t0: f64, t1: f64, message: String },
     #[error("{0} samples in the fitting window; at least {MIN_SAMPLES} are needed")]
     TooFew(usize),
@@ -265,12 +266,16 @@ fn window_indices(log: &ServoLog, w: Option<(f64, f64)>) -> Result<(usize, usize
                 return Err(err("expected finite T0 < T1".into()));
             }
             let (first, last) = (log.t[0], log.t[log.len() - 1]);
-            if t1 < first || t0 > last {
+            let eps = 1e-9 * log.dt;
+            if t0 < first - eps || t1 > last + eps {
                 return Err(err(format!(
-                    "outside the log's time span [{first}, {last}] s"
+                    "not inside the log's time span [{}, {}] s; accepted: {} ≤ T0 < T1 ≤ {} s",
+                    fmt_num(first),
+                    fmt_num(last),
+                    fmt_num(first),
+                    fmt_num(last)
                 )));
             }
-            let eps = 1e-9 * log.dt;
             let lo = log.t.partition_point(|&t| t < t0 - eps);
             let hi = log.t.partition_point(|&t| t <= t1 + eps);
             (lo, hi)

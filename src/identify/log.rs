@@ -57,17 +57,13 @@ pub struct ServoLog {
 /// A log that cannot be used, with the file, line and column.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("{path}: no column `{column}` ({role}); the header has: {available}")]
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
+    #[error("{path}: {message} (the {role} column)")]
     MissingColumn {
         path: String,
-        column: String,
         role: &'static str,
-        available: String,
+        message: String,
     },
     #[error("{path}, line {line}: {message}")]
     Csv {
@@ -154,12 +150,8 @@ impl ServoLog {
 
     /// Read a log CSV.
     pub fn read_csv(path: &Path, columns: &LogColumns) -> Result<ServoLog, LogError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LogError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p, columns)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string(), columns)
     }
 
     /// Parse log CSV text; `origin` names the source in messages.
@@ -169,9 +161,7 @@ impl ServoLog {
         columns: &LogColumns,
     ) -> Result<ServoLog, LogError> {
         let path = origin.to_string();
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
+        let mut r = crate::io::csv_reader(text);
         let header = r
             .headers()
             .map_err(|e| LogError::Csv {
@@ -186,9 +176,8 @@ impl ServoLog {
                 .position(|h| h == name)
                 .ok_or_else(|| LogError::MissingColumn {
                     path: path.clone(),
-                    column: name.into(),
                     role,
-                    available: header.iter().collect::<Vec<_>>().join(","),
+                    message: crate::io::missing_column(&header, name),
                 })
         };
         let idx = [
@@ -211,7 +200,7 @@ impl ServoLog {
                     path: path.clone(),
                     line,
                     column: names[k].clone(),
-                    value: cell.into(),
+                    value: crate::io::fmt_text(cell),
                 })?;
                 if !v.is_finite() {
                     return Err(LogError::NonFinite {

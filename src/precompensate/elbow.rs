@@ -31,7 +31,31 @@ pub const PAPER_VERSINE: Versine = Versine {
     t0: 0.25,
 };
 
+/// The largest |K_2| accepted: the gain 1 + K_2 (1 − cos) stays between 0 and 2.
+pub const MAX_K2: f64 = 0.5;
+/// The highest Ω accepted, rad/s.
+pub const MAX_OMEGA: f64 = 1e4;
+
 impl Versine {
+    /// Whether the parameters make an Eq. (9) command: |K_2| ≤ [`MAX_K2`],
+    /// 0 < Ω ≤ [`MAX_OMEGA`] rad/s (a versine needs a frequency), |t_0| ≤ the longest
+    /// duration accepted ([`crate::io::MAX_DURATION_S`]).
+    pub fn validate(&self) -> Result<(), crate::io::OutOfRange> {
+        use crate::io::check_range;
+        check_range("versine K2", self.k2, -MAX_K2, MAX_K2, "")?;
+        if self.omega <= 0.0 {
+            return Err(crate::io::OutOfRange::new(
+                "versine Omega",
+                self.omega,
+                format!("0 < Omega ≤ {MAX_OMEGA} rad/s (a versine needs a frequency)"),
+            ));
+        }
+        check_range("versine Omega", self.omega, 0.0, MAX_OMEGA, "rad/s")?;
+        let t = crate::io::MAX_DURATION_S;
+        check_range("versine t0", self.t0, -t, t, "s")?;
+        Ok(())
+    }
+
     /// (v, v̇) of v(t) = K_2 (1 − cos Ω(t − t_0)).
     pub fn gain(&self, t: f64) -> (f64, f64) {
         let phase = self.omega * (t - self.t0);

@@ -45,6 +45,7 @@ pub use servo_model::ServoModel;
 
 use crate::commands::{CommandSample, JointCommands};
 use crate::identify::{TfError, TransferFunction};
+use crate::io::fmt_num;
 use crate::trajectory::Trajectory;
 
 /// Accepted deviation of a trajectory time step from the first step, relative.
@@ -89,10 +90,10 @@ pub struct PrecompSettings {
     /// The tail ends when the hub command is within this fraction of the hub's motion
     /// (peak-to-peak of q_1) of its final value. Default 1e-6.
     pub tail_tolerance: f64,
-    /// Longest tail, s. Default 2.0.
+    /// Longest tail, s, from 0 to [`MAX_TAIL_S`]. Default 2.0.
     pub tail_max_s: f64,
     /// Standard deviation of a zero-phase Gaussian smoothing of the desired histories
-    /// before they are inverted, s (0: none). The design model's joint histories carry the
+    /// before they are inverted, s (0: none; at most [`MAX_SMOOTHING_S`]). The design model's joint histories carry the
     /// ringing of its unconstrained flexible modes (40–160 Hz on the default arm), which a
     /// servo of a few hertz cannot follow and an inverse operator amplifies into saturated
     /// commands. Default 0: the exact inverse of the given histories (`flexslew run` uses
@@ -131,19 +132,16 @@ pub struct Precompensated {
 /// What cannot be precompensated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PrecompError {
-    #[error("{which} operator: {source}")]
-    Tf {
-        which: &'static str,
-        source: TfError,
-    },
-    #[error("trajectory row {row} (line {line}): time step {dt} s differs from the first step {h} s; a uniform grid is needed")]
+    #[error("{which} operator: {error}")]
+    Tf { which: &'static str, error: TfError },
+    #[error("trajectory row {row} (line {line}): time step {} s differs from the first step {} s; a uniform grid is needed", fmt_num(*dt), fmt_num(*h))]
     NonUniform {
         row: usize,
         line: usize,
         dt: f64,
         h: f64,
     },
-    #[error("{which} servo model: {field} = {value} is not accepted ({expected})")]
+    #[error("{which} servo model: {field} = {} is not accepted ({expected})", fmt_num(*value))]
     Servo {
         which: &'static str,
         field: &'static str,
@@ -152,13 +150,34 @@ pub enum PrecompError {
     },
     #[error("trajectory has {0} samples; at least 2 are needed")]
     TooShort(usize),
-    #[error("setting {field} = {value} is not accepted ({expected})")]
+    #[error("setting {field} = {} is not accepted ({expected})", fmt_num(*value))]
     Setting {
         field: &'static str,
         value: f64,
         expected: &'static str,
     },
+    /// A setting, parameter or size out of its accepted range.
+    #[error("{0}")]
+    Range(crate::io::OutOfRange),
+    /// A command that is not finite or out of range: the stage that made it and its
+    /// inputs, then the value.
+    #[error("{stage}: {error}")]
+    Output {
+        stage: String,
+        error: crate::io::BadOutput,
+    },
 }
+
+impl From<crate::io::OutOfRange> for PrecompError {
+    fn from(e: crate::io::OutOfRange) -> Self {
+        PrecompError::Range(e)
+    }
+}
+
+/// The widest Gaussian smoothing accepted, s.
+pub const MAX_SMOOTHING_S: f64 = 1.0;
+/// The longest tail accepted, s.
+pub const MAX_TAIL_S: f64 = 60.0;
 
 /// Precompensated commands for `tr` (see the module doc).
 pub fn precompensate(
@@ -203,10 +222,24 @@ pub fn precompensate(
     let tau2_max = s
         .tau2_max
         .unwrap_or_else(|| tau2.iter().fold(0.0, |m: f64, v| m.max(v.abs())));
-    let hub_err = |source| PrecompError::Tf {
+    let hub_err = |error| PrecompError::Tf {
         which: "hub",
-        source,
+        error,
     };
+    if let ElbowMethod::Versine(v) = elbow_method {
+        v.validate()?;
+    }
+    // Every size before anything is allocated: the tail and the smoothing kernel.
+    crate::io::grid_samples(
+        "precompensation tail, tail_max_s / time step",
+        s.tail_max_s,
+        1.0 / h,
+    )?;
+    crate::io::grid_samples(
+        "smoothing kernel, 6 smoothing_s / time step",
+        6.0 * s.smoothing_s,
+        1.0 / h,
+    )?;
     for (which, m) in [
         ("hub", hub_servo_model(hub)),
         ("elbow", elbow_servo_model(elbow_method)),
@@ -292,9 +325,9 @@ pub fn precompensate(
     if let Some(win) = window {
         let inverse = match elbow_method {
             ElbowMethod::WindowInverse(tf) => Some(hub::inverse(tf, h, &q2, &q2d, &q2dd).map_err(
-                |source| PrecompError::Tf {
+                |error| PrecompError::Tf {
                     which: "elbow",
-                    source,
+                    error,
                 },
             )?),
             _ => None,
@@ -318,7 +351,7 @@ pub fn precompensate(
             }
         }
     }
-    let samples = (0..t.len())
+    let samples: Vec<CommandSample> = (0..t.len())
         .map(|i| CommandSample {
             t: t[i],
             q1c: q1c[i],
@@ -327,6 +360,20 @@ pub fn precompensate(
             q2cdot: q2cd[i],
         })
         .collect();
+    let rows: Vec<[f64; 5]> = samples.iter().map(CommandSample::values).collect();
+    let columns = &crate::commands::COLUMNS;
+    for (stage, cols) in [
+        (describe_hub(hub), [1, 2]),
+        (describe_elbow(elbow_method), [3, 4]),
+    ] {
+        for c in cols {
+            crate::io::check_rows("commands", &columns[c..=c], rows.iter().map(|r| &r[c..=c]))
+                .map_err(|error| PrecompError::Output {
+                    stage: format!("{stage} on this trajectory"),
+                    error,
+                })?;
+        }
+    }
     Ok(Precompensated {
         commands: JointCommands { samples },
         elbow_window: window,
@@ -334,6 +381,57 @@ pub fn precompensate(
         tail_s,
         trajectory_samples: n,
     })
+}
+
+/// The hub stage and its parameters, for messages.
+fn describe_hub(hub: &HubMethod) -> String {
+    match hub {
+        HubMethod::Optimal => "hub command q1* (no precompensation)".into(),
+        HubMethod::Inverse(tf) => format!("hub inverse of Eq. (7) with {}", describe_tf(tf)),
+        HubMethod::ServoModel(m) => format!("hub servo-model inverse with {}", describe_servo(m)),
+    }
+}
+
+/// The elbow stage and its parameters, for messages.
+fn describe_elbow(elbow: &ElbowMethod) -> String {
+    use crate::io::fmt_num as f;
+    match elbow {
+        ElbowMethod::Optimal => "elbow command q2* (no precompensation)".into(),
+        ElbowMethod::Versine(v) => format!(
+            "elbow versine of Eq. (9) with K2 = {}, Omega = {} rad/s, t0 = {} s",
+            f(v.k2),
+            f(v.omega),
+            f(v.t0)
+        ),
+        ElbowMethod::WindowInverse(tf) => {
+            format!("elbow windowed inverse of Eq. (7) with {}", describe_tf(tf))
+        }
+        ElbowMethod::ServoModel(m) => {
+            format!("elbow servo-model inverse with {}", describe_servo(m))
+        }
+    }
+}
+
+fn describe_tf(tf: &TransferFunction) -> String {
+    use crate::io::fmt_num as f;
+    format!(
+        "K = {}, n0 = {}, d1 = {}, d0 = {}",
+        f(tf.k),
+        f(tf.n0),
+        f(tf.d1),
+        f(tf.d0)
+    )
+}
+
+fn describe_servo(m: &ServoModel) -> String {
+    use crate::io::fmt_num as f;
+    format!(
+        "K_p = {} N·m/rad, K_D = {} N·m·s/rad, J_m = {} kg·m², B_m = {} N·m·s/rad",
+        f(m.kp),
+        f(m.kd),
+        f(m.rotor_inertia),
+        f(m.friction)
+    )
 }
 
 fn hub_servo_model(hub: &HubMethod) -> Option<ServoModel> {
@@ -417,15 +515,7 @@ fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
     if !(s.tail_tolerance.is_finite() && s.tail_tolerance > 0.0) {
         return bad("tail_tolerance", s.tail_tolerance, "a finite fraction > 0");
     }
-    if !(s.smoothing_s.is_finite() && s.smoothing_s >= 0.0) {
-        return bad(
-            "smoothing_s",
-            s.smoothing_s,
-            "a finite standard deviation ≥ 0, s",
-        );
-    }
-    if !(s.tail_max_s.is_finite() && s.tail_max_s >= 0.0) {
-        return bad("tail_max_s", s.tail_max_s, "a finite duration ≥ 0, s");
-    }
+    crate::io::check_range("smoothing_s", s.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
+    crate::io::check_range("tail_max_s", s.tail_max_s, 0.0, MAX_TAIL_S, "s")?;
     Ok(())
 }

@@ -32,7 +32,7 @@ impl TestbedLog {
                      q1dot_tach,q2dot_tach,tau1,tau2,q1_true,q2_true,tip_x,tip_y)"
                 ),
             },
-            crate::testbed::ServoLogError::Io { path, source } => ReportError::Io { path, source },
+            crate::testbed::ServoLogError::File(e) => ReportError::File(e),
         })?;
         if log.rows.len() < 2 {
             return Err(ReportError::Invalid {
@@ -172,13 +172,26 @@ pub struct RunData {
     pub optimize: Loaded<serde_json::Value>,
 }
 
+/// The files of a run folder the report reads (`nodes_*.csv` stands for every name).
+pub const RUN_FILES: [&str; 9] = [
+    "trajectory.csv",
+    "testbed_A.csv",
+    "testbed_B.csv",
+    "testbed_C.csv",
+    "commands_C.csv",
+    "nodes_*.csv",
+    "summary.json",
+    "modes.json",
+    "optimize.json",
+];
+
 /// The strategies of Fig. 7.
 pub const STRATEGIES: [&str; 3] = ["A", "B", "C"];
 
 fn load<T>(path: &Path, parse: impl FnOnce(&str, &str) -> Result<T, String>) -> Loaded<T> {
-    match std::fs::read_to_string(path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Loaded::Absent,
-        Err(e) => Loaded::Bad(e.to_string()),
+    match crate::io::read_text(path) {
+        Err(e) if e.error.kind() == std::io::ErrorKind::NotFound => Loaded::Absent,
+        Err(e) => Loaded::Bad(e.error.to_string()),
         Ok(text) => match parse(&text, &path.display().to_string()) {
             Ok(v) => Loaded::Ok(v),
             Err(e) => Loaded::Bad(e),
@@ -213,10 +226,8 @@ fn order(name: &str) -> (usize, String) {
 impl RunData {
     /// Read whatever the folder holds. Fails only if `dir` is not a readable folder.
     pub fn load(dir: &Path) -> Result<RunData, ReportError> {
-        let entries = std::fs::read_dir(dir).map_err(|source| ReportError::Io {
-            path: dir.display().to_string(),
-            source,
-        })?;
+        let entries =
+            std::fs::read_dir(dir).map_err(|e| crate::io::FileError::new("list", dir, e))?;
         let f = |name: &str| dir.join(name);
         let trajectory = load(&f("trajectory.csv"), |t, o| {
             Trajectory::from_csv_str(t, o)
@@ -267,6 +278,20 @@ impl RunData {
             modes: load(&f("modes.json"), |t, _| json(t)),
             optimize: load(&f("optimize.json"), |t, _| json(t)),
         })
+    }
+
+    /// Whether the folder holds none of the [`RUN_FILES`] (readable or not).
+    pub fn is_empty(&self) -> bool {
+        fn absent<T>(l: &Loaded<T>) -> bool {
+            matches!(l, Loaded::Absent)
+        }
+        absent(&self.trajectory)
+            && self.testbed.values().all(absent)
+            && absent(&self.commands_c)
+            && self.nodes.is_empty()
+            && absent(&self.summary)
+            && absent(&self.modes)
+            && absent(&self.optimize)
     }
 
     /// The testbed log of a strategy, if it was read.

@@ -49,17 +49,16 @@ use std::path::{Path, PathBuf};
 /// notes in the report); these are failures to read the folder or write the output.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
     #[error("{path}, line {line}: {message}")]
     Invalid {
         path: String,
         line: usize,
         message: String,
     },
+    #[error("{dir} holds none of the files of a run ({files}): nothing to report (write them with `flexslew run --out {dir}`)", files = data::RUN_FILES.join(", "))]
+    NoRun { dir: String },
     #[error("figure {figure}: {message}")]
     Plot { figure: String, message: String },
 }
@@ -121,16 +120,18 @@ pub struct ReportOutcome {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
-    move |source| ReportError::Io {
-        path: path.display().to_string(),
-        source,
-    }
+    move |e| crate::io::FileError::new("write", path, e).into()
 }
 
 /// Read the output folder `dir` and write `report.html` and `figures/` (into
 /// `settings.out_dir`, default `dir`).
 pub fn write_report(dir: &Path, settings: &ReportSettings) -> Result<ReportOutcome, ReportError> {
     let data = RunData::load(dir)?;
+    if data.is_empty() {
+        return Err(ReportError::NoRun {
+            dir: dir.display().to_string(),
+        });
+    }
     let out = settings
         .out_dir
         .clone()

@@ -65,11 +65,10 @@ pub fn write_nodes_csv(
             ));
         }
     }
-    crate::io::write_atomic(
-        path,
-        crate::io::node_frames_csv(times, positions).as_bytes(),
-    )
-    .map_err(|source| ReportError::Io { path: p, source })
+    let text = crate::io::node_frames_csv(times, positions)
+        .map_err(|e| invalid(&p, e.row + 1, e.to_string()))?;
+    crate::io::write_atomic(path, text.as_bytes())
+        .map_err(|e| crate::io::FileError::new("write", path, e).into())
 }
 
 impl NodeFrames {
@@ -96,17 +95,13 @@ impl NodeFrames {
 
     /// Read a nodes file; checks the header, column counts, finite values, increasing time.
     pub fn read_csv(path: &Path) -> Result<NodeFrames, ReportError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string())
     }
 
     /// Parse nodes CSV text; `origin` names the source in messages.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<NodeFrames, ReportError> {
-        let mut lines = text
+        let mut lines = crate::io::strip_bom(text)
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty());

@@ -4,26 +4,32 @@
 //! angles after quantization, filtered tachometer rates, motor torques K_i i_a after
 //! saturation, the true joint angles and the true tip position. SI units.
 
+use crate::io::Quantity;
 use std::path::Path;
 
-/// The column names, in file order.
-pub const COLUMNS: [&str; 15] = [
-    "t",
-    "q1c",
-    "q1cdot",
-    "q2c",
-    "q2cdot",
-    "q1_enc",
-    "q2_enc",
-    "q1dot_tach",
-    "q2dot_tach",
-    "tau1",
-    "tau2",
-    "q1_true",
-    "q2_true",
-    "tip_x",
-    "tip_y",
+/// The columns, in file order, and what they hold.
+pub const COLUMNS: [(&str, Quantity); 15] = [
+    ("t", Quantity::Time),
+    ("q1c", Quantity::Angle),
+    ("q1cdot", Quantity::Rate),
+    ("q2c", Quantity::Angle),
+    ("q2cdot", Quantity::Rate),
+    ("q1_enc", Quantity::Angle),
+    ("q2_enc", Quantity::Angle),
+    ("q1dot_tach", Quantity::Rate),
+    ("q2dot_tach", Quantity::Rate),
+    ("tau1", Quantity::Torque),
+    ("tau2", Quantity::Torque),
+    ("q1_true", Quantity::Angle),
+    ("q2_true", Quantity::Angle),
+    ("tip_x", Quantity::Length),
+    ("tip_y", Quantity::Length),
 ];
+
+/// The column names, comma-separated.
+pub fn column_names() -> String {
+    COLUMNS.map(|c| c.0).join(",")
+}
 
 /// One logged control period (values at its start; the torque is the one held over it).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -45,6 +51,30 @@ pub struct ServoLogRow {
     pub tip_y: f64,
 }
 
+impl ServoLogRow {
+    /// The values in the order of [`COLUMNS`].
+    pub fn values(&self) -> [f64; 15] {
+        let r = self;
+        [
+            r.t,
+            r.q1c,
+            r.q1cdot,
+            r.q2c,
+            r.q2cdot,
+            r.q1_enc,
+            r.q2_enc,
+            r.q1dot_tach,
+            r.q2dot_tach,
+            r.tau1,
+            r.tau2,
+            r.q1_true,
+            r.q2_true,
+            r.tip_x,
+            r.tip_y,
+        ]
+    }
+}
+
 /// A servo log in increasing time.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ServoLog {
@@ -54,12 +84,12 @@ pub struct ServoLog {
 /// Errors reading a servo log.
 #[derive(Debug, thiserror::Error)]
 pub enum ServoLogError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("{path}, line {line}: {message} (expected the columns {})", COLUMNS.join(","))]
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
+    #[error(
+        "{path}, line {line}: {message} (expected the columns {})",
+        column_names()
+    )]
     Invalid {
         path: String,
         line: u64,
@@ -68,17 +98,11 @@ pub enum ServoLogError {
 }
 
 impl ServoLog {
-    /// The CSV text (header row, then one row per period).
+    /// The CSV text (header row, then one row per period), after the check of every output ([`crate::io::check_rows`]: finite values in range).
     pub fn to_csv_bytes(&self) -> std::io::Result<Vec<u8>> {
-        let mut w = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(Vec::new());
-        w.write_record(COLUMNS).map_err(std::io::Error::other)?;
-        for r in &self.rows {
-            w.serialize(r).map_err(std::io::Error::other)?;
-        }
-        w.into_inner()
-            .map_err(|e| std::io::Error::other(e.to_string()))
+        let rows: Vec<[f64; 15]> = self.rows.iter().map(ServoLogRow::values).collect();
+        let text = crate::io::numeric_csv("servo log", &COLUMNS, rows.iter().map(|r| &r[..]))?;
+        Ok(text.into_bytes())
     }
 
     /// Write as CSV, atomically (temporary file, then rename).
@@ -88,40 +112,20 @@ impl ServoLog {
 
     /// Read a log written by [`ServoLog::write_csv`]; checks finite values and increasing time.
     pub fn read_csv(path: &Path) -> Result<ServoLog, ServoLogError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ServoLogError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string())
     }
 
     /// Parse log CSV text; `origin` names the source in messages.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<ServoLog, ServoLogError> {
-        let rows = crate::io::read_timed_rows(text, |r: &ServoLogRow| {
-            [
-                r.t,
-                r.q1c,
-                r.q1cdot,
-                r.q2c,
-                r.q2cdot,
-                r.q1_enc,
-                r.q2_enc,
-                r.q1dot_tach,
-                r.q2dot_tach,
-                r.tau1,
-                r.tau2,
-                r.q1_true,
-                r.q2_true,
-                r.tip_x,
-                r.tip_y,
-            ]
-        })
-        .map_err(|e| ServoLogError::Invalid {
-            path: origin.into(),
-            line: e.line,
-            message: e.message,
-        })?;
+        let rows =
+            crate::io::read_timed_rows(text, &COLUMNS, ServoLogRow::values).map_err(|e| {
+                ServoLogError::Invalid {
+                    path: origin.into(),
+                    line: e.line,
+                    message: e.message,
+                }
+            })?;
         Ok(ServoLog { rows })
     }
 }
@@ -139,10 +143,8 @@ pub struct NodeLog {
 impl NodeLog {
     /// Write as CSV (`t,x0,y0,x1,y1,...`), atomically.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        crate::io::write_atomic(
-            path,
-            crate::io::node_frames_csv(&self.t, &self.positions).as_bytes(),
-        )
+        let text = crate::io::node_frames_csv(&self.t, &self.positions)?;
+        crate::io::write_atomic(path, text.as_bytes())
     }
 }
 
@@ -176,7 +178,7 @@ mod tests {
         };
         log.write_csv(&p).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.starts_with(&(COLUMNS.join(",") + "\n")), "{text}");
+        assert!(text.starts_with(&(column_names() + "\n")), "{text}");
         assert_eq!(ServoLog::read_csv(&p).unwrap(), log);
         let bad = text.replace("0.001,", "0,");
         let e = ServoLog::from_csv_str(&bad, "log").unwrap_err();

@@ -43,6 +43,7 @@ pub use truth::{TruthPlant, TruthStats};
 
 use crate::commands::JointCommands;
 use crate::dynamics::NewmarkSettings;
+use crate::io::fmt_num;
 use crate::trajectory::Trajectory;
 use crate::Robot;
 
@@ -68,12 +69,15 @@ impl Strategy {
     }
 }
 
+/// The longest settling time accepted, s.
+pub const MAX_SETTLE_S: f64 = 60.0;
+
 /// Settings of a testbed run. Sensor, servo, motor and truth-model parameters come from the
 /// [`Robot`]; these switch parts of the hardware model on and off.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TestbedSettings {
     /// Time simulated after t_f, with the servos holding the final command (strategy A: zero
-    /// current), s. Default 2.0.
+    /// current), s, from 0 to [`MAX_SETTLE_S`]. Default 2.0.
     pub settle_time: f64,
     /// Seed of the tachometer noise. Default 1.
     pub seed: u64,
@@ -117,12 +121,21 @@ pub enum TestbedError {
         value: String,
         expected: String,
     },
+    /// A result that is not finite or out of range (see [`crate::io::check_rows`]).
+    #[error("the testbed's {0}")]
+    Output(crate::io::BadOutput),
     /// The truth model's integration failed.
-    #[error("truth model at t = {t} s: {source}")]
+    #[error("truth model at t = {} s: {error}", fmt_num(*t))]
     Dynamics {
         t: f64,
-        source: crate::dynamics::DynamicsError,
+        error: crate::dynamics::DynamicsError,
     },
+}
+
+impl From<crate::io::BadOutput> for TestbedError {
+    fn from(e: crate::io::BadOutput) -> Self {
+        TestbedError::Output(e)
+    }
 }
 
 /// The result of a testbed run.
@@ -166,6 +179,44 @@ fn invalid(field: &str, value: impl ToString, expected: &str) -> TestbedError {
     }
 }
 
+impl From<crate::io::OutOfRange> for TestbedError {
+    fn from(e: crate::io::OutOfRange) -> Self {
+        TestbedError::Invalid {
+            field: e.field,
+            value: e.value,
+            expected: e.accepted,
+        }
+    }
+}
+
+/// Check that commands cover the trajectory: from at most one control period `dt` after
+/// its start to at least one period before its end (they are held after their last
+/// sample, the first one before their first).
+fn check_coverage(c: &JointCommands, tr: &Trajectory, dt: f64) -> Result<(), TestbedError> {
+    let (t0, t_f) = (tr.samples[0].t, tr.duration());
+    let (Some(first), Some(last)) = (c.samples.first(), c.samples.last()) else {
+        return Err(invalid(
+            "commands",
+            "no samples",
+            "at least one command sample",
+        ));
+    };
+    if first.t > t0 + dt * (1.0 + 1e-9) || last.t < t_f - dt * (1.0 + 1e-9) {
+        return Err(invalid(
+            "commands",
+            format!("{}–{} s", fmt_num(first.t), fmt_num(last.t)),
+            &format!(
+                "commands covering the trajectory's {}–{} s (first sample at most one control \
+                 period, {} s, after its start; last at most one period before its end)",
+                fmt_num(t0),
+                fmt_num(t_f),
+                fmt_num(dt)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Check that a trajectory can drive the testbed.
 fn check_trajectory(tr: &Trajectory) -> Result<(), TestbedError> {
     if tr.samples.len() < 2 {
@@ -189,7 +240,7 @@ fn check_trajectory(tr: &Trajectory) -> Result<(), TestbedError> {
         if w[1].t <= w[0].t {
             return Err(invalid(
                 &format!("trajectory sample {} time", i + 1),
-                w[1].t,
+                fmt_num(w[1].t),
                 "times increasing strictly",
             ));
         }
@@ -209,32 +260,25 @@ pub fn run_testbed(
 ) -> Result<TestbedRun, TestbedError> {
     check_trajectory(trajectory)?;
     let rate = robot.sensors.sample_rate_hz;
-    if !(rate.is_finite() && rate > 0.0) {
-        return Err(invalid(
-            "sensors.sample_rate_hz",
-            rate,
-            "a positive sample rate in Hz",
-        ));
-    }
-    if !(settings.settle_time.is_finite() && settings.settle_time >= 0.0) {
-        return Err(invalid(
-            "settle_time",
-            settings.settle_time,
-            "a finite time ≥ 0 s",
-        ));
-    }
-    if let Strategy::C(c) = &strategy {
-        if c.samples.is_empty() {
-            return Err(invalid(
-                "commands",
-                "no samples",
-                "at least one command sample",
-            ));
-        }
-    }
+    crate::io::check_range(
+        "sensors.sample_rate_hz",
+        rate,
+        f64::MIN_POSITIVE,
+        crate::robot::validate::MAX_SAMPLE_RATE_HZ,
+        "Hz",
+    )?;
+    crate::io::check_range("settle_time", settings.settle_time, 0.0, MAX_SETTLE_S, "s")?;
     let dt = 1.0 / robot.sensors.sample_rate_hz;
+    if let Strategy::C(c) = &strategy {
+        check_coverage(c, trajectory, dt)?;
+    }
     let t0 = trajectory.samples[0].t;
     let t_f = trajectory.duration();
+    crate::io::grid_samples(
+        "control periods of the run, (t_f − t_0 + settle_time) × sensors.sample_rate_hz",
+        t_f - t0 + settings.settle_time,
+        rate,
+    )?;
     let periods = |span: f64| (span / dt - 1e-6).ceil().max(0.0) as usize;
     let total = periods(t_f - t0) + periods(settings.settle_time);
     let first = trajectory.samples[0];
@@ -249,6 +293,8 @@ pub fn run_testbed(
         Strategy::C(c) => Drive::Servo(c),
     };
     let out = run_servo_loop(&mut plant, robot, drive, t0, total, settings)?;
+    let rows: Vec<[f64; 15]> = out.log.rows.iter().map(ServoLogRow::values).collect();
+    crate::io::check_rows("servo log", &log::COLUMNS, rows.iter().map(|r| &r[..]))?;
     let metrics = compute_metrics(
         &out.log,
         trajectory,

@@ -116,7 +116,7 @@ impl TruthPlant {
         let theta = model.undeformed(q0);
         let state = newmark
             .start(&model, t0, theta, DVector::zeros(n), [0.0; 2])
-            .map_err(|source| TestbedError::Dynamics { t: t0, source })?;
+            .map_err(|error| TestbedError::Dynamics { t: t0, error })?;
         let mut plant = TruthPlant {
             newmark,
             state,
@@ -203,7 +203,7 @@ impl TruthPlant {
             if !norm.is_finite() {
                 return Err(TestbedError::Dynamics {
                     t: s.t,
-                    source: crate::dynamics::DynamicsError::NonFinite { step: 0, t: s.t },
+                    error: crate::dynamics::DynamicsError::NonFinite { step: 0, t: s.t },
                 });
             }
             // After a solve with fresh factors only round-off is left.
@@ -222,7 +222,7 @@ impl TruthPlant {
                 if !self.mass_factored {
                     return Err(TestbedError::Dynamics {
                         t: s.t,
-                        source: crate::dynamics::DynamicsError::SingularMass,
+                        error: crate::dynamics::DynamicsError::SingularMass,
                     });
                 }
                 self.stats.mass_factorizations += 1;
@@ -263,7 +263,7 @@ impl Plant for TruthPlant {
             let st = self
                 .newmark
                 .step(&self.model, &mut self.state, h, tau)
-                .map_err(|source| TestbedError::Dynamics { t, source })?;
+                .map_err(|error| TestbedError::Dynamics { t, error })?;
             self.stats.substeps += 1;
             self.stats.newton_iterations += st.iterations;
             self.stats.factorizations += st.factorizations;
