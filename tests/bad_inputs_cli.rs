@@ -265,3 +265,44 @@ fn report_of_a_folder_without_a_run_fails() {
     fails_with(&o, &["holds none of the files of a run", "trajectory.csv"]);
     assert!(!dir.path().join("report.html").exists());
 }
+
+#[test]
+fn robot_check_runs_what_the_stages_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = flexslew::robot::file::DEFAULT_ROBOT_TOML;
+    let write = |name: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        let p = dir.path().join(name);
+        std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+        p
+    };
+    // Link 2 0.3 mm thick: each number is in range, but the arm cannot be integrated under
+    // its motors' torques; `check` says so instead of the optimizer failing later.
+    let thin = write("thin.toml", "thickness = 0.00159", "thickness = 0.0003");
+    let o = flexslew(&["robot", "check", thin.to_str().unwrap()]);
+    fails_with(
+        &o,
+        &["dynamic check", "design model under the torque limits"],
+    );
+    let o = flexslew(&["robot", "check", "--json", thin.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["ok"], false);
+    // kp = 0 fails the servo-model inverse, so `check` refuses it.
+    let kp0 = write("kp0.toml", "kp = 30.0", "kp = 0.0");
+    let o = flexslew(&["robot", "check", kp0.to_str().unwrap()]);
+    fails_with(&o, &["servo.hub.kp: got 0", "> 0"]);
+    // A 1e12 kg payload is refused by its plausibility bound.
+    let heavy = write(
+        "heavy.toml",
+        "mass = 0.1               # assumed: tip payload",
+        "mass = 1e12",
+    );
+    let o = flexslew(&["robot", "check", heavy.to_str().unwrap()]);
+    fails_with(&o, &["point_mass[1].mass: got 1e12", "at most 10000 kg"]);
+    // The default passes, with what the check saw.
+    let ok = write("ok.toml", "", "");
+    let o = flexslew(&["robot", "check", "--json", ok.to_str().unwrap()]);
+    let v = cli_support::json(&o);
+    assert_eq!(v["dynamic_check"]["design_steps"], 80);
+    assert!(v["dynamic_check"]["frequencies_hz"][0].as_f64().unwrap() > 3.69);
+}

@@ -295,14 +295,13 @@ fn nan_and_inf() {
         "sensors.tach_range",
         &["finite"],
     );
-    // E h t³ / 12 overflowing is refused, not turned into an infinite stiffness.
-    let (text, _) = mutate("thickness = 0.00476", "thickness = 1e120");
-    let (_, e_line) = mutate("youngs_modulus = 70e9", "");
-    refused(
-        &text,
-        "chain[1].youngs_modulus",
-        Some(e_line),
-        &["= inf N·m²", "finite EI"],
+    // Magnitudes beyond any arm (which could overflow E h t³ / 12) are refused with the
+    // plausibility bound.
+    refused_mutation(
+        "thickness = 0.00476",
+        "thickness = 1e120",
+        "chain[1].thickness",
+        &["got 1e120", "at most 100 m"],
     );
 }
 
@@ -444,12 +443,26 @@ fn motors_and_servos() {
         "kp = 30.0",
         "kp = -30.0",
         "servo.hub.kp",
-        &["≥ 0", "N·m/rad"],
+        &["> 0", "N·m/rad"],
     );
-    refused_mutation("kd = 3.0", "kd = -3.0", "servo.hub.kd", &["≥ 0"]);
-    // Gains of zero are allowed (a joint left unservoed).
-    let (text, _) = mutate("kp = 4.0", "kp = 0.0");
-    assert_eq!(Robot::from_toml_str(&text, "t").unwrap().servos[1].kp, 0.0);
+    refused_mutation("kd = 3.0", "kd = -3.0", "servo.hub.kd", &["> 0"]);
+    // Gains of zero are refused: the servo-model inverse (K_D/K_p is its time constant)
+    // and the testbed's PD law need both.
+    refused_mutation("kp = 4.0", "kp = 0.0", "servo.elbow.kp", &["got 0", "> 0"]);
+    refused_mutation("kd = 3.0", "kd = 0", "servo.hub.kd", &["got 0", "> 0"]);
+    // A payload of 1e12 kg, a motor of 1e9 N·m: beyond the plausibility bounds.
+    refused_mutation(
+        "mass = 0.1               # assumed: tip payload",
+        "mass = 1e12",
+        "point_mass[1].mass",
+        &["got 1e12", "at most 10000 kg"],
+    );
+    refused_mutation(
+        "torque_max = 2.25",
+        "torque_max = 1e9",
+        "motor.elbow.torque_max",
+        &["got 1e9", "at most 1e5 N·m"],
+    );
 }
 
 #[test]
@@ -482,7 +495,7 @@ fn sensors_out_of_range() {
         "sample_rate_hz = 1000.0",
         "sample_rate_hz = 1e9",
         "sensors.sample_rate_hz",
-        &["≤ 1000000"],
+        &["at most 1e6 Hz"],
     );
     refused_mutation(
         "tach_noise_std = 0.002",
@@ -494,7 +507,7 @@ fn sensors_out_of_range() {
         "tach_filter_hz = 100.0",
         "tach_filter_hz = 400",
         "sensors.tach_filter_hz",
-        &["sample_rate_hz/π = 318.3099 Hz"],
+        &["got 400", "sample_rate_hz/π = 318.31 Hz"],
     );
     refused_mutation(
         "tach_filter_hz = 100.0",

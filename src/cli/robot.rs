@@ -4,8 +4,10 @@
 //! `elbow` (index of the first outboard segment, as `Robot::elbow`), `elements`, `nodes`
 //! (1 + Σ elements + 1), `elbow_nodes` ([j, j+1]), `length`, `inboard_length`,
 //! `outboard_length` (m), `total_mass` (kg, segments and point masses), `torque_max`
-//! ([hub, elbow], N·m), `motors`, `maneuver`. On an invalid file it prints
-//! `{"ok": false, "error": "..."}` and exits non-zero.
+//! ([hub, elbow], N·m), `motors`, `maneuver`, `dynamic_check` (`frequencies_hz`,
+//! `design_steps`, `testbed_periods`: see `flexslew::robot::sanity`). On an invalid file,
+//! or one that fails the dynamic check, it prints `{"ok": false, "error": "..."}` and exits
+//! non-zero.
 
 use super::common::{load_robot, print_json};
 use flexslew::robot::file::DEFAULT_ROBOT_TOML;
@@ -37,7 +39,13 @@ pub fn run(c: Command) -> anyhow::Result<()> {
 }
 
 fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
-    let robot = match load_robot(Some(file)) {
+    let checked = load_robot(Some(file)).and_then(|r| {
+        let d = r
+            .dynamic_check()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+        Ok((r, d))
+    });
+    let (robot, dynamic) = match checked {
         Ok(r) => r,
         Err(e) => {
             if json {
@@ -79,6 +87,7 @@ fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
                 "end": m.end,
                 "elbow": branch(m.elbow),
             },
+            "dynamic_check": dynamic,
         }));
     }
     let names: Vec<&str> = robot.segments.iter().map(|x| x.name.as_str()).collect();
@@ -112,6 +121,17 @@ fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
         m.end[0],
         m.end[1],
         branch(m.elbow)
+    );
+    let f: Vec<String> = dynamic
+        .frequencies_hz
+        .iter()
+        .map(|f| format!("{f:.2}"))
+        .collect();
+    println!(
+        "  dynamic check modes {} Hz (hub, elbow free); {} steps under ±τ_max; {} testbed periods",
+        f.join(", "),
+        dynamic.design_steps,
+        dynamic.testbed_periods
     );
     Ok(())
 }

@@ -9,6 +9,7 @@ pub mod defaults;
 mod export;
 pub mod file;
 mod raw;
+pub mod sanity;
 pub mod summary;
 pub mod validate;
 
@@ -103,6 +104,70 @@ pub struct Sensors {
     pub tach_noise_std: f64,
     /// Corner of the tachometer's Euler low-pass, Hz (paper: 100).
     pub tach_filter_hz: f64,
+}
+
+impl Sensors {
+    /// The rules every stage relies on (the robot file's reader applies them, the testbed
+    /// checks them again for a `Sensors` built in code): 0 < `sample_rate_hz` ≤
+    /// [`validate::MAX_SAMPLE_RATE_HZ`], 0 < `tach_filter_hz` < `sample_rate_hz`/π (the
+    /// Euler low-pass is unstable above it), at least 2 encoder counts, `tach_bits` in
+    /// [`validate::TACH_BITS`], 0 < `tach_range` ≤ 1e5 rad/s, 0 ≤ `tach_noise_std` ≤
+    /// `tach_range`.
+    pub fn validate(&self) -> Result<(), crate::io::OutOfRange> {
+        use crate::io::{check_range, OutOfRange};
+        let rate = check_range(
+            "sensors.sample_rate_hz",
+            self.sample_rate_hz,
+            f64::MIN_POSITIVE,
+            validate::MAX_SAMPLE_RATE_HZ,
+            "Hz",
+        )?;
+        let corner = rate / std::f64::consts::PI;
+        if !(self.tach_filter_hz > 0.0 && self.tach_filter_hz < corner) {
+            return Err(OutOfRange::new(
+                "sensors.tach_filter_hz",
+                self.tach_filter_hz,
+                format!(
+                    "0 < corner < sample_rate_hz/π = {} Hz (the Euler low-pass is unstable \
+                     above it)",
+                    crate::io::fmt_num(corner)
+                ),
+            ));
+        }
+        if self.encoder_counts_per_rev < 2 {
+            return Err(OutOfRange::new(
+                "sensors.encoder_counts_per_rev",
+                self.encoder_counts_per_rev as f64,
+                "at least 2 counts",
+            ));
+        }
+        if !validate::TACH_BITS.contains(&self.tach_bits) {
+            return Err(OutOfRange::new(
+                "sensors.tach_bits",
+                self.tach_bits as f64,
+                format!(
+                    "{} to {} bits",
+                    validate::TACH_BITS.start(),
+                    validate::TACH_BITS.end()
+                ),
+            ));
+        }
+        let range = check_range(
+            "sensors.tach_range",
+            self.tach_range,
+            f64::MIN_POSITIVE,
+            validate::plausible_max("rad/s"),
+            "rad/s",
+        )?;
+        check_range(
+            "sensors.tach_noise_std",
+            self.tach_noise_std,
+            0.0,
+            range,
+            "rad/s (at most tach_range)",
+        )?;
+        Ok(())
+    }
 }
 
 /// The testbed's "hardware": a finer, damped model of the same arm.

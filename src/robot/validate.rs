@@ -37,6 +37,24 @@ enum Rule {
     NonNegative,
 }
 
+/// The largest plausible value of a quantity in `unit`: far beyond any arm this model
+/// describes, so that a typo (a payload of 1e12 kg) is an error, not a run.
+pub fn plausible_max(unit: &str) -> f64 {
+    match unit {
+        "m" => 100.0,
+        "kg" | "kg/m" | "kg·m²" => 1e4,
+        "N·m²" => 1e12,
+        "Pa" => 1e13,
+        "N·m" => 1e5,
+        "N·m/rad" => 1e7,
+        "N·m·s/rad" => 1e6,
+        "s" => 1.0,
+        "Hz" => MAX_SAMPLE_RATE_HZ,
+        "rad/s" => 1e5,
+        _ => f64::MAX,
+    }
+}
+
 impl Rule {
     fn accepts(self, v: f64) -> bool {
         v.is_finite()
@@ -106,13 +124,23 @@ impl Ctx<'_> {
 
     fn number(&self, v: &Spanned<f64>, field: &str, rule: Rule, unit: &str) -> Result<f64> {
         let x = *v.get_ref();
-        if rule.accepts(x) {
+        let max = plausible_max(unit);
+        if rule.accepts(x) && x <= max {
             Ok(x)
         } else {
+            let bound = if max < f64::MAX {
+                format!(", at most {} {unit}", crate::io::fmt_num(max))
+            } else {
+                String::new()
+            };
             Err(self.err(
                 Some(v.span()),
                 field,
-                format!("got {x}; accepted: {} ({unit})", rule.describe()),
+                format!(
+                    "got {}; accepted: {} ({unit}){bound}",
+                    crate::io::fmt_num(x),
+                    rule.describe()
+                ),
             ))
         }
     }

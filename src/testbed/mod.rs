@@ -259,14 +259,8 @@ pub fn run_testbed(
     settings: &TestbedSettings,
 ) -> Result<TestbedRun, TestbedError> {
     check_trajectory(trajectory)?;
+    robot.sensors.validate()?;
     let rate = robot.sensors.sample_rate_hz;
-    crate::io::check_range(
-        "sensors.sample_rate_hz",
-        rate,
-        f64::MIN_POSITIVE,
-        crate::robot::validate::MAX_SAMPLE_RATE_HZ,
-        "Hz",
-    )?;
     crate::io::check_range("settle_time", settings.settle_time, 0.0, MAX_SETTLE_S, "s")?;
     let dt = 1.0 / robot.sensors.sample_rate_hz;
     if let Strategy::C(c) = &strategy {

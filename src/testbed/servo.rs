@@ -248,14 +248,8 @@ pub fn run_servo_loop<P: Plant>(
     periods: usize,
     settings: &TestbedSettings,
 ) -> Result<LoopOutput, TestbedError> {
+    robot.sensors.validate()?;
     let rate_hz = robot.sensors.sample_rate_hz;
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(TestbedError::Invalid {
-            field: "sensors.sample_rate_hz".into(),
-            value: rate_hz.to_string(),
-            expected: "a positive sample rate in Hz".into(),
-        });
-    }
     let dt = 1.0 / rate_hz;
     let mut sensors = SensorSet::new(
         robot,

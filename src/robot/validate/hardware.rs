@@ -73,14 +73,14 @@ pub(super) fn servos(raw: &RawRobot, ctx: &Ctx) -> Result<[Servo; 2]> {
             out[j].kp = ctx.optional_number(
                 &s.kp,
                 &format!("{at}.kp"),
-                Rule::NonNegative,
+                Rule::Positive,
                 "N·m/rad",
                 out[j].kp,
             )?;
             out[j].kd = ctx.optional_number(
                 &s.kd,
                 &format!("{at}.kd"),
-                Rule::NonNegative,
+                Rule::Positive,
                 "N·m·s/rad",
                 out[j].kd,
             )?;
@@ -102,15 +102,6 @@ pub(super) fn sensors(raw: &RawRobot, ctx: &Ctx) -> Result<Sensors> {
         "Hz",
         d.sample_rate_hz,
     )?;
-    if sample_rate_hz > MAX_SAMPLE_RATE_HZ {
-        let span = s.sample_rate_hz.as_ref().map(|v| v.span());
-        return Err(ctx.err(
-            span,
-            "sensors.sample_rate_hz",
-            format!("got {sample_rate_hz}; accepted: 0 < rate ≤ {MAX_SAMPLE_RATE_HZ} Hz"),
-        ));
-    }
-    let filter_max = sample_rate_hz / std::f64::consts::PI;
     let tach_filter_hz = ctx.optional_number(
         &s.tach_filter_hz,
         "sensors.tach_filter_hz",
@@ -118,18 +109,7 @@ pub(super) fn sensors(raw: &RawRobot, ctx: &Ctx) -> Result<Sensors> {
         "Hz",
         d.tach_filter_hz,
     )?;
-    if tach_filter_hz >= filter_max {
-        let span = s.tach_filter_hz.as_ref().map(|v| v.span());
-        return Err(ctx.err(
-            span,
-            "sensors.tach_filter_hz",
-            format!(
-                "got {tach_filter_hz}; accepted: 0 < corner < sample_rate_hz/π = {filter_max:.4} Hz \
-                 (the Euler low-pass is unstable above it)"
-            ),
-        ));
-    }
-    Ok(Sensors {
+    let sensors = Sensors {
         sample_rate_hz,
         encoder_counts_per_rev: ctx.optional_integer(
             &s.encoder_counts_per_rev,
@@ -160,7 +140,22 @@ pub(super) fn sensors(raw: &RawRobot, ctx: &Ctx) -> Result<Sensors> {
             d.tach_noise_std,
         )?,
         tach_filter_hz,
-    })
+    };
+    // The rules between fields are the ones every stage applies (`Sensors::validate`).
+    sensors.validate().map_err(|e| {
+        let span = match e.field.as_str() {
+            "sensors.sample_rate_hz" => s.sample_rate_hz.as_ref().map(|v| v.span()),
+            "sensors.tach_noise_std" => s.tach_noise_std.as_ref().map(|v| v.span()),
+            "sensors.tach_range" => s.tach_range.as_ref().map(|v| v.span()),
+            _ => s.tach_filter_hz.as_ref().map(|v| v.span()),
+        };
+        ctx.err(
+            span.or(Some(section.span())),
+            e.field.clone(),
+            format!("got {}; accepted: {}", e.value, e.accepted),
+        )
+    })?;
+    Ok(sensors)
 }
 
 pub(super) fn truth(raw: &RawRobot, ctx: &Ctx, segments: &[Segment]) -> Result<TruthModel> {
