@@ -461,7 +461,7 @@ fn motors_and_servos() {
         "torque_max = 2.25",
         "torque_max = 1e9",
         "motor.elbow.torque_max",
-        &["got 1e9", "at most 1e5 N·m"],
+        &["got 1e9", "at most 100000 N·m"],
     );
 }
 
