@@ -228,6 +228,20 @@ pub fn check_rows<'a>(
     Ok(())
 }
 
+/// The check of [`check_rows`] for named single values (figures of a JSON result): each
+/// finite (the JSON writer would turn NaN into `null` without a word).
+pub fn check_named(what: &str, values: &[(&str, f64)]) -> Result<(), BadOutput> {
+    match values.iter().find(|(_, x)| !x.is_finite()) {
+        Some((name, x)) => Err(BadOutput {
+            what: what.into(),
+            row: 1,
+            column: (*name).into(),
+            problem: format!("{x} is not finite (NaN or inf)"),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// CSV text of numeric rows under a header, checked by [`check_rows`] first.
 pub fn numeric_csv<'a>(
     what: &str,

@@ -306,3 +306,38 @@ fn robot_check_runs_what_the_stages_run() {
     assert_eq!(v["dynamic_check"]["design_steps"], 80);
     assert!(v["dynamic_check"]["frequencies_hz"][0].as_f64().unwrap() > 3.69);
 }
+
+#[test]
+fn flags_speak_in_their_names_and_units() {
+    for (args, want) in [
+        (
+            &["modes", "--count", "-1"][..],
+            &["--count", "an integer of at least 1"][..],
+        ),
+        (
+            &["modes", "--elbow-deg", "1e300"],
+            &["--elbow-deg 1e300", "-360 to 360 degrees"],
+        ),
+        (
+            &["optimize", "--path-rms-mm", "0"],
+            &["--path-rms-mm 0", "1000 mm"],
+        ),
+        (
+            &["simulate", "--torques", "x.csv", "--duration", "-1"],
+            &["x.csv"],
+        ),
+    ] {
+        let err = fails_with(&flexslew(args), want);
+        assert!(!err.contains("Rms("), "{err}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("summary.json"), "{}").unwrap();
+    let o = flexslew(&[
+        "report",
+        "--from",
+        dir.path().to_str().unwrap(),
+        "--deformation-factor",
+        "-1",
+    ]);
+    fails_with(&o, &["--deformation-factor -1", "accepted more than 0"]);
+}

@@ -33,21 +33,24 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Elbow::Locked)]
     pub elbow: Elbow,
     /// Number of modes to report.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, value_parser = parse_count, allow_hyphen_values = true)]
     pub count: usize,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
+/// A number of modes: an integer of at least 1.
+fn parse_count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<i64>() {
+        Ok(n) if n >= 1 => Ok(n as usize),
+        _ => Err("accepted: an integer of at least 1".into()),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    flexslew::io::check_range("--elbow-deg", args.elbow_deg, -360.0, 360.0, "degrees")?;
     let robot = load_robot(args.robot.as_deref())?;
-    anyhow::ensure!(
-        args.elbow_deg.is_finite(),
-        "--elbow-deg {}: must be a finite angle in degrees",
-        args.elbow_deg
-    );
-    anyhow::ensure!(args.count >= 1, "--count 0: at least 1 mode");
     let model = FeModel::new(&robot);
     let hub = match args.hub {
         Hub::Clamped => HubBoundary::Clamped,

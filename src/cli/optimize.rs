@@ -124,6 +124,13 @@ pub fn settings(args: &Args) -> OptimizeSettings {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(mm) = args.path_rms_mm {
+        anyhow::ensure!(
+            mm.is_finite() && mm > 0.0 && mm <= 1e3,
+            "--path-rms-mm {}: accepted more than 0 and at most 1000 mm",
+            flexslew::io::fmt_num(mm)
+        );
+    }
     let robot = load_robot(args.robot.as_deref())?;
     let settings = settings(&args);
     let warm = args.warm_start.as_deref().map(read_decision).transpose()?;

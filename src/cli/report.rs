@@ -21,7 +21,7 @@ pub struct Args {
     #[arg(long)]
     pub no_png: bool,
     /// Initial bending magnification of the animation.
-    #[arg(long, default_value_t = ReportSettings::default().deformation_factor)]
+    #[arg(long, default_value_t = ReportSettings::default().deformation_factor, allow_negative_numbers = true)]
     pub deformation_factor: f64,
     /// Print one JSON object on stdout.
     #[arg(long)]
@@ -35,9 +35,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.from.display()
     );
     anyhow::ensure!(
-        args.deformation_factor.is_finite() && args.deformation_factor > 0.0,
-        "--deformation-factor {}: expected a positive number",
-        args.deformation_factor
+        args.deformation_factor.is_finite()
+            && args.deformation_factor > 0.0
+            && args.deformation_factor <= 1e6,
+        "--deformation-factor {}: accepted more than 0 and at most 1e6",
+        flexslew::io::fmt_num(args.deformation_factor)
     );
     let in_folder = args.from.join("robot.toml");
     let robot_path = args

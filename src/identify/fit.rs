@@ -97,6 +97,9 @@ pub enum IdentifyError {
     NoStart,
     #[error("start {0:?} is not accepted (K > 0, n0 > 0, d1 > 0, d0 > 0, all finite)")]
     BadStart(TransferFunction),
+    /// A fitted value that is not finite (see [`crate::io::check_named`]).
+    #[error("the fit's {0}")]
+    Output(crate::io::BadOutput),
 }
 
 impl Fit {
@@ -235,6 +238,18 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         }
         _ => (None, None),
     };
+    crate::io::check_named(
+        "result",
+        &[
+            ("K", tf.k),
+            ("n0", tf.n0),
+            ("d1", tf.d1),
+            ("d0", tf.d0),
+            ("rms_error", rms_error),
+            ("R²", 1.0 - sse / sst),
+        ],
+    )
+    .map_err(IdentifyError::Output)?;
     Ok(Fit {
         tf,
         start,

@@ -43,6 +43,22 @@ pub struct TestbedMetrics {
     pub saturation_s: [f64; 2],
 }
 
+impl TestbedMetrics {
+    /// The metrics as JSON keys and values, for the check of every output.
+    pub fn values(&self) -> [(&'static str, f64); 8] {
+        [
+            ("max_tip_deviation_m", self.max_tip_deviation_m),
+            ("rms_tip_deviation_m", self.rms_tip_deviation_m),
+            ("final_tip_error_m", self.final_tip_error_m),
+            ("residual_vibration_m", self.residual_vibration_m),
+            ("max_joint_error_deg[0]", self.max_joint_error_deg[0]),
+            ("max_joint_error_deg[1]", self.max_joint_error_deg[1]),
+            ("saturation_s[0]", self.saturation_s[0]),
+            ("saturation_s[1]", self.saturation_s[1]),
+        ]
+    }
+}
+
 /// Compute the metrics of `log` against the optimal `reference` and the maneuver's line.
 pub fn compute_metrics(
     log: &ServoLog,

@@ -298,6 +298,7 @@ pub fn run_testbed(
         out.dt,
         settings.joint_error_source,
     );
+    crate::io::check_named("testbed metrics", &metrics.values())?;
     Ok(TestbedRun {
         strategy: strategy.name(),
         t_f,
