@@ -7,6 +7,7 @@
 //! log may name them otherwise ([`LogColumns`]); other columns are ignored. The samples must
 //! be uniform in time (the exact discretization of Eq. 8 uses one step).
 
+use crate::io::fmt_num;
 use std::path::Path;
 
 /// Fewest samples accepted (the fit has 4 parameters and its start a 4-term regression).
@@ -85,14 +86,14 @@ pub enum LogError {
         column: String,
         value: f64,
     },
-    #[error("{path}, line {line}: time {t} s is not after the previous row's {prev} s (times must increase)")]
+    #[error("{path}, line {line}: time {} s is not after the previous row's {} s (times must increase)", fmt_num(*t), fmt_num(*prev))]
     Unsorted {
         path: String,
         line: u64,
         t: f64,
         prev: f64,
     },
-    #[error("{path}, line {line}: time step {dt} s differs from the median step {median} s by more than {tol} relative (uniform sampling is needed)")]
+    #[error("{path}, line {line}: time step {} s differs from the median step {} s by more than {tol} relative (uniform sampling is needed)", fmt_num(*dt), fmt_num(*median))]
     NonUniform {
         path: String,
         line: u64,

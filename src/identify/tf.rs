@@ -37,13 +37,13 @@ pub const PAPER_HUB_TF: TransferFunction = TransferFunction {
 /// A transfer function that cannot be used as asked.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TfError {
-    #[error("transfer function: {field} = {value} is not accepted ({expected})")]
+    #[error("transfer function: {field} = {} is not accepted ({expected})", crate::io::fmt_num(*value))]
     Invalid {
         field: &'static str,
         value: f64,
         expected: &'static str,
     },
-    #[error("time step {0} s is not accepted (a finite step > 0)")]
+    #[error("time step {} s is not accepted (a finite step > 0)", crate::io::fmt_num(*.0))]
     Step(f64),
     #[error("input has {0} samples and its derivative {1}; they must match")]
     Length(usize, usize),

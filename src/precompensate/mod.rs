@@ -519,3 +519,112 @@ fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
     crate::io::check_range("tail_max_s", s.tail_max_s, 0.0, MAX_TAIL_S, "s")?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::TrajectorySample;
+
+    fn still(n: usize) -> Trajectory {
+        let samples = (0..n)
+            .map(|i| TrajectorySample {
+                t: i as f64 * 1e-3,
+                tau1: 0.0,
+                tau2: 0.0,
+                q1: 0.1,
+                q2: 1.0,
+                q1dot: 0.0,
+                q2dot: 0.0,
+                q1ddot: 0.0,
+                q2ddot: 0.0,
+                tip_x: 0.8,
+                tip_y: 0.0,
+            })
+            .collect();
+        Trajectory { samples }
+    }
+
+    #[test]
+    fn absurd_commands_are_an_error_naming_the_stage() {
+        let mut tr = still(200);
+        tr.samples[100].tau1 = 1e6;
+        let m = ServoModel {
+            kp: 30.0,
+            kd: 3.0,
+            rotor_inertia: 0.003,
+            friction: 0.05,
+        };
+        let e = precompensate(
+            &tr,
+            &HubMethod::ServoModel(m),
+            &ElbowMethod::Optimal,
+            &PrecompSettings::default(),
+        )
+        .unwrap_err();
+        let s = e.to_string();
+        assert!(matches!(e, PrecompError::Output { .. }), "{s}");
+        // 1e6 N·m over a period: e jumps by about 1e6 · 1 ms / K_D = 333 rad within a
+        // period, a rate beyond the accepted 1e5 rad/s.
+        assert!(
+            s.contains("hub servo-model inverse with K_p = 30") && s.contains("`q1cdot`"),
+            "{s}"
+        );
+        assert!(s.contains("beyond the accepted ±100000 rad/s"), "{s}");
+    }
+
+    #[test]
+    fn sizes_are_bounded_before_allocation() {
+        let tr = still(3);
+        let tf = TransferFunction {
+            k: 1.0,
+            n0: 10.0,
+            d1: 2.0,
+            d0: 10.0,
+        };
+        let s = PrecompSettings {
+            smoothing_s: 1e6,
+            ..Default::default()
+        };
+        let e = precompensate(&tr, &HubMethod::Inverse(tf), &ElbowMethod::Optimal, &s);
+        assert!(e.unwrap_err().to_string().contains("smoothing_s = 1e6"));
+        // A 1 ns grid: the 2 s tail would be 2e9 samples.
+        let mut fine = still(3);
+        for (i, x) in fine.samples.iter_mut().enumerate() {
+            x.t = i as f64 * 1e-9;
+        }
+        let e = precompensate(
+            &fine,
+            &HubMethod::Inverse(tf),
+            &ElbowMethod::Optimal,
+            &PrecompSettings::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("at most 1000000 samples"), "{e}");
+    }
+
+    #[test]
+    fn versines_need_a_frequency() {
+        let tr = still(10);
+        for v in [
+            Versine {
+                k2: 0.006,
+                omega: 0.0,
+                t0: 0.25,
+            },
+            Versine {
+                k2: -1.0,
+                omega: -1.0,
+                t0: -1.0,
+            },
+        ] {
+            let e = precompensate(
+                &tr,
+                &HubMethod::Optimal,
+                &ElbowMethod::Versine(v),
+                &PrecompSettings::default(),
+            )
+            .unwrap_err();
+            assert!(matches!(e, PrecompError::Range(_)), "{e}");
+        }
+    }
+}

@@ -127,9 +127,22 @@ impl NodeFrames {
         let mut f = NodeFrames::default();
         for (i, line) in lines {
             let ln = i + 1;
-            let vals: Result<Vec<f64>, _> =
-                line.split(',').map(|v| v.trim().parse::<f64>()).collect();
-            let vals = vals.map_err(|e| invalid(origin, ln, format!("not a number: {e}")))?;
+            let mut vals = Vec::with_capacity(cols.len());
+            for (k, v) in line.split(',').enumerate() {
+                let x = v.trim().parse::<f64>().map_err(|_| {
+                    invalid(
+                        origin,
+                        ln,
+                        format!(
+                            "column {} (`{}`): `{}` is not a number",
+                            k + 1,
+                            cols.get(k).unwrap_or(&"?"),
+                            crate::io::fmt_text(v.trim())
+                        ),
+                    )
+                })?;
+                vals.push(x);
+            }
             if vals.len() != cols.len() {
                 return Err(invalid(
                     origin,
