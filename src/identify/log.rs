@@ -190,6 +190,13 @@ impl ServoLog {
         let mut cols: [Vec<f64>; 3] = Default::default();
         for (row, rec) in r.records().enumerate() {
             let line = row as u64 + 2;
+            if row >= crate::io::MAX_SAMPLES {
+                return Err(LogError::Csv {
+                    path: path.clone(),
+                    line,
+                    message: format!("more than {} rows", crate::io::MAX_SAMPLES),
+                });
+            }
             let rec = rec.map_err(|e| LogError::Csv {
                 path: path.clone(),
                 line: e.position().map_or(line, |p| p.line()),

@@ -38,7 +38,7 @@ mod summary;
 
 pub use data::{
     perpendicular_deviation, ElbowOp, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
-    Summary, TestbedLog, STRATEGIES,
+    Summary, TestbedLog, RUN_FILES, STRATEGIES,
 };
 pub use nodes::{write_nodes_csv, NodeFrames};
 pub use summary::{summary_table, PAPER_HUB_TF};
@@ -57,7 +57,7 @@ pub enum ReportError {
         line: usize,
         message: String,
     },
-    #[error("{dir} holds none of the files of a run ({files}): nothing to report (write them with `flexslew run --out {dir}`)", files = data::RUN_FILES.join(", "))]
+    #[error("{dir} holds none of the files of a run ({files}): nothing to report (write them with `flexslew run --out {dir}`)", files = RUN_FILES.join(", "))]
     NoRun { dir: String },
     #[error("figure {figure}: {message}")]
     Plot { figure: String, message: String },

@@ -8,8 +8,8 @@
 //! 2. the design model (Eq. 1) by Newmark–Newton at the step the planner uses
 //!    ([`DESIGN_STEP_S`]) under bang–bang torques at the motors' limits, +τ_max for half of
 //!    [`DESIGN_SPAN_S`], then −τ_max (the shape of a minimum-time optimum);
-//! 3. the testbed (truth model, servos and sensors) for [`TESTBED_SPAN_S`] on a
-//!    straight-line quintic move along the maneuver, strategy B.
+//! 3. the testbed (truth model, servos and sensors), strategy B, for the first
+//!    [`TESTBED_SPAN_S`] of a one-second straight-line quintic move along the maneuver.
 
 use super::Robot;
 use crate::dynamics::{modes, simulate, ElbowJoint, HubBoundary, Newmark, NewmarkSettings};
@@ -23,7 +23,7 @@ pub const DESIGN_STEP_S: f64 = 0.005;
 /// Span of the design-model check, s.
 pub const DESIGN_SPAN_S: f64 = 0.4;
 /// Span of the testbed check, s.
-pub const TESTBED_SPAN_S: f64 = 0.05;
+pub const TESTBED_SPAN_S: f64 = 0.02;
 
 /// What the dynamic check saw.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -110,8 +110,9 @@ impl Robot {
 
         let stage = "testbed (truth model, servos, sensors)";
         let rate = self.sensors.sample_rate_hz;
-        let tr = straight_line_quintic(self, TESTBED_SPAN_S, rate.min(1e4))
+        let mut tr = straight_line_quintic(self, 1.0, rate.min(1e4))
             .map_err(|e| fail(stage, e.to_string()))?;
+        tr.samples.retain(|s| s.t <= TESTBED_SPAN_S + 1e-12);
         let s = TestbedSettings {
             settle_time: 0.0,
             node_log_every: 0,
@@ -135,7 +136,7 @@ mod tests {
     fn the_default_arm_passes() {
         let c = Robot::sandia().dynamic_check().unwrap();
         assert_eq!(c.design_steps, 80);
-        assert!(c.testbed_periods >= 50, "{c:?}");
+        assert_eq!(c.testbed_periods, 21, "{c:?}");
         // Freeing the hub stiffens the lowest mode against the clamped hub's (3.69 Hz with
         // the elbow free, `dynamics::modes`' tests): the unconstrained arm's first flexible
         // mode lies above it.

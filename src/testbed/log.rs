@@ -98,7 +98,8 @@ pub enum ServoLogError {
 }
 
 impl ServoLog {
-    /// The CSV text (header row, then one row per period), after the check of every output ([`crate::io::check_rows`]: finite values in range).
+    /// The CSV text (header row, then one row per period), after the check of every
+    /// output ([`crate::io::check_rows`]: finite values in range).
     pub fn to_csv_bytes(&self) -> std::io::Result<Vec<u8>> {
         let rows: Vec<[f64; 15]> = self.rows.iter().map(ServoLogRow::values).collect();
         let text = crate::io::numeric_csv("servo log", &COLUMNS, rows.iter().map(|r| &r[..]))?;
