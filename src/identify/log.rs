@@ -7,6 +7,7 @@
 //! log may name them otherwise ([`LogColumns`]); other columns are ignored. The samples must
 //! be uniform in time (the exact discretization of Eq. 8 uses one step).
 
+use crate::io::fmt_num;
 use std::path::Path;
 
 /// Fewest samples accepted (the fit has 4 parameters and its start a 4-term regression).
@@ -57,17 +58,13 @@ pub struct ServoLog {
 /// A log that cannot be used, with the file, line and column.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("{path}: no column `{column}` ({role}); the header has: {available}")]
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
+    #[error("{path}: {message} (the {role} column)")]
     MissingColumn {
         path: String,
-        column: String,
         role: &'static str,
-        available: String,
+        message: String,
     },
     #[error("{path}, line {line}: {message}")]
     Csv {
@@ -89,14 +86,14 @@ pub enum LogError {
         column: String,
         value: f64,
     },
-    #[error("{path}, line {line}: time {t} s is not after the previous row's {prev} s (times must increase)")]
+    #[error("{path}, line {line}: time {} s is not after the previous row's {} s (times must increase)", fmt_num(*t), fmt_num(*prev))]
     Unsorted {
         path: String,
         line: u64,
         t: f64,
         prev: f64,
     },
-    #[error("{path}, line {line}: time step {dt} s differs from the median step {median} s by more than {tol} relative (uniform sampling is needed)")]
+    #[error("{path}, line {line}: time step {} s differs from the median step {} s by more than {tol} relative (uniform sampling is needed)", fmt_num(*dt), fmt_num(*median))]
     NonUniform {
         path: String,
         line: u64,
@@ -154,12 +151,8 @@ impl ServoLog {
 
     /// Read a log CSV.
     pub fn read_csv(path: &Path, columns: &LogColumns) -> Result<ServoLog, LogError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LogError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_csv_str(&text, &p, columns)
+        let text = crate::io::read_text(path)?;
+        Self::from_csv_str(&text, &path.display().to_string(), columns)
     }
 
     /// Parse log CSV text; `origin` names the source in messages.
@@ -169,9 +162,7 @@ impl ServoLog {
         columns: &LogColumns,
     ) -> Result<ServoLog, LogError> {
         let path = origin.to_string();
-        let mut r = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
+        let mut r = crate::io::csv_reader(text);
         let header = r
             .headers()
             .map_err(|e| LogError::Csv {
@@ -186,9 +177,8 @@ impl ServoLog {
                 .position(|h| h == name)
                 .ok_or_else(|| LogError::MissingColumn {
                     path: path.clone(),
-                    column: name.into(),
                     role,
-                    available: header.iter().collect::<Vec<_>>().join(","),
+                    message: crate::io::missing_column(&header, name),
                 })
         };
         let idx = [
@@ -200,6 +190,13 @@ impl ServoLog {
         let mut cols: [Vec<f64>; 3] = Default::default();
         for (row, rec) in r.records().enumerate() {
             let line = row as u64 + 2;
+            if row >= crate::io::MAX_SAMPLES {
+                return Err(LogError::Csv {
+                    path: path.clone(),
+                    line,
+                    message: format!("more than {} rows", crate::io::MAX_SAMPLES),
+                });
+            }
             let rec = rec.map_err(|e| LogError::Csv {
                 path: path.clone(),
                 line: e.position().map_or(line, |p| p.line()),
@@ -211,7 +208,7 @@ impl ServoLog {
                     path: path.clone(),
                     line,
                     column: names[k].clone(),
-                    value: cell.into(),
+                    value: crate::io::fmt_text(cell),
                 })?;
                 if !v.is_finite() {
                     return Err(LogError::NonFinite {
