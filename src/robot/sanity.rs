@@ -17,8 +17,8 @@ use crate::fem::{inverse_kinematics, FeModel};
 use crate::testbed::{reference::straight_line_quintic, run_testbed, Strategy, TestbedSettings};
 use nalgebra::DVector;
 
-/// Newmark step of the design-model check, s (the planner's is t_f / 200, about 4.4 ms on
-/// the default arm).
+/// Newmark step of the design-model check, s (the planner's is t_f divided by its number
+/// of steps).
 pub const DESIGN_STEP_S: f64 = 0.005;
 /// Span of the design-model check, s.
 pub const DESIGN_SPAN_S: f64 = 0.4;
