@@ -57,6 +57,10 @@ fn main() {
         Command::Robot(c) => cli::robot::run(c),
     };
     if let Err(e) = result {
+        if let Some(i) = e.downcast_ref::<cli::common::Interrupted>() {
+            eprintln!("{i}");
+            std::process::exit(128 + i.signal);
+        }
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }

@@ -124,6 +124,7 @@ pub fn settings(args: &Args) -> OptimizeSettings {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    super::common::check_out_dir(args.out.as_deref(), "--out")?;
     let robot = load_robot(args.robot.as_deref())?;
     let settings = settings(&args);
     let warm = args.warm_start.as_deref().map(read_decision).transpose()?;

@@ -89,6 +89,7 @@ pub fn parse_versine(s: &str) -> Result<Versine, String> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    super::common::check_out_file(&args.out, "--out")?;
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let tr = Trajectory::read_csv(&args.trajectory)?;
     let elbow = match (args.servo_model, args.elbow_tf, args.elbow_versine) {

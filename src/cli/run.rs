@@ -1,8 +1,12 @@
 //! `flexslew run`: the whole pipeline on a robot and its maneuver, into an output folder.
+//!
+//! The folder is written as a whole: into a staging folder beside it, renamed into place
+//! when every file is written. A failed or interrupted run (Ctrl-C: exit status 130) leaves
+//! an existing folder as it was; a successful one replaces it (the old one is removed).
 
-use super::common::{load_robot, print_json};
+use super::common::{catch_interrupts, interrupted, load_robot, print_json, Interrupted};
 use anyhow::Context;
-use flexslew::pipeline::{run_pipeline, summary_json, Event, PipelineSettings};
+use flexslew::pipeline::{run_pipeline, summary_json, Event, PipelineError, PipelineSettings};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -10,7 +14,8 @@ pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Output folder.
+    /// Output folder. An existing one is replaced as a whole when the run succeeds (it
+    /// must hold only files flexslew writes); a failed or interrupted run leaves it as it was.
     #[arg(long, default_value = "flexslew-out")]
     pub out: PathBuf,
     /// Skip the HTML report and figures.
@@ -39,22 +44,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
     let mut current = "";
-    let result = run_pipeline(&robot, &settings, &args.out, &mut |e| match e {
-        Event::Started(s) => {
-            current = s.label();
-            bar.set_message(current.to_string());
-            bar.tick();
+    catch_interrupts();
+    let result = run_pipeline(&robot, &settings, &args.out, &mut |e| {
+        match e {
+            Event::Started(s) => {
+                current = s.label();
+                bar.set_message(current.to_string());
+                bar.tick();
+            }
+            Event::Tick(_, n) => bar.set_message(format!("{current} ({n})")),
+            Event::Finished(s, secs) => bar.println(format!("  {:<44} {:>7.2} s", s.label(), secs)),
         }
-        Event::Tick(_, n) => bar.set_message(format!("{current} ({n})")),
-        Event::Finished(s, secs) => bar.println(format!("  {:<44} {:>7.2} s", s.label(), secs)),
+        match interrupted() {
+            Some(_) => rqp::Action::Stop,
+            None => rqp::Action::Continue,
+        }
     });
     bar.finish_and_clear();
-    let result = result.with_context(|| {
-        format!(
-            "the pipeline stopped (files so far are in {})",
+    let kept = || match args.out.exists() {
+        true => format!("{} was left as it was", args.out.display()),
+        false => format!(
+            "nothing was written ({} does not exist)",
             args.out.display()
-        )
-    })?;
+        ),
+    };
+    let result = match result {
+        Err(PipelineError::Stopped { stage }) => {
+            return Err(Interrupted {
+                signal: interrupted().unwrap_or(libc::SIGINT),
+                outcome: format!("stopped during {}; {}", stage.label(), kept()),
+            }
+            .into())
+        }
+        Err(e @ PipelineError::OutputFolder { .. }) => return Err(e.into()),
+        r => r.with_context(|| format!("the pipeline stopped; {}", kept()))?,
+    };
     let summary = summary_json(&result);
     if args.json {
         print_json(&summary)?;

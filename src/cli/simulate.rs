@@ -40,6 +40,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    super::common::check_out_dir(args.out.as_deref(), "--out")?;
     let robot = load_robot(args.robot.as_deref())?;
     let table = TorqueTable::read_csv(&args.torques)?;
     let duration = args.duration.unwrap_or_else(|| table.end());

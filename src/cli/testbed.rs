@@ -50,6 +50,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    super::common::check_out_dir(args.out.as_deref(), "--out")?;
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let trajectory = Trajectory::read_csv(&args.trajectory)?;
     let strategy = match (args.strategy, &args.commands) {

@@ -8,9 +8,12 @@
 //! the better of the two C runs (smaller maximum tip deviation) is reported as C, both are
 //! kept → files, summary and report.
 //!
-//! [`run_pipeline`] writes every file of the output folder (see `write_outputs`); the CLI's
-//! `flexslew run` is a thin wrapper around it.
+//! [`run_pipeline`] writes every file of the output folder (see `write_outputs`) into a
+//! staging folder beside it and renames that into place when all are written: a run that
+//! fails or is stopped leaves an existing output folder as it was, a run that succeeds
+//! replaces it as a whole. The CLI's `flexslew run` is a thin wrapper around it.
 
+mod folder;
 mod outputs;
 
 pub use outputs::summary_json;
@@ -257,25 +260,56 @@ pub enum PipelineError {
     },
     #[error("report: {0}")]
     Report(String),
+    #[error("output folder {path}: {message}")]
+    OutputFolder { path: String, message: String },
+    #[error("stopped during {}; nothing was written", .stage.label())]
+    Stopped { stage: Stage },
+}
+
+/// `progress`'s answer as a result: [`rqp::Action::Stop`] becomes [`PipelineError::Stopped`].
+fn emit(progress: &mut dyn FnMut(Event) -> rqp::Action, e: Event) -> Result<(), PipelineError> {
+    match progress(e) {
+        rqp::Action::Continue => Ok(()),
+        rqp::Action::Stop => Err(PipelineError::Stopped { stage: e.stage() }),
+    }
+}
+
+impl Event {
+    /// The stage the event is about.
+    pub fn stage(&self) -> Stage {
+        match *self {
+            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) => s,
+        }
+    }
 }
 
 /// Run the whole pipeline on `robot` and write the output folder `out`.
+///
+/// `out` is checked before any work (it must be absent, or a folder holding only files
+/// flexslew writes) and written as a whole at the end (see the module documentation).
+/// `progress` is told of every stage and of the work inside it; returning
+/// [`rqp::Action::Stop`] ends the run with [`PipelineError::Stopped`] at the next event
+/// (the optimizer stops at its next progress report), writing nothing.
 pub fn run_pipeline(
     robot: &Robot,
     settings: &PipelineSettings,
     out: &Path,
-    progress: &mut dyn FnMut(Event),
+    progress: &mut dyn FnMut(Event) -> rqp::Action,
 ) -> Result<PipelineResult, PipelineError> {
     let start = Instant::now();
+    let mut staging = folder::Staging::new(out)?;
     let mut stage_seconds = Vec::new();
-    let mut timed = |stage: Stage, progress: &mut dyn FnMut(Event), t0: Instant| {
+    let mut timed = |stage: Stage,
+                     progress: &mut dyn FnMut(Event) -> rqp::Action,
+                     t0: Instant|
+     -> Result<(), PipelineError> {
         let s = t0.elapsed().as_secs_f64();
         stage_seconds.push((stage, s));
-        progress(Event::Finished(stage, s));
+        emit(progress, Event::Finished(stage, s))
     };
 
     // Modes about the start configuration, hub clamped, elbow free (the servo-held hub).
-    progress(Event::Started(Stage::Modes));
+    emit(progress, Event::Started(Stage::Modes))?;
     let t0 = Instant::now();
     let q_a = inverse_kinematics(robot, robot.maneuver.start, robot.maneuver.elbow)
         .ok_or(PipelineError::Unreachable)?;
@@ -285,16 +319,24 @@ pub fn run_pipeline(
         "hub clamped, elbow free, elbow angle {:.1}°",
         q_a[1].to_degrees()
     );
-    timed(Stage::Modes, progress, t0);
+    timed(Stage::Modes, progress, t0)?;
 
-    progress(Event::Started(Stage::Optimize));
+    emit(progress, Event::Started(Stage::Optimize))?;
     let t0 = Instant::now();
     let mut iter = 0;
+    let mut stopped = false;
     let optimum = optimize(robot, &settings.optimize, &mut |_p| {
         iter += 1;
-        progress(Event::Tick(Stage::Optimize, iter));
-        rqp::Action::Continue
-    })?;
+        let action = progress(Event::Tick(Stage::Optimize, iter));
+        stopped |= action == rqp::Action::Stop;
+        action
+    });
+    if stopped {
+        return Err(PipelineError::Stopped {
+            stage: Stage::Optimize,
+        });
+    }
+    let optimum = optimum?;
     if !optimum.feasible && !settings.continue_infeasible {
         return Err(PipelineError::Infeasible {
             status: optimum.status.clone(),
@@ -302,24 +344,24 @@ pub fn run_pipeline(
             violations: optimum.violations.join("; "),
         });
     }
-    timed(Stage::Optimize, progress, t0);
+    timed(Stage::Optimize, progress, t0)?;
     let tr = &optimum.trajectory;
 
     let testbed = |stage: &'static str, strategy: Strategy, s: &TestbedSettings| {
         run_testbed(robot, tr, strategy, s)
             .map_err(|source| PipelineError::Testbed { stage, source })
     };
-    progress(Event::Started(Stage::TestbedA));
+    emit(progress, Event::Started(Stage::TestbedA))?;
     let t0 = Instant::now();
     let a = testbed("A", Strategy::A, &settings.testbed)?;
-    timed(Stage::TestbedA, progress, t0);
-    progress(Event::Started(Stage::TestbedB));
+    timed(Stage::TestbedA, progress, t0)?;
+    emit(progress, Event::Started(Stage::TestbedB))?;
     let t0 = Instant::now();
     let b = testbed("B", Strategy::B, &settings.testbed)?;
-    timed(Stage::TestbedB, progress, t0);
+    timed(Stage::TestbedB, progress, t0)?;
 
     // Hub: identify on B's encoder log over the maneuver, invert, re-run.
-    progress(Event::Started(Stage::IdentifyHub));
+    emit(progress, Event::Started(Stage::IdentifyHub))?;
     let t0 = Instant::now();
     let t_f = optimum.t_f;
     let mut hub_settings = settings.identify;
@@ -337,15 +379,15 @@ pub fn run_pipeline(
         ..PrecompSettings::default()
     });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
-    timed(Stage::IdentifyHub, progress, t0);
-    progress(Event::Started(Stage::TestbedHub));
+    timed(Stage::IdentifyHub, progress, t0)?;
+    emit(progress, Event::Started(Stage::TestbedHub))?;
     let t0 = Instant::now();
     let hub_only = testbed(
         "hub precompensated",
         Strategy::C(hub_cmd.commands.clone()),
         &settings.testbed,
     )?;
-    timed(Stage::TestbedHub, progress, t0);
+    timed(Stage::TestbedHub, progress, t0)?;
 
     // Elbow, on data with the hub precompensated: Eq. (9) by a bounded search over short
     // testbed runs (tracking only matters on [0, t_f]), and the windowed Eq. (7) inverse.
@@ -360,13 +402,13 @@ pub fn run_pipeline(
         settle_time: 0.0,
         ..settings.testbed.clone()
     };
-    progress(Event::Started(Stage::ElbowVersine));
+    emit(progress, Event::Started(Stage::ElbowVersine))?;
     let t0 = Instant::now();
     let mut evals = 0;
     let versine = search_versine(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
-            progress(Event::Tick(Stage::ElbowVersine, evals));
+            emit(progress, Event::Tick(Stage::ElbowVersine, evals))?;
             let cmd = precompensate(
                 tr,
                 &hub,
@@ -379,9 +421,9 @@ pub fn run_pipeline(
         },
         &settings.versine_search,
     )?;
-    timed(Stage::ElbowVersine, progress, t0);
+    timed(Stage::ElbowVersine, progress, t0)?;
 
-    progress(Event::Started(Stage::ElbowInverse));
+    emit(progress, Event::Started(Stage::ElbowInverse))?;
     let t0 = Instant::now();
     let mut candidates = vec![];
     let versine_elbow = ElbowMethod::Versine(versine.best);
@@ -422,15 +464,15 @@ pub fn run_pipeline(
                 .total_cmp(&candidates[j].elbow_error_deg)
         })
         .unwrap_or(0);
-    timed(Stage::ElbowInverse, progress, t0);
+    timed(Stage::ElbowInverse, progress, t0)?;
 
-    progress(Event::Started(Stage::TestbedC));
+    emit(progress, Event::Started(Stage::TestbedC))?;
     let t0 = Instant::now();
     let c_cmd = precompensate(tr, &hub, &candidates[elbow_choice].elbow, &precomp)?;
     let c_identified = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
-    timed(Stage::TestbedC, progress, t0);
+    timed(Stage::TestbedC, progress, t0)?;
 
-    progress(Event::Started(Stage::ServoModel));
+    emit(progress, Event::Started(Stage::ServoModel))?;
     let t0 = Instant::now();
     let servo_cmd = precompensate(
         tr,
@@ -446,7 +488,7 @@ pub fn run_pipeline(
         Strategy::C(servo_cmd.commands.clone()),
         &settings.testbed,
     )?;
-    timed(Stage::ServoModel, progress, t0);
+    timed(Stage::ServoModel, progress, t0)?;
     let c_method = match settings.strategy_c {
         CChoice::Best
             if c_servo_model.metrics.max_tip_deviation_m
@@ -481,23 +523,31 @@ pub fn run_pipeline(
         total_seconds: 0.0,
         files: Vec::new(),
     };
-    result.files = outputs::write_outputs(&result, settings, out)?;
+    let dir = staging.path().to_path_buf();
+    result.files = outputs::write_outputs(&result, settings, &dir)?;
     if settings.report {
-        progress(Event::Started(Stage::Report));
+        emit(progress, Event::Started(Stage::Report))?;
         let t0 = Instant::now();
         let rs = crate::report::ReportSettings {
             robot: Some(robot.clone()),
             ..Default::default()
         };
-        let outcome = crate::report::write_report(out, &rs)
+        let outcome = crate::report::write_report(&dir, &rs)
             .map_err(|e| PipelineError::Report(e.to_string()))?;
         result.files.push(outcome.html);
-        timed(Stage::Report, progress, t0);
+        timed(Stage::Report, progress, t0)?;
     }
     result.stage_seconds = stage_seconds;
     result.total_seconds = start.elapsed().as_secs_f64();
     // The summary again, now with the stage times.
-    outputs::write_summary(&result, out)?;
+    outputs::write_summary(&result, &dir)?;
+    staging.commit()?;
+    let out = staging.out();
+    for f in &mut result.files {
+        if let Ok(rel) = f.strip_prefix(&dir) {
+            *f = out.join(rel);
+        }
+    }
     Ok(result)
 }
 

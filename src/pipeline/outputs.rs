@@ -14,6 +14,28 @@ use nalgebra::DVector;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+/// The files [`write_outputs`] writes (the report adds `report.html` and `figures/`).
+pub(super) const FILES: [&str; 18] = [
+    "robot.toml",
+    "modes.json",
+    "trajectory.csv",
+    "optimize.json",
+    "testbed_A.csv",
+    "testbed_B.csv",
+    "testbed_C.csv",
+    "testbed_hub.csv",
+    "testbed_C_identified.csv",
+    "testbed_C_servo_model.csv",
+    "nodes_A.csv",
+    "nodes_B.csv",
+    "nodes_C.csv",
+    "nodes_optimal.csv",
+    "commands_C.csv",
+    "commands_C_identified.csv",
+    "commands_C_servo_model.csv",
+    "summary.json",
+];
+
 fn write(path: PathBuf, bytes: &[u8], files: &mut Vec<PathBuf>) -> Result<(), PipelineError> {
     write_atomic(&path, bytes).map_err(|source| PipelineError::Write {
         path: path.display().to_string(),
