@@ -156,7 +156,7 @@ fn every_subcommand_checks_its_output_location_before_reading_its_inputs() {
                 "--out",
                 below,
             ],
-            "is a file",
+            "not a folder",
         ),
         (
             vec![
