@@ -29,12 +29,17 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let flag = if args.out.is_some() {
+        "--out"
+    } else {
+        "--from"
+    };
+    super::common::check_out_dir(Some(args.out.as_ref().unwrap_or(&args.from)), flag)?;
     anyhow::ensure!(
         args.from.is_dir(),
         "--from {}: not a folder (expected an output folder of `flexslew run`)",
         args.from.display()
     );
-    super::common::check_out_dir(Some(args.out.as_ref().unwrap_or(&args.from)), "--out")?;
     anyhow::ensure!(
         args.deformation_factor.is_finite() && args.deformation_factor > 0.0,
         "--deformation-factor {}: expected a positive number",
