@@ -30,6 +30,7 @@ enum Command {
     /// Precompensated joint commands (inverse of Eq. 7; Eq. 9).
     Precompensate(cli::precompensate::Args),
     /// Figures and an HTML report from an output folder.
+    #[cfg(feature = "plot")]
     Report(cli::report::Args),
     /// The whole pipeline on the robot and its maneuver; writes a report folder.
     Run(cli::run::Args),
@@ -52,6 +53,7 @@ fn main() {
         Command::Testbed(a) => cli::testbed::run(a),
         Command::Identify(a) => cli::identify::run(a),
         Command::Precompensate(a) => cli::precompensate::run(a),
+        #[cfg(feature = "plot")]
         Command::Report(a) => cli::report::run(a),
         Command::Run(a) => cli::run::run(a),
         Command::Robot(c) => cli::robot::run(c),

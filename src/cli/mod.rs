@@ -5,6 +5,7 @@ pub mod identify;
 pub mod modes;
 pub mod optimize;
 pub mod precompensate;
+#[cfg(feature = "plot")]
 pub mod report;
 pub mod robot;
 pub mod run;

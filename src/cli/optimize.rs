@@ -20,31 +20,32 @@ pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Knots per joint, ends included (default 21).
-    #[arg(long)]
-    pub knots: Option<usize>,
-    /// Newmark steps over [0, t_f] (default 200).
-    #[arg(long)]
-    pub steps: Option<usize>,
-    /// Rest condition at t_f: modal (default), joints (the paper's Eq. 3) or exact.
-    #[arg(long)]
-    pub rest: Option<RestCondition>,
-    /// Modal rest: flexible modes below this frequency are brought to rest, Hz (default 25).
-    #[arg(long)]
-    pub cutoff_hz: Option<f64>,
+    /// Knots per joint, ends included.
+    #[arg(long, default_value_t = OptimizeSettings::default().knots)]
+    pub knots: usize,
+    /// Newmark steps over [0, t_f].
+    #[arg(long, default_value_t = OptimizeSettings::default().steps)]
+    pub steps: usize,
+    /// Rest condition at t_f: modal, joints (the paper's Eq. 3) or exact.
+    #[arg(long, default_value = OptimizeSettings::default().rest.name())]
+    pub rest: RestCondition,
+    /// Modal rest: flexible modes below this frequency are brought to rest, Hz.
+    #[arg(long, default_value_t = OptimizeSettings::default().cutoff_hz)]
+    pub cutoff_hz: f64,
     /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (DESIGN.md section 4 as
     /// written; the joints may then still turn at t_f).
     #[arg(long)]
     pub no_joint_rates: bool,
-    /// SQP iterations allowed (default 150).
-    #[arg(long)]
-    pub sqp_iterations: Option<usize>,
-    /// Path tolerance as the RMS tip distance from the line, mm (default 1).
-    #[arg(long)]
+    /// SQP iterations allowed.
+    #[arg(long, default_value_t = OptimizeSettings::default().sqp.max_iterations)]
+    pub sqp_iterations: usize,
+    /// Path tolerance as the RMS tip distance from the line, mm.
+    #[arg(long, help = path_rms_help())]
     pub path_rms_mm: Option<f64>,
-    /// Interpolation of α between knots: linear (default) or cubic.
-    #[arg(long, value_parser = parse_interpolation)]
-    pub interpolation: Option<Interpolation>,
+    /// Interpolation of α between knots: linear or cubic.
+    #[arg(long, value_parser = parse_interpolation,
+          default_value = interpolation_name(OptimizeSettings::default().interpolation))]
+    pub interpolation: Interpolation,
     /// Start from this decision.json (an earlier result's decision vector `x`, same knot
     /// count) instead of the continuation from the rigid-arm guess.
     #[arg(long)]
@@ -85,6 +86,22 @@ fn read_decision(path: &Path) -> anyhow::Result<Vec<f64>> {
         .collect()
 }
 
+/// `--path-rms-mm`'s help, with the default tolerance.
+fn path_rms_help() -> String {
+    let default = match OptimizeSettings::default().path {
+        PathTolerance::Rms(m) => format!("{} mm", m * 1e3),
+        PathTolerance::Integral(e) => format!("the integral of the squared distance, {e} m²·s"),
+    };
+    format!("Path tolerance as the RMS tip distance from the line, mm [default: {default}]")
+}
+
+fn interpolation_name(i: Interpolation) -> &'static str {
+    match i {
+        Interpolation::Linear => "linear",
+        Interpolation::Cubic => "cubic",
+    }
+}
+
 fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
     match s {
         "linear" => Ok(Interpolation::Linear),
@@ -95,30 +112,20 @@ fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
 
 /// The settings from the defaults and the flags.
 pub fn settings(args: &Args) -> OptimizeSettings {
-    let mut s = OptimizeSettings::default();
-    if let Some(k) = args.knots {
-        s.knots = k;
-    }
-    if let Some(n) = args.steps {
-        s.steps = n;
-    }
-    if let Some(r) = args.rest {
-        s.rest = r;
-    }
-    if let Some(f) = args.cutoff_hz {
-        s.cutoff_hz = f;
-    }
-    if let Some(n) = args.sqp_iterations {
-        s.sqp.max_iterations = n;
-    }
+    let mut s = OptimizeSettings {
+        knots: args.knots,
+        steps: args.steps,
+        rest: args.rest,
+        cutoff_hz: args.cutoff_hz,
+        interpolation: args.interpolation,
+        ..OptimizeSettings::default()
+    };
+    s.sqp.max_iterations = args.sqp_iterations;
     if args.no_joint_rates {
         s.modal_joint_rates = false;
     }
     if let Some(mm) = args.path_rms_mm {
         s.path = PathTolerance::Rms(mm * 1e-3);
-    }
-    if let Some(i) = args.interpolation {
-        s.interpolation = i;
     }
     s
 }

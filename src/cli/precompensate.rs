@@ -26,9 +26,8 @@ pub struct Args {
     /// B_m) with the trajectory's torques as the load, instead of identified operators.
     #[arg(long, conflicts_with_all = ["hub_tf", "elbow_tf", "elbow_versine"])]
     pub servo_model: bool,
-    /// Standard deviation of a Gaussian smoothing of the desired histories, s (0: none;
-    /// `flexslew run` uses 0.03 with identified operators, 0.005 with --servo-model).
-    #[arg(long, default_value_t = 0.0)]
+    /// Standard deviation of a Gaussian smoothing of the desired histories, s (0: none).
+    #[arg(long, default_value_t = PrecompSettings::default().smoothing_s, help = smoothing_help())]
     pub smoothing_s: f64,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
     #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
@@ -45,6 +44,15 @@ pub struct Args {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--smoothing-s`'s help, with what `flexslew run` uses.
+fn smoothing_help() -> String {
+    let p = flexslew::pipeline::PipelineSettings::default();
+    format!(
+        "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses {} with identified operators, {} with --servo-model)",
+        p.identified_smoothing_s, p.servo_model_smoothing_s
+    )
 }
 
 /// `n` comma-separated finite numbers.
@@ -104,9 +112,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let settings = PrecompSettings {
         elbow_threshold: args.elbow_threshold,
-        tau2_max: Some(robot.motors[1].torque_max),
         smoothing_s: args.smoothing_s,
-        ..Default::default()
+        ..PrecompSettings::for_robot(&robot)
     };
     let p = precompensate(&tr, &hub, &elbow, &settings)
         .with_context(|| format!("precompensating {}", args.trajectory.display()))?;

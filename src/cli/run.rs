@@ -18,7 +18,7 @@ pub struct Args {
     /// must hold only files flexslew writes); a failed or interrupted run leaves it as it was.
     #[arg(long, default_value = "flexslew-out")]
     pub out: PathBuf,
-    /// Skip the HTML report and figures.
+    /// Skip the HTML report and figures (a build without the `plot` feature always does).
     #[arg(long)]
     pub no_report: bool,
     /// Go on with the optimizer's best point if it violates a constraint (the exit status is
@@ -33,7 +33,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = load_robot(args.robot.as_deref())?;
     let settings = PipelineSettings {
-        report: !args.no_report,
+        report: !args.no_report && cfg!(feature = "plot"),
         continue_infeasible: args.keep_going,
         ..PipelineSettings::default()
     };
@@ -86,12 +86,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let parsed: flexslew::report::Summary =
             serde_json::from_value(summary).context("summary")?;
         print!("{}", flexslew::report::summary_table(&parsed));
-        println!(
-            "files in {} ({:.1} s in all); open {}/report.html",
+        print!(
+            "files in {} ({:.1} s in all)",
             args.out.display(),
-            result.total_seconds,
-            args.out.display()
+            result.total_seconds
         );
+        match settings.report {
+            true => println!("; open {}/report.html", args.out.display()),
+            false => println!(),
+        }
     }
     anyhow::ensure!(
         result.optimum.feasible,

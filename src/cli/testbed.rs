@@ -31,12 +31,12 @@ pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Seed of the tachometer noise (default: the library's, 1).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Settling time simulated after t_f, s (default 2).
-    #[arg(long)]
-    pub settle: Option<f64>,
+    /// Seed of the tachometer noise.
+    #[arg(long, default_value_t = TestbedSettings::default().seed)]
+    pub seed: u64,
+    /// Settling time simulated after t_f, s.
+    #[arg(long, default_value_t = TestbedSettings::default().settle_time)]
+    pub settle: f64,
     /// Turn the tachometer noise off.
     #[arg(long)]
     pub no_noise: bool,
@@ -66,13 +66,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "--commands is only used by --strategy C (got --strategy {s:?}); drop it or use C"
         ),
     };
-    let mut settings = TestbedSettings::default();
-    if let Some(seed) = args.seed {
-        settings.seed = seed;
-    }
-    if let Some(settle) = args.settle {
-        settings.settle_time = settle;
-    }
+    let mut settings = TestbedSettings {
+        seed: args.seed,
+        settle_time: args.settle,
+        ..TestbedSettings::default()
+    };
     if args.no_noise {
         settings.noise = false;
     }

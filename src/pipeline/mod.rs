@@ -1,4 +1,4 @@
-//! The whole pipeline of DESIGN.md section 1, in the paper's order:
+//! The whole pipeline, in the paper's order:
 //! modes → minimum-time trajectory (Eq. 2, 3) → testbed strategies A and B → identify the
 //! hub operator on B's log (Eq. 7, 8) → precompensate the hub (inverse of Eq. 7) and re-run
 //! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
@@ -43,26 +43,29 @@ pub struct PipelineSettings {
     /// Identification of the hub and elbow operators. Default: the whole maneuver [0, t_f]
     /// for the hub, the elbow's active window for the elbow.
     pub identify: IdentifySettings,
-    /// Precompensation. Default (`None`): [`PrecompSettings::default`] with τ_2,max the elbow
-    /// motor's peak torque and the desired histories smoothed with σ = 0.03 s before they are
-    /// inverted (the design model's joint histories ring at 40–160 Hz; unsmoothed, the hub
-    /// inverse turns that into saturated commands: on the default arm strategy C's maximum
-    /// tip deviation is 11.9 cm and its final tip error 85 cm, against 7.0 cm and 5 cm).
+    /// Precompensation with the identified operators. Default (`None`):
+    /// [`PrecompSettings::for_robot`] with `smoothing_s` =
+    /// [`identified_smoothing_s`](Self::identified_smoothing_s); `Some` is used as given.
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// servo-model inverse, s. Default 0.005: it trades the design model's 40–160 Hz
-    /// ringing, which the truth model does not share, against the elbow's lag (on the
-    /// default arm, maximum tip deviation / elbow error: unsmoothed 0.56 cm / 1.09°, 5 ms
-    /// 0.47 cm / 1.12°, 10 ms 0.32 cm / 1.30°, 15 ms 0.29 cm / 1.60°, 25 ms 0.54 cm / 2.32°).
+    /// identified operators are inverted, s (when `precompensate` is `None`). Default 0.03:
+    /// the design model's joint histories ring in its unconstrained flexible modes, which
+    /// the hub inverse would turn into saturated commands.
+    pub identified_smoothing_s: f64,
+    /// Standard deviation of the Gaussian smoothing of the desired histories before the
+    /// servo-model inverse, s. Default 0.005: it trades the design model's ringing, which
+    /// the truth model does not share, against the elbow's lag (more smoothing lags more).
     pub servo_model_smoothing_s: f64,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,
     /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
     /// (started from the paper's Table 3).
     pub versine_search: VersineSearch,
-    /// Interval of the node-position frames written for the animations, s. Default 0.01.
+    /// Interval of the node-position frames written for the animations, s (0.001 to 1).
+    /// Default 0.01.
     pub frame_interval: f64,
-    /// Write the HTML report and figures. Default true.
+    /// Write the HTML report and figures. Default true with the `plot` feature (which the
+    /// report needs), false without.
     pub report: bool,
     /// Run the later stages on the optimizer's best point when it violates a constraint
     /// (the summary says so). Default false: stop with the optimizer's report. A feasible
@@ -78,13 +81,88 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
+            identified_smoothing_s: 0.03,
             servo_model_smoothing_s: 0.005,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
-            report: true,
+            report: cfg!(feature = "plot"),
             continue_infeasible: false,
         }
+    }
+}
+
+impl PipelineSettings {
+    /// Check the settings before any work: the optimizer's ([`OptimizeSettings::validate`])
+    /// and the pipeline's own; the first bad field is named in the error.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        self.optimize.validate()?;
+        let bad = |field: &'static str, value: f64, expected: &'static str| {
+            Err(PipelineError::Setting {
+                field,
+                value: value.to_string(),
+                expected,
+            })
+        };
+        let smoothing = "a standard deviation from 0 to 0.5 s";
+        for (field, v) in [
+            ("identified_smoothing_s", self.identified_smoothing_s),
+            ("servo_model_smoothing_s", self.servo_model_smoothing_s),
+            (
+                "precompensate.smoothing_s",
+                self.precompensate.map_or(0.0, |p| p.smoothing_s),
+            ),
+        ] {
+            if !(0.0..=0.5).contains(&v) {
+                return bad(field, v, smoothing);
+            }
+        }
+        if !(1e-3..=1.0).contains(&self.frame_interval) {
+            return bad(
+                "frame_interval",
+                self.frame_interval,
+                "an interval from 0.001 to 1 s",
+            );
+        }
+        let settle = self.testbed.settle_time;
+        if !(settle.is_finite() && settle >= 0.0) {
+            return bad("testbed.settle_time", settle, "a time of 0 s or more");
+        }
+        let v = &self.versine_search;
+        let start = [v.start.k2, v.start.omega, v.start.t0];
+        for i in 0..3 {
+            let (lo, hi) = (v.lower[i], v.upper[i]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad(
+                    "versine_search.upper",
+                    hi,
+                    "finite bounds with lower < upper (K2, Omega, t0)",
+                );
+            }
+            if !(lo..=hi).contains(&start[i]) {
+                return bad(
+                    "versine_search.start",
+                    start[i],
+                    "a start inside the bounds (K2, Omega, t0)",
+                );
+            }
+            let step = v.initial_step[i];
+            if !(step.is_finite() && step > 0.0) {
+                return bad(
+                    "versine_search.initial_step",
+                    step,
+                    "positive, finite steps",
+                );
+            }
+        }
+        if self.report && !cfg!(feature = "plot") {
+            return Err(PipelineError::Setting {
+                field: "report",
+                value: "true".into(),
+                expected: "false: this build has no `plot` feature to draw the report",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -260,6 +338,12 @@ pub enum PipelineError {
     },
     #[error("report: {0}")]
     Report(String),
+    #[error("setting `{field}` = {value}: expected {expected}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
     #[error("output folder {path}: {message}")]
     OutputFolder { path: String, message: String },
     #[error("stopped during {}; nothing was written", .stage.label())]
@@ -286,7 +370,8 @@ impl Event {
 /// Run the whole pipeline on `robot` and write the output folder `out`.
 ///
 /// `out` is checked before any work (it must be absent, or a folder holding only files
-/// flexslew writes) and written as a whole at the end (see the module documentation).
+/// flexslew writes) and written as a whole at the end (see the module documentation);
+/// `settings` are checked first ([`PipelineSettings::validate`]).
 /// `progress` is told of every stage and of the work inside it; returning
 /// [`rqp::Action::Stop`] ends the run with [`PipelineError::Stopped`] at the next event
 /// (the optimizer stops at its next progress report), writing nothing.
@@ -297,6 +382,7 @@ pub fn run_pipeline(
     progress: &mut dyn FnMut(Event) -> rqp::Action,
 ) -> Result<PipelineResult, PipelineError> {
     let start = Instant::now();
+    settings.validate()?;
     let mut staging = folder::Staging::new(out)?;
     let mut stage_seconds = Vec::new();
     let mut timed = |stage: Stage,
@@ -374,9 +460,8 @@ pub fn run_pipeline(
     })?;
     let hub = HubMethod::Inverse(hub_fit.tf);
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
-        tau2_max: Some(robot.motors[1].torque_max),
-        smoothing_s: 0.03,
-        ..PrecompSettings::default()
+        smoothing_s: settings.identified_smoothing_s,
+        ..PrecompSettings::for_robot(robot)
     });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
     timed(Stage::IdentifyHub, progress, t0)?;
@@ -525,6 +610,7 @@ pub fn run_pipeline(
     };
     let dir = staging.path().to_path_buf();
     result.files = outputs::write_outputs(&result, settings, &dir)?;
+    #[cfg(feature = "plot")]
     if settings.report {
         emit(progress, Event::Started(Stage::Report))?;
         let t0 = Instant::now();

@@ -113,6 +113,17 @@ impl Default for PrecompSettings {
     }
 }
 
+impl PrecompSettings {
+    /// The defaults with τ_2,max the elbow motor's peak torque (the paper's Eq. 2 limit),
+    /// as `flexslew run` and `flexslew precompensate` use them.
+    pub fn for_robot(robot: &crate::Robot) -> Self {
+        PrecompSettings {
+            tau2_max: Some(robot.motors[1].torque_max),
+            ..PrecompSettings::default()
+        }
+    }
+}
+
 /// The commands and what was decided on the way.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Precompensated {

@@ -22,6 +22,9 @@
 //! `flexslew run --out flexslew-out` (or `flexslew report --from flexslew-out` to redraw),
 //! then copy `flexslew-out/figures/{fig07_tip_deviation,fig03_hub_torque,fig11_hub_tracking_C}.png`.
 //!
+//! Without the `plot` feature, [`RunData`], [`summary_table`] and the node frames are
+//! built, not the figures and the page ([`write_report`]).
+//!
 //! ```no_run
 //! use flexslew::report::{write_report, ReportSettings};
 //! let outcome = write_report("flexslew-out".as_ref(), &ReportSettings::default()).unwrap();
@@ -29,10 +32,14 @@
 //! ```
 
 mod data;
+#[cfg(feature = "plot")]
 mod figures;
+#[cfg(feature = "plot")]
 mod font;
+#[cfg(feature = "plot")]
 mod html;
 mod nodes;
+#[cfg(feature = "plot")]
 mod plot;
 mod summary;
 
@@ -43,7 +50,9 @@ pub use data::{
 pub use nodes::{write_nodes_csv, NodeFrames};
 pub use summary::{summary_table, PAPER_HUB_TF};
 
-use std::path::{Path, PathBuf};
+#[cfg(feature = "plot")]
+use std::path::Path;
+use std::path::PathBuf;
 
 /// Errors of the report. Missing or malformed input files are not errors (they become
 /// notes in the report); these are failures to read the folder or write the output.
@@ -120,6 +129,7 @@ pub struct ReportOutcome {
     pub notes: Vec<String>,
 }
 
+#[cfg(feature = "plot")]
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
     move |source| ReportError::Io {
         path: path.display().to_string(),
@@ -129,6 +139,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
 
 /// Read the output folder `dir` and write `report.html` and `figures/` (into
 /// `settings.out_dir`, default `dir`).
+#[cfg(feature = "plot")]
 pub fn write_report(dir: &Path, settings: &ReportSettings) -> Result<ReportOutcome, ReportError> {
     let data = RunData::load(dir)?;
     let out = settings
