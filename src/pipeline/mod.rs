@@ -698,3 +698,63 @@ fn evaluate_elbow(
         max_tip_deviation_m: run.metrics.max_tip_deviation_m,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validate_names_the_bad_field_before_any_work() {
+        assert!(PipelineSettings::default().validate().is_ok());
+        let cases: [(&str, fn(&mut PipelineSettings)); 6] = [
+            ("frame_interval", |s| s.frame_interval = 0.0),
+            ("identified_smoothing_s", |s| {
+                s.identified_smoothing_s = f64::NAN
+            }),
+            ("servo_model_smoothing_s", |s| {
+                s.servo_model_smoothing_s = 1e6
+            }),
+            ("versine_search.upper", |s| {
+                s.versine_search.upper[1] = s.versine_search.lower[1]
+            }),
+            ("testbed.settle_time", |s| s.testbed.settle_time = -1.0),
+            ("knots", |s| s.optimize.knots = 1),
+        ];
+        for (field, spoil) in cases {
+            let mut s = PipelineSettings::default();
+            spoil(&mut s);
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+            // run_pipeline refuses them before it creates anything.
+            let dir = tempfile::tempdir().unwrap();
+            let r = run_pipeline(&Robot::sandia(), &s, &dir.path().join("out"), &mut |_| {
+                rqp::Action::Continue
+            });
+            assert!(r.is_err());
+            assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{field}");
+        }
+    }
+
+    #[test]
+    fn a_stop_from_the_callback_ends_the_run_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let s = PipelineSettings::default();
+        let mut events = 0;
+        let r = run_pipeline(&Robot::sandia(), &s, &out, &mut |e| {
+            events += 1;
+            // Stop when the optimizer starts (the modes stage has run).
+            match e {
+                Event::Started(Stage::Optimize) => rqp::Action::Stop,
+                _ => rqp::Action::Continue,
+            }
+        });
+        match r {
+            Err(PipelineError::Stopped { stage }) => assert_eq!(stage, Stage::Optimize),
+            Err(e) => panic!("expected Stopped, got {e}"),
+            Ok(r) => panic!("expected Stopped, got a result (t_f {})", r.optimum.t_f),
+        }
+        assert_eq!(events, 3, "started modes, finished modes, started optimize");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}
