@@ -130,7 +130,7 @@ impl PipelineSettings {
         }
         let v = &self.versine_search;
         let start = [v.start.k2, v.start.omega, v.start.t0];
-        for i in 0..3 {
+        for (i, start) in start.into_iter().enumerate() {
             let (lo, hi) = (v.lower[i], v.upper[i]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return bad(
@@ -139,10 +139,10 @@ impl PipelineSettings {
                     "finite bounds with lower < upper (K2, Omega, t0)",
                 );
             }
-            if !(lo..=hi).contains(&start[i]) {
+            if !(lo..=hi).contains(&start) {
                 return bad(
                     "versine_search.start",
-                    start[i],
+                    start,
                     "a start inside the bounds (K2, Omega, t0)",
                 );
             }
@@ -706,7 +706,8 @@ mod tests {
     #[test]
     fn validate_names_the_bad_field_before_any_work() {
         assert!(PipelineSettings::default().validate().is_ok());
-        let cases: [(&str, fn(&mut PipelineSettings)); 6] = [
+        type Spoil = fn(&mut PipelineSettings);
+        let cases: [(&str, Spoil); 6] = [
             ("frame_interval", |s| s.frame_interval = 0.0),
             ("identified_smoothing_s", |s| {
                 s.identified_smoothing_s = f64::NAN
