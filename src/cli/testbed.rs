@@ -31,12 +31,14 @@ pub struct Args {
     /// Robot file (TOML); default: the embedded Sandia arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Seed of the tachometer noise (default: the library's, 1).
-    #[arg(long, value_parser = parse_seed, allow_hyphen_values = true)]
-    pub seed: Option<u64>,
-    /// Settling time simulated after t_f, s (default 2; at most 60).
-    #[arg(long, allow_negative_numbers = true)]
-    pub settle: Option<f64>,
+    /// Seed of the tachometer noise.
+    #[arg(long, default_value_t = TestbedSettings::default().seed,
+          value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+    /// Settling time simulated after t_f, s (at most 60).
+    #[arg(long, default_value_t = TestbedSettings::default().settle_time,
+          allow_negative_numbers = true)]
+    pub settle: f64,
     /// Turn the tachometer noise off.
     #[arg(long)]
     pub no_noise: bool,
@@ -57,9 +59,8 @@ fn parse_seed(s: &str) -> Result<u64, String> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if let Some(settle) = args.settle {
-        flexslew::io::check_range("--settle", settle, 0.0, MAX_SETTLE_S, "s")?;
-    }
+    flexslew::io::check_range("--settle", args.settle, 0.0, MAX_SETTLE_S, "s")?;
+    super::common::check_out_dir(args.out.as_deref(), "--out")?;
     let robot = super::common::load_robot(args.robot.as_deref())?;
     let trajectory = Trajectory::read_csv(&args.trajectory)?;
     let strategy = match (args.strategy, &args.commands) {
@@ -75,13 +76,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "--commands is only used by --strategy C (got --strategy {s:?}); drop it or use C"
         ),
     };
-    let mut settings = TestbedSettings::default();
-    if let Some(seed) = args.seed {
-        settings.seed = seed;
-    }
-    if let Some(settle) = args.settle {
-        settings.settle_time = settle;
-    }
+    let mut settings = TestbedSettings {
+        seed: args.seed,
+        settle_time: args.settle,
+        ..TestbedSettings::default()
+    };
     if args.no_noise {
         settings.noise = false;
     }

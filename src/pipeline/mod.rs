@@ -8,9 +8,12 @@
 //! the better of the two C runs (smaller maximum tip deviation) is reported as C, both are
 //! kept → files, summary and report.
 //!
-//! [`run_pipeline`] writes every file of the output folder (see `write_outputs`); the CLI's
-//! `flexslew run` is a thin wrapper around it.
+//! [`run_pipeline`] writes every file of the output folder (see `write_outputs`) into a
+//! staging folder beside it and renames that into place when all are written: a run that
+//! fails or is stopped leaves an existing output folder as it was, a run that succeeds
+//! replaces it as a whole. The CLI's `flexslew run` is a thin wrapper around it.
 
+mod folder;
 mod outputs;
 
 pub use outputs::summary_json;
@@ -40,24 +43,29 @@ pub struct PipelineSettings {
     /// Identification of the hub and elbow operators. Default: the whole maneuver [0, t_f]
     /// for the hub, the elbow's active window for the elbow.
     pub identify: IdentifySettings,
-    /// Precompensation. Default (`None`): [`PrecompSettings::default`] with τ_2,max the elbow
-    /// motor's peak torque and the desired histories smoothed with σ = 0.03 s before they are
-    /// inverted (the design model's joint histories ring in its unconstrained stiff modes;
-    /// unsmoothed, the hub inverse turns that ringing into saturated commands).
+    /// Precompensation with the identified operators. Default (`None`):
+    /// [`PrecompSettings::for_robot`] with `smoothing_s` =
+    /// [`identified_smoothing_s`](Self::identified_smoothing_s); `Some` is used as given.
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// servo-model inverse, s. Default 0.005: it trades the design model's stiff-mode
-    /// ringing, which the truth model does not share, against the elbow's lag (more
-    /// smoothing lowers the tip deviation up to a point and raises the elbow error).
+    /// identified operators are inverted, s (when `precompensate` is `None`). Default 0.03:
+    /// the design model's joint histories ring in its unconstrained flexible modes, which
+    /// the hub inverse would turn into saturated commands.
+    pub identified_smoothing_s: f64,
+    /// Standard deviation of the Gaussian smoothing of the desired histories before the
+    /// servo-model inverse, s. Default 0.005: it trades the design model's ringing, which
+    /// the truth model does not share, against the elbow's lag (more smoothing lags more).
     pub servo_model_smoothing_s: f64,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,
     /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
     /// (started from the paper's Table 3).
     pub versine_search: VersineSearch,
-    /// Interval of the node-position frames written for the animations, s. Default 0.01.
+    /// Interval of the node-position frames written for the animations, s (0.001 to 1).
+    /// Default 0.01.
     pub frame_interval: f64,
-    /// Write the HTML report and figures. Default true.
+    /// Write the HTML report and figures. Default true with the `plot` feature (which the
+    /// report needs), false without.
     pub report: bool,
     /// Run the later stages on the optimizer's best point when it violates a constraint
     /// (the summary says so). Default false: stop with the optimizer's report. A feasible
@@ -73,13 +81,88 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
+            identified_smoothing_s: 0.03,
             servo_model_smoothing_s: 0.005,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
-            report: true,
+            report: cfg!(feature = "plot"),
             continue_infeasible: false,
         }
+    }
+}
+
+impl PipelineSettings {
+    /// Check the settings before any work: the optimizer's ([`OptimizeSettings::validate`])
+    /// and the pipeline's own; the first bad field is named in the error.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        self.optimize.validate()?;
+        let bad = |field: &'static str, value: f64, expected: &'static str| {
+            Err(PipelineError::Setting {
+                field,
+                value: value.to_string(),
+                expected,
+            })
+        };
+        let smoothing = "a standard deviation from 0 to 0.5 s";
+        for (field, v) in [
+            ("identified_smoothing_s", self.identified_smoothing_s),
+            ("servo_model_smoothing_s", self.servo_model_smoothing_s),
+            (
+                "precompensate.smoothing_s",
+                self.precompensate.map_or(0.0, |p| p.smoothing_s),
+            ),
+        ] {
+            if !(0.0..=0.5).contains(&v) {
+                return bad(field, v, smoothing);
+            }
+        }
+        if !(1e-3..=1.0).contains(&self.frame_interval) {
+            return bad(
+                "frame_interval",
+                self.frame_interval,
+                "an interval from 0.001 to 1 s",
+            );
+        }
+        let settle = self.testbed.settle_time;
+        if !(settle.is_finite() && settle >= 0.0) {
+            return bad("testbed.settle_time", settle, "a time of 0 s or more");
+        }
+        let v = &self.versine_search;
+        let start = [v.start.k2, v.start.omega, v.start.t0];
+        for (i, start) in start.into_iter().enumerate() {
+            let (lo, hi) = (v.lower[i], v.upper[i]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad(
+                    "versine_search.upper",
+                    hi,
+                    "finite bounds with lower < upper (K2, Omega, t0)",
+                );
+            }
+            if !(lo..=hi).contains(&start) {
+                return bad(
+                    "versine_search.start",
+                    start,
+                    "a start inside the bounds (K2, Omega, t0)",
+                );
+            }
+            let step = v.initial_step[i];
+            if !(step.is_finite() && step > 0.0) {
+                return bad(
+                    "versine_search.initial_step",
+                    step,
+                    "positive, finite steps",
+                );
+            }
+        }
+        if self.report && !cfg!(feature = "plot") {
+            return Err(PipelineError::Setting {
+                field: "report",
+                value: "true".into(),
+                expected: "false: this build has no `plot` feature to draw the report",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -255,25 +338,64 @@ pub enum PipelineError {
     },
     #[error("report: {0}")]
     Report(String),
+    #[error("setting `{field}` = {value}: expected {expected}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("output folder {path}: {message}")]
+    OutputFolder { path: String, message: String },
+    #[error("stopped during {}; nothing was written", .stage.label())]
+    Stopped { stage: Stage },
+}
+
+/// `progress`'s answer as a result: [`rqp::Action::Stop`] becomes [`PipelineError::Stopped`].
+fn emit(progress: &mut dyn FnMut(Event) -> rqp::Action, e: Event) -> Result<(), PipelineError> {
+    match progress(e) {
+        rqp::Action::Continue => Ok(()),
+        rqp::Action::Stop => Err(PipelineError::Stopped { stage: e.stage() }),
+    }
+}
+
+impl Event {
+    /// The stage the event is about.
+    pub fn stage(&self) -> Stage {
+        match *self {
+            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) => s,
+        }
+    }
 }
 
 /// Run the whole pipeline on `robot` and write the output folder `out`.
+///
+/// `out` is checked before any work (it must be absent, or a folder holding only files
+/// flexslew writes) and written as a whole at the end (see the module documentation);
+/// `settings` are checked first ([`PipelineSettings::validate`]).
+/// `progress` is told of every stage and of the work inside it; returning
+/// [`rqp::Action::Stop`] ends the run with [`PipelineError::Stopped`] at the next event
+/// (the optimizer stops at its next progress report), writing nothing.
 pub fn run_pipeline(
     robot: &Robot,
     settings: &PipelineSettings,
     out: &Path,
-    progress: &mut dyn FnMut(Event),
+    progress: &mut dyn FnMut(Event) -> rqp::Action,
 ) -> Result<PipelineResult, PipelineError> {
     let start = Instant::now();
+    settings.validate()?;
+    let mut staging = folder::Staging::new(out)?;
     let mut stage_seconds = Vec::new();
-    let mut timed = |stage: Stage, progress: &mut dyn FnMut(Event), t0: Instant| {
+    let mut timed = |stage: Stage,
+                     progress: &mut dyn FnMut(Event) -> rqp::Action,
+                     t0: Instant|
+     -> Result<(), PipelineError> {
         let s = t0.elapsed().as_secs_f64();
         stage_seconds.push((stage, s));
-        progress(Event::Finished(stage, s));
+        emit(progress, Event::Finished(stage, s))
     };
 
     // Modes about the start configuration, hub clamped, elbow free (the servo-held hub).
-    progress(Event::Started(Stage::Modes));
+    emit(progress, Event::Started(Stage::Modes))?;
     let t0 = Instant::now();
     let q_a = inverse_kinematics(robot, robot.maneuver.start, robot.maneuver.elbow)
         .ok_or(PipelineError::Unreachable)?;
@@ -283,16 +405,24 @@ pub fn run_pipeline(
         "hub clamped, elbow free, elbow angle {:.1}°",
         q_a[1].to_degrees()
     );
-    timed(Stage::Modes, progress, t0);
+    timed(Stage::Modes, progress, t0)?;
 
-    progress(Event::Started(Stage::Optimize));
+    emit(progress, Event::Started(Stage::Optimize))?;
     let t0 = Instant::now();
     let mut iter = 0;
+    let mut stopped = false;
     let optimum = optimize(robot, &settings.optimize, &mut |_p| {
         iter += 1;
-        progress(Event::Tick(Stage::Optimize, iter));
-        rqp::Action::Continue
-    })?;
+        let action = progress(Event::Tick(Stage::Optimize, iter));
+        stopped |= action == rqp::Action::Stop;
+        action
+    });
+    if stopped {
+        return Err(PipelineError::Stopped {
+            stage: Stage::Optimize,
+        });
+    }
+    let optimum = optimum?;
     if !optimum.feasible && !settings.continue_infeasible {
         return Err(PipelineError::Infeasible {
             status: optimum.status.clone(),
@@ -300,24 +430,24 @@ pub fn run_pipeline(
             violations: optimum.violations.join("; "),
         });
     }
-    timed(Stage::Optimize, progress, t0);
+    timed(Stage::Optimize, progress, t0)?;
     let tr = &optimum.trajectory;
 
     let testbed = |stage: &'static str, strategy: Strategy, s: &TestbedSettings| {
         run_testbed(robot, tr, strategy, s)
             .map_err(|source| PipelineError::Testbed { stage, source })
     };
-    progress(Event::Started(Stage::TestbedA));
+    emit(progress, Event::Started(Stage::TestbedA))?;
     let t0 = Instant::now();
     let a = testbed("A", Strategy::A, &settings.testbed)?;
-    timed(Stage::TestbedA, progress, t0);
-    progress(Event::Started(Stage::TestbedB));
+    timed(Stage::TestbedA, progress, t0)?;
+    emit(progress, Event::Started(Stage::TestbedB))?;
     let t0 = Instant::now();
     let b = testbed("B", Strategy::B, &settings.testbed)?;
-    timed(Stage::TestbedB, progress, t0);
+    timed(Stage::TestbedB, progress, t0)?;
 
     // Hub: identify on B's encoder log over the maneuver, invert, re-run.
-    progress(Event::Started(Stage::IdentifyHub));
+    emit(progress, Event::Started(Stage::IdentifyHub))?;
     let t0 = Instant::now();
     let t_f = optimum.t_f;
     let mut hub_settings = settings.identify;
@@ -330,20 +460,19 @@ pub fn run_pipeline(
     })?;
     let hub = HubMethod::Inverse(hub_fit.tf);
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
-        tau2_max: Some(robot.motors[1].torque_max),
-        smoothing_s: 0.03,
-        ..PrecompSettings::default()
+        smoothing_s: settings.identified_smoothing_s,
+        ..PrecompSettings::for_robot(robot)
     });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
-    timed(Stage::IdentifyHub, progress, t0);
-    progress(Event::Started(Stage::TestbedHub));
+    timed(Stage::IdentifyHub, progress, t0)?;
+    emit(progress, Event::Started(Stage::TestbedHub))?;
     let t0 = Instant::now();
     let hub_only = testbed(
         "hub precompensated",
         Strategy::C(hub_cmd.commands.clone()),
         &settings.testbed,
     )?;
-    timed(Stage::TestbedHub, progress, t0);
+    timed(Stage::TestbedHub, progress, t0)?;
 
     // Elbow, on data with the hub precompensated: Eq. (9) by a bounded search over short
     // testbed runs (tracking only matters on [0, t_f]), and the windowed Eq. (7) inverse.
@@ -358,13 +487,13 @@ pub fn run_pipeline(
         settle_time: 0.0,
         ..settings.testbed.clone()
     };
-    progress(Event::Started(Stage::ElbowVersine));
+    emit(progress, Event::Started(Stage::ElbowVersine))?;
     let t0 = Instant::now();
     let mut evals = 0;
     let versine = search_versine(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
-            progress(Event::Tick(Stage::ElbowVersine, evals));
+            emit(progress, Event::Tick(Stage::ElbowVersine, evals))?;
             let cmd = precompensate(
                 tr,
                 &hub,
@@ -377,9 +506,9 @@ pub fn run_pipeline(
         },
         &settings.versine_search,
     )?;
-    timed(Stage::ElbowVersine, progress, t0);
+    timed(Stage::ElbowVersine, progress, t0)?;
 
-    progress(Event::Started(Stage::ElbowInverse));
+    emit(progress, Event::Started(Stage::ElbowInverse))?;
     let t0 = Instant::now();
     let mut candidates = vec![];
     let versine_elbow = ElbowMethod::Versine(versine.best);
@@ -420,15 +549,15 @@ pub fn run_pipeline(
                 .total_cmp(&candidates[j].elbow_error_deg)
         })
         .unwrap_or(0);
-    timed(Stage::ElbowInverse, progress, t0);
+    timed(Stage::ElbowInverse, progress, t0)?;
 
-    progress(Event::Started(Stage::TestbedC));
+    emit(progress, Event::Started(Stage::TestbedC))?;
     let t0 = Instant::now();
     let c_cmd = precompensate(tr, &hub, &candidates[elbow_choice].elbow, &precomp)?;
     let c_identified = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
-    timed(Stage::TestbedC, progress, t0);
+    timed(Stage::TestbedC, progress, t0)?;
 
-    progress(Event::Started(Stage::ServoModel));
+    emit(progress, Event::Started(Stage::ServoModel))?;
     let t0 = Instant::now();
     let servo_cmd = precompensate(
         tr,
@@ -444,7 +573,7 @@ pub fn run_pipeline(
         Strategy::C(servo_cmd.commands.clone()),
         &settings.testbed,
     )?;
-    timed(Stage::ServoModel, progress, t0);
+    timed(Stage::ServoModel, progress, t0)?;
     let c_method = match settings.strategy_c {
         CChoice::Best
             if c_servo_model.metrics.max_tip_deviation_m
@@ -479,23 +608,32 @@ pub fn run_pipeline(
         total_seconds: 0.0,
         files: Vec::new(),
     };
-    result.files = outputs::write_outputs(&result, settings, out)?;
+    let dir = staging.path().to_path_buf();
+    result.files = outputs::write_outputs(&result, settings, &dir)?;
+    #[cfg(feature = "plot")]
     if settings.report {
-        progress(Event::Started(Stage::Report));
+        emit(progress, Event::Started(Stage::Report))?;
         let t0 = Instant::now();
         let rs = crate::report::ReportSettings {
             robot: Some(robot.clone()),
             ..Default::default()
         };
-        let outcome = crate::report::write_report(out, &rs)
+        let outcome = crate::report::write_report(&dir, &rs)
             .map_err(|e| PipelineError::Report(e.to_string()))?;
         result.files.push(outcome.html);
-        timed(Stage::Report, progress, t0);
+        timed(Stage::Report, progress, t0)?;
     }
     result.stage_seconds = stage_seconds;
     result.total_seconds = start.elapsed().as_secs_f64();
     // The summary again, now with the stage times.
-    outputs::write_summary(&result, out)?;
+    outputs::write_summary(&result, &dir)?;
+    staging.commit()?;
+    let out = staging.out();
+    for f in &mut result.files {
+        if let Ok(rel) = f.strip_prefix(&dir) {
+            *f = out.join(rel);
+        }
+    }
     Ok(result)
 }
 
@@ -559,4 +697,65 @@ fn evaluate_elbow(
         elbow_error_deg: run.metrics.max_joint_error_deg[1],
         max_tip_deviation_m: run.metrics.max_tip_deviation_m,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validate_names_the_bad_field_before_any_work() {
+        assert!(PipelineSettings::default().validate().is_ok());
+        type Spoil = fn(&mut PipelineSettings);
+        let cases: [(&str, Spoil); 6] = [
+            ("frame_interval", |s| s.frame_interval = 0.0),
+            ("identified_smoothing_s", |s| {
+                s.identified_smoothing_s = f64::NAN
+            }),
+            ("servo_model_smoothing_s", |s| {
+                s.servo_model_smoothing_s = 1e6
+            }),
+            ("versine_search.upper", |s| {
+                s.versine_search.upper[1] = s.versine_search.lower[1]
+            }),
+            ("testbed.settle_time", |s| s.testbed.settle_time = -1.0),
+            ("knots", |s| s.optimize.knots = 1),
+        ];
+        for (field, spoil) in cases {
+            let mut s = PipelineSettings::default();
+            spoil(&mut s);
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+            // run_pipeline refuses them before it creates anything.
+            let dir = tempfile::tempdir().unwrap();
+            let r = run_pipeline(&Robot::sandia(), &s, &dir.path().join("out"), &mut |_| {
+                rqp::Action::Continue
+            });
+            assert!(r.is_err());
+            assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{field}");
+        }
+    }
+
+    #[test]
+    fn a_stop_from_the_callback_ends_the_run_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let s = PipelineSettings::default();
+        let mut events = 0;
+        let r = run_pipeline(&Robot::sandia(), &s, &out, &mut |e| {
+            events += 1;
+            // Stop when the optimizer starts (the modes stage has run).
+            match e {
+                Event::Started(Stage::Optimize) => rqp::Action::Stop,
+                _ => rqp::Action::Continue,
+            }
+        });
+        match r {
+            Err(PipelineError::Stopped { stage }) => assert_eq!(stage, Stage::Optimize),
+            Err(e) => panic!("expected Stopped, got {e}"),
+            Ok(r) => panic!("expected Stopped, got a result (t_f {})", r.optimum.t_f),
+        }
+        assert_eq!(events, 3, "started modes, finished modes, started optimize");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
 }
