@@ -4,11 +4,16 @@
 //!
 //! The tip runs along p(s) = A + s (B − A), s ∈ [0, 1]. With q(s) from inverse kinematics,
 //! q̇ = q′ ṡ and q̈ = q′ s̈ + q″ ṡ², the rigid equations of motion become
-//! τ = a(s) s̈ + b(s) u with u = ṡ², a = M q′, b = M q″ + c(q, q′). On a grid s_0 … s_m
-//! with u_{i+1} = u_i + 2 Δs s̈_i (s̈ constant per interval), the largest controllable u_i
-//! is found backwards from u_m = 0 (a two-variable LP per grid point), and the time-optimal
-//! profile is the greedy maximal-acceleration pass forwards inside those sets. The time is
-//! t = Σ 2 Δs / (√u_i + √u_{i+1}); it converges at first order in Δs.
+//! τ = a(s) s̈ + b(s) u with u = ṡ², a = M q′, b = M q″ + c(q, q′). On a grid s_0 … s_m,
+//! s̈ is constant on each interval, u_{i+1} = u_i + 2 Δs_i s̈_i, and the torque limits hold
+//! at the interval's midpoint, |a s̈_i + b (u_i + u_{i+1})/2| ≤ τ_max with a and b averaged
+//! over its ends: a second-order rule that treats the line and its reverse alike. The
+//! largest controllable u_i is found backwards from u_m = 0 (a two-variable LP per
+//! interval), and the time-optimal profile is the greedy maximal-acceleration pass forwards
+//! inside those sets. The time is t = Σ 2 Δs_i / (√u_i + √u_{i+1}), exact for constant s̈.
+//! Near the ends u grows from zero like the distance to the end, so √u is not smooth in s
+//! there and uniform intervals converge only at order 3/2; the grid is uniform in σ with
+//! s = σ² (3 − 2σ) instead, in which √u is smooth.
 
 use super::rigid::RigidArm;
 use crate::robot::ElbowBranch;
@@ -18,13 +23,17 @@ use crate::robot::ElbowBranch;
 pub struct RigidOptimum {
     /// Minimum time, s.
     pub t_f: f64,
+    /// Estimated error of `t_f`: its change from the grid of half as many intervals, s
+    /// (infinite when that grid has no solution).
+    pub t_f_error: f64,
     /// Time at each grid point, s.
     pub t: Vec<f64>,
     /// Path parameter at each grid point.
     pub s: Vec<f64>,
     /// Joint angles at each grid point, rad.
     pub q: Vec<[f64; 2]>,
-    /// Joint torques on each interval (held from grid point i to i + 1), N·m.
+    /// Joint torques on each interval (at its midpoint, held from grid point i to i + 1),
+    /// N·m.
     pub tau: Vec<[f64; 2]>,
 }
 
@@ -74,18 +83,17 @@ pub enum ToppError {
 /// q, q′ and q″ at one grid point.
 type PathSample = ([f64; 2], [f64; 2], [f64; 2]);
 
-/// Joint-space samples of the path: q, q′ and q″ at each grid point.
+/// Joint-space samples of the path: q, q′ and q″ at each point of `grid`.
 fn path_samples(
     arm: &RigidArm,
     a: [f64; 2],
     b: [f64; 2],
     branch: ElbowBranch,
-    m: usize,
+    grid: &[f64],
 ) -> Result<Vec<PathSample>, ToppError> {
     let d = [b[0] - a[0], b[1] - a[1]];
-    let mut out = Vec::with_capacity(m + 1);
-    for i in 0..=m {
-        let s = i as f64 / m as f64;
+    let mut out = Vec::with_capacity(grid.len());
+    for &s in grid {
         let p = [a[0] + s * d[0], a[1] + s * d[1]];
         let q = arm
             .inverse_kinematics(p, branch)
@@ -160,7 +168,8 @@ fn max_controllable(
     best
 }
 
-/// The rigid-arm time-optimal motion from rest at A to rest at B on `grid` intervals.
+/// The rigid-arm time-optimal motion from rest at A to rest at B on `grid` intervals,
+/// with the change of t_f from half as many as its error estimate.
 pub fn time_optimal(
     arm: &RigidArm,
     tau_max: [f64; 2],
@@ -170,40 +179,92 @@ pub fn time_optimal(
     grid: usize,
 ) -> Result<RigidOptimum, ToppError> {
     let m = grid.max(10);
-    let samples = path_samples(arm, start, end, branch, m)?;
-    let ds = 1.0 / m as f64;
-    let coeff = |i: usize| -> ([f64; 2], [f64; 2]) {
-        let (q, qp, qpp) = samples[i];
-        let mm = arm.mass(q[1]);
-        let a = [
-            mm[0][0] * qp[0] + mm[0][1] * qp[1],
-            mm[1][0] * qp[0] + mm[1][1] * qp[1],
-        ];
-        let c = arm.coriolis(q[1], qp);
-        let b = [
-            mm[0][0] * qpp[0] + mm[0][1] * qpp[1] + c[0],
-            mm[1][0] * qpp[0] + mm[1][1] * qpp[1] + c[1],
-        ];
-        (a, b)
+    let solve = |m: usize| {
+        let s = graded_grid(m);
+        let samples = path_samples(arm, start, end, branch, &s)?;
+        on_grid(arm, tau_max, &s, &samples)
     };
-    let coeffs: Vec<_> = (0..=m).map(coeff).collect();
+    let mut fine = solve(m)?;
+    fine.t_f_error = solve(m / 2).map_or(f64::INFINITY, |half| (fine.t_f - half.t_f).abs());
+    Ok(fine)
+}
+
+/// s_i = σ² (3 − 2σ) at σ = i/m: intervals shrink towards both ends (as 3/m² there),
+/// where the path speed starts from and returns to zero.
+fn graded_grid(m: usize) -> Vec<f64> {
+    (0..=m)
+        .map(|i| {
+            let x = i as f64 / m as f64;
+            x * x * (3.0 - 2.0 * x)
+        })
+        .collect()
+}
+
+/// a = M q′ and b = M q″ + c(q, q′) at one path sample: τ = a s̈ + b ṡ².
+fn coefficients(arm: &RigidArm, &(q, qp, qpp): &PathSample) -> ([f64; 2], [f64; 2]) {
+    let mm = arm.mass(q[1]);
+    let c = arm.coriolis(q[1], qp);
+    let a = [
+        mm[0][0] * qp[0] + mm[0][1] * qp[1],
+        mm[1][0] * qp[0] + mm[1][1] * qp[1],
+    ];
+    let b = [
+        mm[0][0] * qpp[0] + mm[0][1] * qpp[1] + c[0],
+        mm[1][0] * qpp[0] + mm[1][1] * qpp[1] + c[1],
+    ];
+    (a, b)
+}
+
+/// The largest u = ṡ² at which some s̈ keeps both torques within the limits at one
+/// point of the path (the velocity limit curve): |a_j s̈ + b_j u| ≤ τ_j for j = 1, 2 has a
+/// solution iff u ≤ (τ_1 |a_2| + τ_2 |a_1|) / |b_1 a_2 − b_2 a_1|.
+fn velocity_limit((a, b): ([f64; 2], [f64; 2]), tau_max: [f64; 2]) -> f64 {
+    let num = tau_max[0] * a[1].abs() + tau_max[1] * a[0].abs();
+    let den = (b[0] * a[1] - b[1] * a[0]).abs();
+    if den > 0.0 {
+        num / den
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The time-optimal profile on the path samples at `grid`.
+fn on_grid(
+    arm: &RigidArm,
+    tau_max: [f64; 2],
+    grid: &[f64],
+    samples: &[PathSample],
+) -> Result<RigidOptimum, ToppError> {
+    let m = samples.len() - 1;
+    let ds: Vec<f64> = grid.windows(2).map(|w| w[1] - w[0]).collect();
+    let nodes: Vec<_> = samples.iter().map(|x| coefficients(arm, x)).collect();
+    // Per interval, the midpoint rows in (u_i, s̈_i): τ = (a + Δs_i b) s̈_i + b u_i.
+    let coeffs: Vec<([f64; 2], [f64; 2])> = (0..m)
+        .map(|i| {
+            let (a0, b0) = nodes[i];
+            let (a1, b1) = nodes[i + 1];
+            let a = [0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])];
+            let b = [0.5 * (b0[0] + b1[0]), 0.5 * (b0[1] + b1[1])];
+            ([a[0] + ds[i] * b[0], a[1] + ds[i] * b[1]], b)
+        })
+        .collect();
     // Backward: controllable upper bounds.
     let mut hi = vec![0.0; m + 1];
     for i in (0..m).rev() {
         let (a, b) = coeffs[i];
-        hi[i] = max_controllable(a, b, tau_max, 2.0 * ds, 0.0, hi[i + 1]).ok_or(
-            ToppError::Infeasible {
-                s: i as f64 * ds,
+        hi[i] = max_controllable(a, b, tau_max, 2.0 * ds[i], 0.0, hi[i + 1])
+            .ok_or(ToppError::Infeasible {
+                s: grid[i],
                 tau_max,
-            },
-        )?;
+            })?
+            .min(velocity_limit(nodes[i], tau_max));
     }
     // Forward: greedy maximal acceleration inside the controllable sets.
     let mut u = vec![0.0; m + 1];
     let mut tau = Vec::with_capacity(m);
     for i in 0..m {
         let (a, b) = coeffs[i];
-        let (mut lo_acc, mut hi_acc) = (-u[i] / (2.0 * ds), (hi[i + 1] - u[i]) / (2.0 * ds));
+        let (mut lo_acc, mut hi_acc) = (-u[i] / (2.0 * ds[i]), (hi[i + 1] - u[i]) / (2.0 * ds[i]));
         for j in 0..2 {
             let r1 = (tau_max[j] - b[j] * u[i]) / a[j];
             let r2 = (-tau_max[j] - b[j] * u[i]) / a[j];
@@ -214,13 +275,13 @@ pub fn time_optimal(
         }
         if hi_acc < lo_acc - 1e-9 * (1.0 + lo_acc.abs()) {
             return Err(ToppError::Infeasible {
-                s: i as f64 * ds,
+                s: grid[i],
                 tau_max,
             });
         }
         let sdd = hi_acc.max(lo_acc);
-        u[i + 1] = (u[i] + 2.0 * ds * sdd).clamp(0.0, hi[i + 1]);
-        let sdd = (u[i + 1] - u[i]) / (2.0 * ds);
+        u[i + 1] = (u[i] + 2.0 * ds[i] * sdd).clamp(0.0, hi[i + 1]);
+        let sdd = (u[i + 1] - u[i]) / (2.0 * ds[i]);
         tau.push([a[0] * sdd + b[0] * u[i], a[1] * sdd + b[1] * u[i]]);
     }
     let mut t = vec![0.0; m + 1];
@@ -228,16 +289,17 @@ pub fn time_optimal(
         let v = u[i].sqrt() + u[i + 1].sqrt();
         if v <= 0.0 {
             return Err(ToppError::Infeasible {
-                s: i as f64 * ds,
+                s: grid[i],
                 tau_max,
             });
         }
-        t[i + 1] = t[i] + 2.0 * ds / v;
+        t[i + 1] = t[i] + 2.0 * ds[i] / v;
     }
     Ok(RigidOptimum {
         t_f: t[m],
+        t_f_error: 0.0,
         t,
-        s: (0..=m).map(|i| i as f64 * ds).collect(),
+        s: grid.to_vec(),
         q: samples.iter().map(|x| x.0).collect(),
         tau,
     })
@@ -259,9 +321,6 @@ mod tests {
         assert!((half.t_f / full.t_f - 2f64.sqrt()).abs() < 1e-9);
         // DESIGN.md section 3: about 0.87 s.
         assert!((full.t_f - 0.87).abs() < 0.01, "t_f {}", full.t_f);
-        // Grid convergence: first order.
-        let coarse = time_optimal(&arm, [7.0, 2.25], [0.8, -0.5], [0.8, 0.5], b, 1000).unwrap();
-        assert!((coarse.t_f - full.t_f).abs() < 2e-3);
     }
 
     #[test]
@@ -345,5 +404,192 @@ mod tests {
         )
         .unwrap();
         assert!(slow.t_f > 500.0, "{}", slow.t_f);
+    }
+
+    const TAU: [f64; 2] = [7.0, 2.25];
+    const POS: ElbowBranch = ElbowBranch::Positive;
+
+    /// Test lines: the default one, a diagonal, and a long line near the workspace edge
+    /// (endpoints at 0.99 of full reach, 45° either side of the x axis).
+    fn lines(arm: &RigidArm) -> [([f64; 2], [f64; 2]); 3] {
+        let r = 0.99 * (arm.l1 + arm.l2) * std::f64::consts::FRAC_1_SQRT_2;
+        [
+            ([0.8, -0.5], [0.8, 0.5]),
+            ([0.9, -0.3], [0.5, 0.4]),
+            ([r, -r], [r, r]),
+        ]
+    }
+
+    /// The time-optimal time by integrating the phase-plane equations in time (RK4, step
+    /// h): maximal deceleration backwards from rest at B, then maximal acceleration
+    /// forwards from rest at A until the two speeds agree. Independent of the grid and
+    /// its LP; valid for one switch, so it panics if the accelerating curve reaches the
+    /// velocity limit (no feasible s̈) before it meets the decelerating one.
+    fn phase_plane(arm: &RigidArm, start: [f64; 2], end: [f64; 2], h: f64) -> f64 {
+        // Range of feasible s̈ at (s, ṡ).
+        let range = |s: f64, v: f64| -> (f64, f64) {
+            let (a, b) = coefficients(arm, &path_samples(arm, start, end, POS, &[s]).unwrap()[0]);
+            let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+            for j in 0..2 {
+                let r = [
+                    (TAU[j] - b[j] * v * v) / a[j],
+                    (-TAU[j] - b[j] * v * v) / a[j],
+                ];
+                lo = lo.max(r[0].min(r[1]));
+                hi = hi.min(r[0].max(r[1]));
+            }
+            (lo, hi)
+        };
+        // One RK4 step of (s, ṡ) under s̈ = f(s, ṡ), direction ±1 in s.
+        let step = |y: [f64; 2], dir: f64, f: &dyn Fn(f64, f64) -> f64| -> [f64; 2] {
+            let g = |y: [f64; 2]| [dir * y[1], f(y[0], y[1])];
+            let k1 = g(y);
+            let k2 = g([y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1]]);
+            let k3 = g([y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1]]);
+            let k4 = g([y[0] + h * k3[0], y[1] + h * k3[1]]);
+            [
+                y[0] + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+                y[1] + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            ]
+        };
+        // Backwards in time from B (s decreasing, ṡ growing): (s, ṡ) at steps of h.
+        let decel = |s: f64, v: f64| {
+            let (lo, hi) = range(s, v);
+            if lo <= hi {
+                -lo
+            } else {
+                f64::NAN
+            }
+        };
+        let mut back = vec![[1.0, 0.0]];
+        while back.last().unwrap()[0] > 0.0 {
+            let y = step(*back.last().unwrap(), -1.0, &decel);
+            if y[1].is_nan() {
+                break;
+            }
+            back.push(y);
+        }
+        // Speed of the decelerating curve at s (back is ordered by decreasing s); infinite
+        // before its start, where it would lie above the velocity limit.
+        let v_back = |s: f64| {
+            let k = back.partition_point(|y| y[0] > s);
+            if k == back.len() {
+                return (f64::INFINITY, f64::NAN);
+            }
+            assert!(k > 0, "s = {s} past B");
+            let (y0, y1) = (back[k - 1], back[k]);
+            let f = (y0[0] - s) / (y0[0] - y1[0]);
+            (y0[1] + f * (y1[1] - y0[1]), (k - 1) as f64 + f)
+        };
+        let accel = |s: f64, v: f64| {
+            let (lo, hi) = range(s, v);
+            assert!(
+                lo <= hi * (1.0 + 1e-12),
+                "velocity limit reached at s = {s}"
+            );
+            hi
+        };
+        let (mut y, mut n) = ([0.0, 0.0], 0);
+        loop {
+            let next = step(y, 1.0, &accel);
+            let (vb, _) = v_back(next[0]);
+            if next[1] >= vb {
+                // Meet inside this step: linear in the step fraction.
+                let gap0 = v_back(y[0]).0 - y[1];
+                assert!(
+                    gap0.is_finite(),
+                    "met at the start of the decelerating curve"
+                );
+                let f = gap0 / (gap0 + next[1] - vb);
+                let s = y[0] + f * (next[0] - y[0]);
+                return h * (n as f64 + f + v_back(s).1);
+            }
+            y = next;
+            n += 1;
+        }
+    }
+
+    #[test]
+    fn a_line_and_its_reverse_take_the_same_time() {
+        let arm = RigidArm::new(&Robot::sandia());
+        for (a, b) in lines(&arm) {
+            let fwd = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
+            let rev = time_optimal(&arm, TAU, b, a, POS, 2000).unwrap();
+            assert!(
+                (fwd.t_f - rev.t_f).abs() < 1e-5,
+                "{a:?} to {b:?}: {} and {}",
+                fwd.t_f,
+                rev.t_f
+            );
+        }
+    }
+
+    #[test]
+    fn default_grid_converged_to_a_tenth_of_a_millisecond() {
+        // Against 32 times as many intervals; the error estimate bounds the difference.
+        let arm = RigidArm::new(&Robot::sandia());
+        let mut cases = lines(&arm).to_vec();
+        // A radial line out to 0.999 of full reach, the stiffest case for the grid.
+        cases.push(([0.3, 0.0], [0.999 * (arm.l1 + arm.l2), 0.0]));
+        for (a, b) in cases {
+            let sol = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
+            let fine = time_optimal(&arm, TAU, a, b, POS, 64000).unwrap();
+            let err = (sol.t_f - fine.t_f).abs();
+            assert!(
+                err < 1e-4,
+                "{a:?} to {b:?}: {} against {}",
+                sol.t_f,
+                fine.t_f
+            );
+            assert!(
+                sol.t_f_error < 1e-4 && err <= sol.t_f_error + 1e-7,
+                "{err} {}",
+                sol.t_f_error
+            );
+        }
+    }
+
+    #[test]
+    fn massless_outboard_link_moves_bang_bang_in_the_hub_angle() {
+        // With nothing outboard of the elbow, τ1 = I1 q̈1 and τ2 = 0: along a line on which
+        // q1 is monotone (r and the polar angle both grow) the fastest motion is bang-bang in
+        // q1, t = 2 √(|Δq1| I1 / τ1,max).
+        let arm = RigidArm {
+            i2: 0.0,
+            m2: 0.0,
+            h2: 0.0,
+            ..RigidArm::new(&Robot::sandia())
+        };
+        let (a, b) = ([0.4, 0.1], [0.5, 0.8]);
+        let sol = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
+        assert!(
+            sol.q.windows(2).all(|w| w[1][0] > w[0][0]),
+            "q1 not monotone"
+        );
+        let dq1 = sol.q.last().unwrap()[0] - sol.q[0][0];
+        let exact = 2.0 * (dq1 * arm.i1 / TAU[0]).sqrt();
+        assert!(
+            (sol.t_f - exact).abs() < 1e-6,
+            "{} against {exact}",
+            sol.t_f
+        );
+    }
+
+    #[test]
+    fn phase_plane_integration_gives_the_same_time() {
+        // Lines whose optimal profile switches once, off the velocity limit (the line near
+        // the edge touches it where the hub's inertia along the path vanishes).
+        let arm = RigidArm::new(&Robot::sandia());
+        for (a, b) in [lines(&arm)[0], lines(&arm)[1], ([0.8, -0.1], [0.8, 0.1])] {
+            let sol = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
+            for (p, q) in [(a, b), (b, a)] {
+                let direct = phase_plane(&arm, p, q, 2e-5);
+                assert!(
+                    (sol.t_f - direct).abs() < 1e-6,
+                    "{p:?} to {q:?}: {} against {direct}",
+                    sol.t_f
+                );
+            }
+        }
     }
 }
