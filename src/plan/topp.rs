@@ -123,22 +123,37 @@ fn path_samples(
     Ok(out)
 }
 
-/// Largest u ≥ 0 with some s̈ such that |a s̈ + b u| ≤ τ_max and
-/// lo ≤ u + 2 Δs s̈ ≤ hi; `None` if there is none. Vertex enumeration of a 2-D LP.
-fn max_controllable(
-    a: [f64; 2],
-    b: [f64; 2],
-    tau_max: [f64; 2],
-    ds2: f64,
-    lo: f64,
-    hi: f64,
-) -> Option<f64> {
-    // Constraints as n·(u, s̈) ≤ r.
-    let mut rows: [([f64; 2], f64); 7] = [([0.0; 2], 0.0); 7];
-    for i in 0..2 {
-        rows[2 * i] = ([b[i], a[i]], tau_max[i]);
-        rows[2 * i + 1] = ([-b[i], -a[i]], tau_max[i]);
+/// A constraint n · (u_i, s̈_i) ≤ r on one interval.
+type Row = ([f64; 2], f64);
+
+/// The torque limits on an interval as rows in (u_i, s̈_i), for the midpoint torque
+/// τ = a s̈_i + b u_i. In u_i and u_{i+1} = u_i + 2 Δs s̈_i it reads
+/// τ = w₁ u_{i+1} + w₀ u_i with w₁ = a / (2 Δs), w₀ = b − w₁. Where both weights have one
+/// sign (the joint's inertia along the path nearly vanishes, |a − Δs b| < Δs |b|), a large
+/// u_i would force a small u_{i+1}, and the greedy forward pass would dip below the
+/// velocity limit there; the row is then held at both ends, u_i, u_{i+1} ≤ τ_max / |b|,
+/// which implies it.
+fn torque_rows(a: [f64; 2], b: [f64; 2], tau_max: [f64; 2], ds: f64) -> [Row; 4] {
+    let mut rows = [([0.0; 2], 0.0); 4];
+    for j in 0..2 {
+        let w1 = a[j] / (2.0 * ds);
+        if w1 * (b[j] - w1) > 0.0 {
+            let cap = tau_max[j] / b[j].abs();
+            rows[2 * j] = ([1.0, 0.0], cap);
+            rows[2 * j + 1] = ([1.0, 2.0 * ds], cap);
+        } else {
+            rows[2 * j] = ([b[j], a[j]], tau_max[j]);
+            rows[2 * j + 1] = ([-b[j], -a[j]], tau_max[j]);
+        }
     }
+    rows
+}
+
+/// Largest u ≥ 0 with some s̈ that meets the torque `rows` and lo ≤ u + 2 Δs s̈ ≤ hi;
+/// `None` if there is none. Vertex enumeration of a 2-D LP.
+fn max_controllable(torque: &[Row; 4], ds2: f64, lo: f64, hi: f64) -> Option<f64> {
+    let mut rows: [Row; 7] = [([0.0; 2], 0.0); 7];
+    rows[..4].copy_from_slice(torque);
     rows[4] = ([1.0, ds2], hi);
     rows[5] = ([-1.0, -ds2], -lo);
     rows[6] = ([-1.0, 0.0], 0.0);
@@ -238,7 +253,8 @@ fn on_grid(
     let m = samples.len() - 1;
     let ds: Vec<f64> = grid.windows(2).map(|w| w[1] - w[0]).collect();
     let nodes: Vec<_> = samples.iter().map(|x| coefficients(arm, x)).collect();
-    // Per interval, the midpoint rows in (u_i, s̈_i): τ = (a + Δs_i b) s̈_i + b u_i.
+    // Per interval, the midpoint torque in (u_i, s̈_i): τ = (ā + Δs_i b̄) s̈_i + b̄ u_i with
+    // ā, b̄ the mean of the ends.
     let coeffs: Vec<([f64; 2], [f64; 2])> = (0..m)
         .map(|i| {
             let (a0, b0) = nodes[i];
@@ -248,11 +264,13 @@ fn on_grid(
             ([a[0] + ds[i] * b[0], a[1] + ds[i] * b[1]], b)
         })
         .collect();
+    let rows: Vec<[Row; 4]> = (0..m)
+        .map(|i| torque_rows(coeffs[i].0, coeffs[i].1, tau_max, ds[i]))
+        .collect();
     // Backward: controllable upper bounds.
     let mut hi = vec![0.0; m + 1];
     for i in (0..m).rev() {
-        let (a, b) = coeffs[i];
-        hi[i] = max_controllable(a, b, tau_max, 2.0 * ds[i], 0.0, hi[i + 1])
+        hi[i] = max_controllable(&rows[i], 2.0 * ds[i], 0.0, hi[i + 1])
             .ok_or(ToppError::Infeasible {
                 s: grid[i],
                 tau_max,
@@ -263,14 +281,15 @@ fn on_grid(
     let mut u = vec![0.0; m + 1];
     let mut tau = Vec::with_capacity(m);
     for i in 0..m {
-        let (a, b) = coeffs[i];
         let (mut lo_acc, mut hi_acc) = (-u[i] / (2.0 * ds[i]), (hi[i + 1] - u[i]) / (2.0 * ds[i]));
-        for j in 0..2 {
-            let r1 = (tau_max[j] - b[j] * u[i]) / a[j];
-            let r2 = (-tau_max[j] - b[j] * u[i]) / a[j];
-            if a[j].abs() > 1e-14 {
-                lo_acc = lo_acc.max(r1.min(r2));
-                hi_acc = hi_acc.min(r1.max(r2));
+        for (n, r) in rows[i] {
+            if n[1].abs() > 1e-14 {
+                let bound = (r - n[0] * u[i]) / n[1];
+                if n[1] > 0.0 {
+                    hi_acc = hi_acc.min(bound);
+                } else {
+                    lo_acc = lo_acc.max(bound);
+                }
             }
         }
         if hi_acc < lo_acc - 1e-9 * (1.0 + lo_acc.abs()) {
@@ -282,6 +301,7 @@ fn on_grid(
         let sdd = hi_acc.max(lo_acc);
         u[i + 1] = (u[i] + 2.0 * ds[i] * sdd).clamp(0.0, hi[i + 1]);
         let sdd = (u[i + 1] - u[i]) / (2.0 * ds[i]);
+        let (a, b) = coeffs[i];
         tau.push([a[0] * sdd + b[0] * u[i], a[1] * sdd + b[1] * u[i]]);
     }
     let mut t = vec![0.0; m + 1];
@@ -511,12 +531,14 @@ mod tests {
 
     #[test]
     fn a_line_and_its_reverse_take_the_same_time() {
+        // The grid and the interval rows are mirror images of each other under s → 1 − s, so
+        // the discrete problems are too: equal to round-off.
         let arm = RigidArm::new(&Robot::sandia());
         for (a, b) in lines(&arm) {
             let fwd = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
             let rev = time_optimal(&arm, TAU, b, a, POS, 2000).unwrap();
             assert!(
-                (fwd.t_f - rev.t_f).abs() < 1e-5,
+                (fwd.t_f - rev.t_f).abs() < 1e-9,
                 "{a:?} to {b:?}: {} and {}",
                 fwd.t_f,
                 rev.t_f
@@ -542,7 +564,7 @@ mod tests {
                 fine.t_f
             );
             assert!(
-                sol.t_f_error < 1e-4 && err <= sol.t_f_error + 1e-7,
+                sol.t_f_error < 1e-4 && err <= sol.t_f_error,
                 "{err} {}",
                 sol.t_f_error
             );
