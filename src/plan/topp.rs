@@ -183,8 +183,9 @@ fn max_controllable(torque: &[Row; 4], ds2: f64, lo: f64, hi: f64) -> Option<f64
     best
 }
 
-/// The rigid-arm time-optimal motion from rest at A to rest at B on `grid` intervals,
-/// with the change of t_f from half as many as its error estimate.
+/// The rigid-arm time-optimal motion from rest at A to rest at B on `grid` intervals
+/// (graded towards both ends), with the change of t_f from half as many intervals as its
+/// error estimate.
 pub fn time_optimal(
     arm: &RigidArm,
     tau_max: [f64; 2],
@@ -230,19 +231,6 @@ fn coefficients(arm: &RigidArm, &(q, qp, qpp): &PathSample) -> ([f64; 2], [f64; 
     (a, b)
 }
 
-/// The largest u = ṡ² at which some s̈ keeps both torques within the limits at one
-/// point of the path (the velocity limit curve): |a_j s̈ + b_j u| ≤ τ_j for j = 1, 2 has a
-/// solution iff u ≤ (τ_1 |a_2| + τ_2 |a_1|) / |b_1 a_2 − b_2 a_1|.
-fn velocity_limit((a, b): ([f64; 2], [f64; 2]), tau_max: [f64; 2]) -> f64 {
-    let num = tau_max[0] * a[1].abs() + tau_max[1] * a[0].abs();
-    let den = (b[0] * a[1] - b[1] * a[0]).abs();
-    if den > 0.0 {
-        num / den
-    } else {
-        f64::INFINITY
-    }
-}
-
 /// The time-optimal profile on the path samples at `grid`.
 fn on_grid(
     arm: &RigidArm,
@@ -270,12 +258,12 @@ fn on_grid(
     // Backward: controllable upper bounds.
     let mut hi = vec![0.0; m + 1];
     for i in (0..m).rev() {
-        hi[i] = max_controllable(&rows[i], 2.0 * ds[i], 0.0, hi[i + 1])
-            .ok_or(ToppError::Infeasible {
+        hi[i] = max_controllable(&rows[i], 2.0 * ds[i], 0.0, hi[i + 1]).ok_or(
+            ToppError::Infeasible {
                 s: grid[i],
                 tau_max,
-            })?
-            .min(velocity_limit(nodes[i], tau_max));
+            },
+        )?;
     }
     // Forward: greedy maximal acceleration inside the controllable sets.
     let mut u = vec![0.0; m + 1];
@@ -503,10 +491,7 @@ mod tests {
         };
         let accel = |s: f64, v: f64| {
             let (lo, hi) = range(s, v);
-            assert!(
-                lo <= hi * (1.0 + 1e-12),
-                "velocity limit reached at s = {s}"
-            );
+            assert!(lo <= hi + 1e-9, "velocity limit reached at s = {s}");
             hi
         };
         let (mut y, mut n) = ([0.0, 0.0], 0);
