@@ -24,7 +24,7 @@ use super::rest::{RestCondition, RestRows};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
 use super::sqp::{restored, sqp, SqpIteration, SqpOutcome, SqpStatus};
-use super::topp::{time_optimal, RigidOptimum};
+use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
 use super::{OptimizeSettings, PlanError};
 use crate::fem::FeModel;
 use crate::trajectory::Trajectory;
@@ -241,7 +241,7 @@ pub(crate) fn initial_guess(
     let man = robot.maneuver;
     let tm = controls.torque_max;
     let limits = [tm[0] * fraction, tm[1] * fraction];
-    let rigid = time_optimal(
+    let rigid = time_optimal_first_order(
         &arm,
         limits,
         man.start,

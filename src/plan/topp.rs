@@ -126,18 +126,24 @@ fn path_samples(
 /// A constraint n · (u_i, s̈_i) ≤ r on one interval.
 type Row = ([f64; 2], f64);
 
-/// The torque limits on an interval as rows in (u_i, s̈_i), for the midpoint torque
+/// The torque limits on an interval as rows in (u_i, s̈_i), for the torque
 /// τ = a s̈_i + b u_i. In u_i and u_{i+1} = u_i + 2 Δs s̈_i it reads
 /// τ = w₁ u_{i+1} + w₀ u_i with w₁ = a / (2 Δs), w₀ = b − w₁. Where both weights have one
 /// sign (the joint's inertia along the path nearly vanishes, |a − Δs b| < Δs |b|), a large
 /// u_i would force a small u_{i+1}, and the greedy forward pass would dip below the
-/// velocity limit there; the row is then held at both ends, u_i, u_{i+1} ≤ τ_max / |b|,
-/// which implies it.
-fn torque_rows(a: [f64; 2], b: [f64; 2], tau_max: [f64; 2], ds: f64) -> [Row; 4] {
+/// velocity limit there; with `hold_at_ends` the row is then held at both ends,
+/// u_i, u_{i+1} ≤ τ_max / |b|, which implies it.
+fn torque_rows(
+    a: [f64; 2],
+    b: [f64; 2],
+    tau_max: [f64; 2],
+    ds: f64,
+    hold_at_ends: bool,
+) -> [Row; 4] {
     let mut rows = [([0.0; 2], 0.0); 4];
     for j in 0..2 {
         let w1 = a[j] / (2.0 * ds);
-        if w1 * (b[j] - w1) > 0.0 {
+        if hold_at_ends && w1 * (b[j] - w1) > 0.0 {
             let cap = tau_max[j] / b[j].abs();
             rows[2 * j] = ([1.0, 0.0], cap);
             rows[2 * j + 1] = ([1.0, 2.0 * ds], cap);
@@ -194,12 +200,52 @@ pub fn time_optimal(
     branch: ElbowBranch,
     grid: usize,
 ) -> Result<RigidOptimum, ToppError> {
-    let m = grid.max(10);
+    with_estimate(arm, tau_max, start, end, branch, grid, Rule::Midpoint)
+}
+
+/// [`time_optimal`] by the first-order rule: the torque rows at each interval's left end,
+/// on a uniform grid. Its t_f is low by O(1/grid) on the line and high by as much on its
+/// reverse. The optimizer's initial guess is built from this profile, as the continuation
+/// and the SQP that follow it were tuned on.
+pub fn time_optimal_first_order(
+    arm: &RigidArm,
+    tau_max: [f64; 2],
+    start: [f64; 2],
+    end: [f64; 2],
+    branch: ElbowBranch,
+    grid: usize,
+) -> Result<RigidOptimum, ToppError> {
+    with_estimate(arm, tau_max, start, end, branch, grid, Rule::LeftEnd)
+}
+
+/// Where the torque limits of an interval are imposed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rule {
+    /// At its midpoint, on the grid s = σ² (3 − 2σ).
+    Midpoint,
+    /// At its left end, on a uniform grid.
+    LeftEnd,
+}
+
+/// The profile on max(grid, 10) intervals, with t_f's change from half as many.
+fn with_estimate(
+    arm: &RigidArm,
+    tau_max: [f64; 2],
+    start: [f64; 2],
+    end: [f64; 2],
+    branch: ElbowBranch,
+    grid: usize,
+    rule: Rule,
+) -> Result<RigidOptimum, ToppError> {
     let solve = |m: usize| {
-        let s = graded_grid(m);
+        let s = match rule {
+            Rule::Midpoint => graded_grid(m),
+            Rule::LeftEnd => (0..=m).map(|i| i as f64 / m as f64).collect(),
+        };
         let samples = path_samples(arm, start, end, branch, &s)?;
-        on_grid(arm, tau_max, &s, &samples)
+        on_grid(arm, tau_max, &s, &samples, rule)
     };
+    let m = grid.max(10);
     let mut fine = solve(m)?;
     fine.t_f_error = solve(m / 2).map_or(f64::INFINITY, |half| (fine.t_f - half.t_f).abs());
     Ok(fine)
@@ -231,29 +277,39 @@ fn coefficients(arm: &RigidArm, &(q, qp, qpp): &PathSample) -> ([f64; 2], [f64; 
     (a, b)
 }
 
-/// The time-optimal profile on the path samples at `grid`.
+/// The time-optimal profile on the path samples at `grid` under `rule`.
 fn on_grid(
     arm: &RigidArm,
     tau_max: [f64; 2],
     grid: &[f64],
     samples: &[PathSample],
+    rule: Rule,
 ) -> Result<RigidOptimum, ToppError> {
     let m = samples.len() - 1;
-    let ds: Vec<f64> = grid.windows(2).map(|w| w[1] - w[0]).collect();
+    let ds: Vec<f64> = match rule {
+        Rule::Midpoint => grid.windows(2).map(|w| w[1] - w[0]).collect(),
+        Rule::LeftEnd => vec![1.0 / m as f64; m],
+    };
     let nodes: Vec<_> = samples.iter().map(|x| coefficients(arm, x)).collect();
-    // Per interval, the midpoint torque in (u_i, s̈_i): τ = (ā + Δs_i b̄) s̈_i + b̄ u_i with
-    // ā, b̄ the mean of the ends.
+    // Per interval, the torque in (u_i, s̈_i): τ = a s̈_i + b u_i; at the midpoint
+    // a = ā + Δs_i b̄ and b = b̄ with ā, b̄ the mean of the ends.
     let coeffs: Vec<([f64; 2], [f64; 2])> = (0..m)
-        .map(|i| {
-            let (a0, b0) = nodes[i];
-            let (a1, b1) = nodes[i + 1];
-            let a = [0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])];
-            let b = [0.5 * (b0[0] + b1[0]), 0.5 * (b0[1] + b1[1])];
-            ([a[0] + ds[i] * b[0], a[1] + ds[i] * b[1]], b)
+        .map(|i| match rule {
+            Rule::Midpoint => {
+                let (a0, b0) = nodes[i];
+                let (a1, b1) = nodes[i + 1];
+                let a = [0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])];
+                let b = [0.5 * (b0[0] + b1[0]), 0.5 * (b0[1] + b1[1])];
+                ([a[0] + ds[i] * b[0], a[1] + ds[i] * b[1]], b)
+            }
+            Rule::LeftEnd => nodes[i],
         })
         .collect();
     let rows: Vec<[Row; 4]> = (0..m)
-        .map(|i| torque_rows(coeffs[i].0, coeffs[i].1, tau_max, ds[i]))
+        .map(|i| {
+            let (a, b) = coeffs[i];
+            torque_rows(a, b, tau_max, ds[i], rule == Rule::Midpoint)
+        })
         .collect();
     // Backward: controllable upper bounds.
     let mut hi = vec![0.0; m + 1];
@@ -554,6 +610,24 @@ mod tests {
                 sol.t_f_error
             );
         }
+    }
+
+    #[test]
+    fn first_order_rule_converges_to_the_same_time() {
+        // Its error is first order: 16 times as many intervals for a tenth of a millisecond.
+        let arm = RigidArm::new(&Robot::sandia());
+        let (a, b) = lines(&arm)[0];
+        let sol = time_optimal(&arm, TAU, a, b, POS, 2000).unwrap();
+        let coarse = time_optimal_first_order(&arm, TAU, a, b, POS, 2000).unwrap();
+        let fine = time_optimal_first_order(&arm, TAU, a, b, POS, 32000).unwrap();
+        assert!(
+            coarse.t_f < fine.t_f && fine.t_f < sol.t_f,
+            "{} {}",
+            coarse.t_f,
+            fine.t_f
+        );
+        assert!((sol.t_f - coarse.t_f).abs() < 5e-4 && (sol.t_f - fine.t_f).abs() < 5e-5);
+        assert!(coarse.t_f_error > (sol.t_f - coarse.t_f).abs());
     }
 
     #[test]
