@@ -204,9 +204,9 @@ pub fn time_optimal(
 }
 
 /// [`time_optimal`] by the first-order rule: the torque rows at each interval's left end,
-/// on a uniform grid. Its t_f is low by O(1/grid) on the line and high by as much on its
-/// reverse. The optimizer's initial guess is built from this profile, as the continuation
-/// and the SQP that follow it were tuned on.
+/// on a uniform grid, so that t_f is off by O(1/grid), differently for a line and its
+/// reverse. The optimizer's initial guess is built from this profile, the one its
+/// continuation and SQP were tuned from.
 pub fn time_optimal_first_order(
     arm: &RigidArm,
     tau_max: [f64; 2],
