@@ -53,6 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         png: !args.no_png,
         deformation_factor: args.deformation_factor,
         robot,
+        command_line: Some(std::env::args().collect::<Vec<_>>().join(" ")),
         ..ReportSettings::default()
     };
     let outcome = write_report(&args.from, &settings)

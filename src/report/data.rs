@@ -165,11 +165,36 @@ pub struct RunData {
     /// Keyed by strategy letter "A", "B", "C".
     pub testbed: BTreeMap<String, Loaded<TestbedLog>>,
     pub commands_c: Loaded<JointCommands>,
+    /// The commands of both routes to strategy C, keyed by route ("C_identified",
+    /// "C_servo_model"): `commands_<route>.csv`.
+    pub route_commands: BTreeMap<String, Loaded<JointCommands>>,
+    /// The testbed logs of both routes to C and of the hub-only run, keyed "C_identified",
+    /// "C_servo_model", "hub": `testbed_<key>.csv`.
+    pub route_logs: BTreeMap<String, Loaded<TestbedLog>>,
     /// `nodes_<name>.csv` files, `optimal` first, then A, B, C, then others by name.
     pub nodes: Vec<(String, Loaded<NodeFrames>)>,
     pub summary: Loaded<Summary>,
+    /// `summary.json` as JSON, for the fields the report reads defensively (fit quality,
+    /// search status, method names).
+    pub summary_json: Option<serde_json::Value>,
     pub modes: Loaded<Modes>,
     pub optimize: Loaded<serde_json::Value>,
+    /// The text of `robot.toml` (the robot that was run), if present.
+    pub robot_toml: Option<String>,
+    /// Every file of the folder (not of its subfolders) with its size in bytes, by name.
+    pub files: Vec<(String, u64)>,
+}
+
+/// The two routes to strategy C, as keyed in `summary.json` and the file names.
+pub const C_ROUTES: [&str; 2] = ["C_identified", "C_servo_model"];
+
+/// Which method a route key names, in words.
+pub fn route_label(route: &str) -> &'static str {
+    match route {
+        "C_identified" => "identified operators (Eq. 7–9)",
+        "C_servo_model" => "servo-model inverse",
+        _ => "unknown method",
+    }
 }
 
 /// The strategies of Fig. 7.
@@ -236,10 +261,38 @@ impl RunData {
         let commands_c = load(&pc, |t, o| {
             JointCommands::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &pc))
         });
-        let mut names: Vec<String> = entries
+        let mut files: Vec<(String, u64)> = entries
             .filter_map(|e| e.ok())
             .filter_map(|e| {
-                let n = e.file_name().to_string_lossy().into_owned();
+                let meta = e.metadata().ok().filter(|m| m.is_file())?;
+                Some((e.file_name().to_string_lossy().into_owned(), meta.len()))
+            })
+            .collect();
+        files.sort();
+        let route_commands = C_ROUTES
+            .iter()
+            .map(|r| {
+                let p = f(&format!("commands_{r}.csv"));
+                let l = load(&p, |t, o| {
+                    JointCommands::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &p))
+                });
+                (r.to_string(), l)
+            })
+            .collect();
+        let route_logs = C_ROUTES
+            .iter()
+            .chain(&["hub"])
+            .map(|r| {
+                let p = f(&format!("testbed_{r}.csv"));
+                let l = load(&p, |t, o| {
+                    TestbedLog::from_csv_str(t, o).map_err(|e| file_name_only(e.to_string(), &p))
+                });
+                (r.to_string(), l)
+            })
+            .collect();
+        let mut names: Vec<String> = files
+            .iter()
+            .filter_map(|(n, _)| {
                 n.strip_prefix("nodes_")
                     .and_then(|r| r.strip_suffix(".csv"))
                     .filter(|r| !r.is_empty())
@@ -257,21 +310,49 @@ impl RunData {
                 (n, l)
             })
             .collect();
+        let summary_json = std::fs::read_to_string(f("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
         Ok(RunData {
             dir: dir.to_path_buf(),
             trajectory,
             testbed,
             commands_c,
+            route_commands,
+            route_logs,
             nodes,
             summary: load(&f("summary.json"), |t, _| json(t)),
+            summary_json,
             modes: load(&f("modes.json"), |t, _| json(t)),
             optimize: load(&f("optimize.json"), |t, _| json(t)),
+            robot_toml: std::fs::read_to_string(f("robot.toml")).ok(),
+            files,
         })
     }
 
     /// The testbed log of a strategy, if it was read.
     pub fn log(&self, strategy: &str) -> Option<&TestbedLog> {
         self.testbed.get(strategy).and_then(Loaded::get)
+    }
+
+    /// The log of a route to C ("C_identified", "C_servo_model") or of the hub-only run.
+    pub fn route_log(&self, route: &str) -> Option<&TestbedLog> {
+        self.route_logs.get(route).and_then(Loaded::get)
+    }
+
+    /// A value of `summary.json` by path (`["elbow", "search", "status"]`), if present.
+    pub fn summary_at(&self, path: &[&str]) -> Option<&serde_json::Value> {
+        path.iter()
+            .try_fold(self.summary_json.as_ref()?, |v, k| v.get(*k))
+    }
+
+    /// The route reported as C ("C_identified" or "C_servo_model"), from `C_method`.
+    pub fn c_route(&self) -> Option<&'static str> {
+        match self.summary_at(&["C_method"])?.as_str()? {
+            "servo_model" => Some("C_servo_model"),
+            "identified" => Some("C_identified"),
+            _ => None,
+        }
     }
 
     /// Optimal final time: `summary.json`'s `t_f`, else the trajectory's duration.

@@ -1,7 +1,7 @@
 //! The report's figures, after the paper's Figs. 3–12, built from what an output folder
 //! holds. A figure whose inputs are missing becomes a note saying which file is needed.
 
-use super::data::{perpendicular_deviation, RunData, TestbedLog, STRATEGIES};
+use super::data::{perpendicular_deviation, route_label, RunData, TestbedLog, C_ROUTES, STRATEGIES};
 use super::plot::{palette, Band, Figure, Mark, Panel, Series};
 use crate::trajectory::{Trajectory, TrajectorySample};
 use crate::Robot;
@@ -33,18 +33,30 @@ fn missing(name: &str, title: &str, note: String) -> Made {
 fn strategy_color(s: &str) -> RGBColor {
     match s {
         "A" => palette::RED,
-        "B" => palette::ORANGE,
-        _ => palette::BLUE,
+        "B" => palette::BLUE,
+        "C_identified" => palette::PURPLE,
+        _ => palette::GREEN,
     }
 }
 
-fn strategy_label(s: &str) -> String {
+/// The legend label of a strategy or of a route to C, naming C's method.
+pub(crate) fn strategy_label(d: &RunData, s: &str) -> String {
     match s {
         "A" => "A: optimal torques, open loop".into(),
         "B" => "B: PD servos, optimal q*".into(),
-        "C" => "C: PD servos, precompensated".into(),
+        "C" => match d.c_route() {
+            Some(r) => format!("C: PD servos, {}", route_label(r)),
+            None => "C: PD servos, precompensated (method not recorded)".into(),
+        },
+        r if C_ROUTES.contains(&r) => format!("C by the {}", route_label(r)),
         other => format!("strategy {other}"),
     }
+}
+
+/// The route to C that is not the one reported as C (drawn beside it), if known.
+fn other_route(d: &RunData) -> Option<&'static str> {
+    let c = d.c_route()?;
+    C_ROUTES.iter().copied().find(|r| *r != c)
 }
 
 fn traj(tr: &Trajectory, f: impl Fn(&TrajectorySample) -> f64) -> Vec<(f64, f64)> {
@@ -122,6 +134,13 @@ fn elbow_band(d: &RunData) -> Option<Band> {
         label: format!("elbow active window {:.2}–{:.2} s", w[0], w[1]),
         color: palette::GREEN,
     })
+}
+
+/// A time window [a, b] of `summary.json` at `path`, if present and ordered.
+fn fit_window(d: &RunData, path: &[&str]) -> Option<(f64, f64)> {
+    let w = d.summary_at(path)?.as_array()?;
+    let (a, b) = (w.first()?.as_f64()?, w.get(1)?.as_f64()?);
+    (a.is_finite() && b.is_finite() && b > a).then_some((a, b))
 }
 
 fn fig(
@@ -260,16 +279,28 @@ fn fig_deviation(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
     );
     let (a, b) = line;
     let mut p = Panel::new("time t, s", "perpendicular tip deviation d, cm");
+    let dev = |log: &TestbedLog| {
+        log_pts(log, |x| {
+            100.0 * perpendicular_deviation(a, b, [x.tip_x, x.tip_y])
+        })
+    };
     for s in STRATEGIES {
         if let Some(log) = d.log(s) {
-            p.series.push(Series::line(
-                &strategy_label(s),
-                strategy_color(s),
-                log_pts(log, |x| {
-                    100.0 * perpendicular_deviation(a, b, [x.tip_x, x.tip_y])
-                }),
-            ));
+            let line = Series::line(&strategy_label(d, s), strategy_color(s), dev(log));
+            p.series
+                .push(if s == "C" { line.width(3) } else { line });
         }
+    }
+    let other = other_route(d).and_then(|r| Some((r, d.route_log(r)?)));
+    if let Some((r, log)) = other {
+        p.series.push(
+            Series::line(
+                &format!("{} (not reported as C)", strategy_label(d, r)),
+                strategy_color(r),
+                dev(log),
+            )
+            .dashed(),
+        );
     }
     if p.series.is_empty() {
         return missing(
@@ -312,9 +343,17 @@ fn fig_deviation(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
         .collect();
     let mut caption =
         "Signed distance of the tip from the straight line A→B (positive: left of the \
-                       direction of travel) on the virtual testbed; the paper measured A > 11 cm, \
-                       B 13 cm, C < 2.5 cm."
+         direction of travel) on the virtual testbed, during the maneuver [0, t_f] and after it \
+         (the servos hold the final command; strategy A has zero torque). The maximum tip \
+         deviations of the strategies table are over [0, t_f] only. The paper measured A > 11 cm, \
+         B 13 cm, C < 2.5 cm."
             .to_string();
+    if let Some((r, _)) = other {
+        caption.push_str(&format!(
+            " Dashed: strategy C by the {} (testbed_{r}.csv), the route not reported as C.",
+            route_label(r)
+        ));
+    }
     if !missing_logs.is_empty() {
         caption.push_str(&format!(
             " Not shown (no log): {}.",
@@ -331,7 +370,7 @@ fn fig_paths(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
     for s in STRATEGIES {
         if let Some(log) = d.log(s) {
             p.series.push(Series::line(
-                &strategy_label(s),
+                &strategy_label(d, s),
                 strategy_color(s),
                 log.samples.iter().map(|x| (x.tip_x, x.tip_y)).collect(),
             ));
@@ -413,34 +452,64 @@ fn fig_identification(d: &RunData) -> Made {
         op.simulate(t.get(1)? - t[0], &u).ok()
     });
     p.x_range = maneuver_window(d, log);
+    let window = fit_window(d, &["hub_tf", "window_s"]);
+    if let Some((w0, w1)) = window {
+        p.bands.push(Band {
+            x0: w0,
+            x1: w1,
+            label: format!("fit window {w0:.3}–{w1:.3} s"),
+            color: palette::SKY,
+        });
+    }
     let mut panels = vec![p];
     let caption = match (tf, model) {
         (Some(h), Some(y)) => {
             panels[0].series.push(
                 Series::line(
                     "model output, Eq. (8)",
-                    palette::ORANGE,
+                    palette::RED,
                     t.iter().copied().zip(y.iter().map(|v| DEG * v)).collect(),
                 )
                 .dashed(),
             );
             let mut e = Panel::new("time t, s", "encoder − model, deg");
             e.x_range = maneuver_window(d, log);
-            e.series.push(Series::line(
-                "encoder − model",
-                palette::RED,
-                log.samples
-                    .iter()
-                    .zip(&y)
-                    .map(|(s, m)| (s.t, DEG * (s.q1_enc - m)))
-                    .collect(),
-            ));
+            // The residual inside the fit window only (outside it the model is not fitted).
+            let resid: Vec<(f64, f64)> = log
+                .samples
+                .iter()
+                .zip(&y)
+                .map(|(s, m)| (s.t, DEG * (s.q1_enc - m)))
+                .filter(|(t, _)| window.is_none_or(|(a, b)| *t >= a && *t <= b))
+                .collect();
+            let mut scale = String::new();
+            if let Some((w0, w1)) = window {
+                let inside = resid.iter().filter(|(t, _)| *t >= w0 && *t <= w1);
+                let peak = inside.fold(0.0f64, |m, (_, v)| m.max(v.abs()));
+                if peak > 0.0 && peak.is_finite() {
+                    e.y_range = Some((-1.15 * peak, 1.15 * peak));
+                    scale = " The residual is drawn inside the fit window only.".into();
+                }
+                e.bands.push(Band {
+                    x0: w0,
+                    x1: w1,
+                    label: "fit window".into(),
+                    color: palette::SKY,
+                });
+            }
+            e.series.push(Series::line("encoder − model", palette::BLACK, resid));
             panels.push(e);
             format!(
                 "Strategy B's hub command, the encoder angle, and the command filtered by the \
                  identified operator K(s + n₀)/(s² + d₁s + d₀) with K = {:.4}, n₀ = {:.1}, \
-                 d₁ = {:.1}, d₀ = {:.1} (lower panel: the fit residual).",
-                h.k, h.n0, h.d1, h.d0
+                 d₁ = {:.1}, d₀ = {:.1}, fitted on {} (shaded); lower panel: the fit residual.{scale}",
+                h.k,
+                h.n0,
+                h.d1,
+                h.d0,
+                window.map_or("the window recorded in summary.json".into(), |(a, b)| format!(
+                    "{a:.3}–{b:.3} s"
+                )),
             )
         }
         _ => "Strategy B's hub command and encoder angle. The identified model is not shown: \
@@ -472,58 +541,103 @@ fn fig_precompensated(d: &RunData, joint: usize) -> Made {
         Ok(t) => t,
         Err(m) => return m,
     };
-    let Some(cmd) = d.commands_c.get() else {
-        return missing(
-            name,
-            title,
-            format!(
-                "{}; it is written by the precompensation stage (`flexslew precompensate`).",
-                d.commands_c.problem("commands_C.csv").unwrap_or_default()
-            ),
-        );
-    };
+    // Both routes' commands when the folder has them, else strategy C's commands alone.
+    let mut routes: Vec<(String, &crate::commands::JointCommands, RGBColor)> = C_ROUTES
+        .iter()
+        .filter_map(|r| {
+            let c = d.route_commands.get(*r)?.get()?;
+            Some((
+                format!("θ_c by the {}", route_label(r)),
+                c,
+                strategy_color(r),
+            ))
+        })
+        .collect();
+    if routes.is_empty() {
+        match d.commands_c.get() {
+            Some(c) => routes.push((
+                format!("θ_c of strategy C ({})", d.c_route().map_or("method not recorded", route_label)),
+                c,
+                palette::GREEN,
+            )),
+            None => {
+                return missing(
+                    name,
+                    title,
+                    format!(
+                        "{}; it is written by the precompensation stage (`flexslew precompensate`).",
+                        d.commands_c.problem("commands_C.csv").unwrap_or_default()
+                    ),
+                )
+            }
+        }
+    }
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
+    let qc = |c: &crate::commands::CommandSample| if joint == 0 { c.q1c } else { c.q2c };
     let mut p = optimal_joint_panel(tr, joint);
-    p.series.push(
-        Series::line(
-            "precompensated command θ_c",
-            if joint == 0 {
-                palette::BLUE
-            } else {
-                palette::PURPLE
-            },
+    let mut diff = Panel::new("time t, s", "θ_c − q*, deg");
+    for (label, cmd, color) in &routes {
+        p.series.push(
+            Series::line(
+                label,
+                *color,
+                cmd.samples.iter().map(|c| (c.t, DEG * qc(c))).collect(),
+            )
+            .dashed(),
+        );
+        diff.series.push(Series::line(
+            label,
+            *color,
             cmd.samples
                 .iter()
-                .map(|c| (c.t, DEG * if joint == 0 { c.q1c } else { c.q2c }))
+                .map(|c| (c.t, DEG * (qc(c) - interp(tr, c.t, q))))
                 .collect(),
-        )
-        .dashed(),
-    );
-    let mut diff = Panel::new("time t, s", "θ_c − q*, deg");
-    diff.series.push(Series::line(
-        "command − optimal",
-        palette::RED,
-        cmd.samples
-            .iter()
-            .map(|c| {
-                (
-                    c.t,
-                    DEG * ((if joint == 0 { c.q1c } else { c.q2c }) - interp(tr, c.t, q)),
-                )
-            })
-            .collect(),
-    ));
+        ));
+    }
     let band = if joint == 1 { elbow_band(d) } else { None };
     if let Some(b) = band {
         p.bands.push(b.clone());
         diff.bands.push(b);
     }
-    let caption = if joint == 0 {
-        "Hub command from the inverse of the identified operator (Eq. 7) applied to q₁*, beside q₁*."
+    let elbow_method = d
+        .summary_at(&["elbow", "method"])
+        .and_then(|v| v.as_str())
+        .map(|m| match m {
+            "versine" => "Eq. (9), θ_c = θ_d[1 + K₂(1 − cos Ω(t − t₀))], inside the elbow's active window".to_string(),
+            "window_inverse" => "the inverse of an Eq. (7) operator identified on the elbow, inside its active window".to_string(),
+            other => format!("the method “{other}”"),
+        });
+    let identified = if joint == 0 {
+        "the identified operators' route applies the inverse of the hub operator identified on \
+         strategy B's log (Eq. 7, Table 2) to q₁*"
+            .to_string()
     } else {
-        "Elbow command, precompensated by Eq. (9) inside the elbow's active window only, beside q₂*."
+        format!(
+            "the identified operators' route precompensates the elbow by {}",
+            elbow_method.unwrap_or_else(|| "the elbow method recorded in summary.json".into())
+        )
     };
-    fig(name, title, caption.into(), vec![p, diff], vec![3, 2], TALL)
+    let mut caption = format!(
+        "{} command beside the optimal history. Two routes to strategy C: {identified}; the \
+         servo-model inverse inverts the known servo loop (Eq. 4, 5: the robot's K_p, K_D, rotor \
+         inertia J_m and friction B_m) so that the PD law delivers the optimal torques.",
+        if joint == 0 { "Hub" } else { "Elbow" }
+    );
+    let drawn: Vec<&str> = C_ROUTES
+        .iter()
+        .copied()
+        .filter(|r| d.route_commands.get(*r).and_then(|l| l.get()).is_some())
+        .collect();
+    match (drawn.len(), d.c_route()) {
+        (2, Some(c)) => caption.push_str(&format!(
+            " Both are drawn (commands_C_identified.csv, commands_C_servo_model.csv); strategy C \
+             is the {}.",
+            route_label(c)
+        )),
+        (2, None) => caption.push_str(" Both are drawn."),
+        _ => caption.push_str(" Only commands_C.csv is in the folder: its route is drawn."),
+    }
+    fig(name, title, caption, vec![p, diff], vec![3, 2], TALL)
 }
 
 /// A joint-angle panel (degrees) with the optimal history q*_joint drawn in black.
@@ -575,48 +689,89 @@ fn fig_tracking(d: &RunData, joint: usize) -> Made {
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
     let enc = |s: &super::data::LogSample| if joint == 0 { s.q1_enc } else { s.q2_enc };
     let mut p = optimal_joint_panel(tr, joint);
+    let c_label = strategy_label(d, "C");
     p.series.push(
         Series::line(
-            "encoder (strategy C)",
-            palette::BLUE,
+            &format!("encoder, {c_label}"),
+            palette::GREEN,
             log_pts(log, |s| DEG * enc(s)),
         )
         .dashed(),
     );
+    let other = other_route(d).and_then(|r| Some((r, d.route_log(r)?)));
+    if let Some((r, olog)) = other {
+        p.series.push(
+            Series::line(
+                &format!("encoder, {} (not reported)", strategy_label(d, r)),
+                strategy_color(r),
+                log_pts(olog, |s| DEG * enc(s)),
+            )
+            .dashed()
+            .width(1),
+        );
+    }
     let tf = tr.duration();
     p.x_range = maneuver_window(d, log);
     let mut e = Panel::new("time t, s", "encoder − q*, deg");
     e.x_range = p.x_range;
     e.series.push(Series::line(
-        "tracking error",
-        palette::RED,
+        &format!("tracking error, {c_label}"),
+        palette::GREEN,
         log.samples
             .iter()
             .map(|s| (s.t, DEG * (enc(s) - interp(tr, s.t, q))))
             .collect(),
     ));
     e.hlines = vec![
-        Mark::new(1.0, Some("paper: within ±1.0°"), palette::GREEN),
-        Mark::new(-1.0, None, palette::GREEN),
+        Mark::new(1.0, Some("paper: within ±1.0°"), palette::BLACK),
+        Mark::new(-1.0, None, palette::BLACK),
     ];
+    // The largest error on [0, t_f], flagged when beyond the paper's 1.0°.
+    let worst = e.series[0]
+        .points
+        .iter()
+        .filter(|(t, _)| *t <= tf + 1e-9)
+        .fold((0.0, 0.0f64), |m, &(t, v)| if v.abs() > m.1.abs() { (t, v) } else { m });
+    if worst.1.abs() > 1.0 {
+        e.vlines.push(Mark::new(
+            worst.0,
+            Some(&format!(
+                "max |error| on [0, t_f]: {:.2}° at {:.3} s, beyond 1.0°",
+                worst.1.abs(),
+                worst.0
+            )),
+            palette::RED,
+        ));
+    }
+    let (lo, hi) = e.series[0]
+        .points
+        .iter()
+        .filter(|(t, _)| e.x_range.is_none_or(|(a, b)| *t >= a && *t <= b))
+        .fold((-1.2f64, 1.2f64), |(l, h), (_, v)| (l.min(*v), h.max(*v)));
+    // Room above the curve for the legend.
+    e.y_range = Some((lo - 0.08 * (hi - lo), hi + 0.6 * (hi - lo)));
     e.vlines.push(Mark::new(
         tf,
         Some(&format!("t_f = {tf:.3} s")),
         palette::GRAY,
     ));
-    fig(
-        name,
-        title,
-        "Encoder angle under strategy C beside the optimal joint history (after t_f the optimal \
-         history is held at its final value)."
-            .into(),
-        vec![p, e],
-        vec![3, 2],
-        TALL,
-    )
+    let mut caption = format!(
+        "Encoder angle under strategy C ({}) beside the optimal joint history (after t_f the \
+         optimal history is held at its final value). The paper's claim, joints within 1.0°, and \
+         the strategies table's maximum joint error are over [0, t_f].",
+        d.c_route().map_or("method not recorded", route_label)
+    );
+    if let Some((r, _)) = other {
+        caption.push_str(&format!(
+            " Thin dashed: the encoder under the route not reported as C, the {} \
+             (testbed_{r}.csv); the lower panel shows C's error only.",
+            route_label(r)
+        ));
+    }
+    fig(name, title, caption, vec![p, e], vec![3, 2], TALL)
 }
 
-fn fig_modes(d: &RunData) -> Made {
+fn fig_modes(d: &RunData, robot: &Robot) -> Made {
     let (name, title) = ("modes", "Mode shapes of the first modes");
     let Some(m) = d.modes.get() else {
         return missing(
@@ -630,7 +785,7 @@ fn fig_modes(d: &RunData) -> Made {
     };
     let colors = [
         palette::BLUE,
-        palette::ORANGE,
+        palette::RED,
         palette::GREEN,
         palette::PURPLE,
     ];
@@ -654,64 +809,93 @@ fn fig_modes(d: &RunData) -> Made {
         },
         "transverse displacement (max |w| = 1)",
     );
-    p.legend = SeriesLabelPosition::LowerLeft;
-    for (k, shape) in shapes.iter().take(4).enumerate() {
-        // The shapes are nodal tangent angles; the straight arm's transverse displacement
-        // follows from r_b = r_a + (l/2)(β_a + β_b): w_b = w_a + (l/2)(φ_a + φ_b).
+    let nyquist = 0.5 * robot.sensors.sample_rate_hz;
+    let shown: Vec<usize> = (0..shapes.len())
+        .filter(|&k| m.frequencies_hz.get(k).is_none_or(|f| *f < nyquist))
+        .take(4)
+        .collect();
+    for (c, &k) in shown.iter().enumerate() {
+        let shape = &shapes[k];
         let with_s = m.node_s.len() == shape.len();
-        let mut w = vec![0.0; shape.len()];
-        for i in 1..shape.len() {
-            let ds = if with_s {
-                m.node_s[i] - m.node_s[i - 1]
-            } else {
-                1.0
-            };
-            w[i] = w[i - 1] + 0.5 * ds * (shape[i - 1] + shape[i]);
-        }
-        let peak = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let pts = mode_curve(shape, with_s.then_some(m.node_s.as_slice()));
+        let peak = pts.iter().fold(0.0f64, |a, v| a.max(v.1.abs()));
         if peak == 0.0 || !peak.is_finite() {
             continue;
         }
-        let sign = if w.last().copied().unwrap_or(1.0) < 0.0 {
+        let sign = if pts.last().map_or(1.0, |v| v.1) < 0.0 {
             -1.0
         } else {
             1.0
         };
-        let pts: Vec<(f64, f64)> = w
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (if with_s { m.node_s[i] } else { i as f64 }, sign * v / peak))
-            .collect();
-        let f = m
-            .frequencies_hz
-            .get(k)
-            .map_or(String::new(), |f| format!(", {f:.2} Hz"));
-        p.series
-            .push(Series::line(&format!("mode {}{f}", k + 1), colors[k], pts));
+        let pts: Vec<(f64, f64)> = pts.iter().map(|(x, w)| (*x, sign * w / peak)).collect();
+        let f = m.frequencies_hz.get(k).map_or(String::new(), |f| {
+            if f.abs() < RIGID_HZ {
+                ", rigid-body rotation".to_string()
+            } else {
+                format!(", {f:.2} Hz")
+            }
+        });
+        let series = Series::line(&format!("mode {}{f}", k + 1), colors[c], pts);
+        p.series.push(if c % 2 == 1 { series.dashed() } else { series });
     }
     if p.series.is_empty() {
         return missing(name, title, "modes.json holds no usable mode shape.".into());
     }
     p.hlines.push(Mark::new(0.0, None, palette::GRAY));
+    // Room above the curves for the legend.
+    p.y_range = Some((-1.1, 1.1 + 0.16 * p.series.len() as f64));
     let cond = m
         .condition
         .clone()
         .unwrap_or_else(|| "as written in modes.json".into());
-    fig(
-        name,
-        title,
-        format!(
-            "Mode shapes of the linearized model ({cond}): transverse displacement of the \
-             straight arm integrated from the nodal slope shapes, each scaled to unit peak."
-        ),
-        vec![p],
-        vec![],
-        WIDE,
-    )
+    let above = m.frequencies_hz.iter().filter(|f| **f >= nyquist).count();
+    let mut caption = format!(
+        "Mode shapes of the linearized model ({cond}): transverse displacement of the \
+         straight arm from the nodal slope shapes, drawn inside each element as the model's \
+         quadratic position (the tangent interpolated linearly along the element), each scaled \
+         to unit peak."
+    );
+    if above > 0 {
+        caption.push_str(&format!(
+            " Not drawn: {above} mode(s) at or above the servos' Nyquist frequency \
+             ({nyquist:.0} Hz), listed separately in the modes table."
+        ));
+    }
+    fig(name, title, caption, vec![p], vec![], WIDE)
+}
+
+/// Frequencies below this, Hz, are rigid-body motions (a free joint's rotation).
+pub(crate) const RIGID_HZ: f64 = 0.01;
+
+/// The transverse displacement of the straight arm for nodal slope amplitudes `phi` at arc
+/// lengths `s` (node index when `None`): inside an element of length l the slope is linear,
+/// w(ξ) = w_a + (ξ − ξ²/2l) φ_a + (ξ²/2l) φ_b (the position is quadratic); two nodes at the
+/// same arc length (the elbow) join without an element.
+pub(crate) fn mode_curve(phi: &[f64], s: Option<&[f64]>) -> Vec<(f64, f64)> {
+    const SUB: usize = 8;
+    let at = |i: usize| s.map_or(i as f64, |s| s[i]);
+    let mut out = Vec::with_capacity(phi.len() * SUB);
+    let mut w = 0.0;
+    if !phi.is_empty() {
+        out.push((at(0), 0.0));
+    }
+    for i in 1..phi.len() {
+        let l = at(i) - at(i - 1);
+        if l <= 0.0 {
+            continue;
+        }
+        for k in 1..=SUB {
+            let xi = l * k as f64 / SUB as f64;
+            let c = xi * xi / (2.0 * l);
+            out.push((at(i - 1) + xi, w + (xi - c) * phi[i - 1] + c * phi[i]));
+        }
+        w += 0.5 * l * (phi[i - 1] + phi[i]);
+    }
+    out
 }
 
 fn fig_residual(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
-    let (name, title) = ("residual_vibration", "Residual vibration after t_f");
+    let (name, title) = ("residual_vibration", "Residual motion after t_f");
     let Some(tf) = d.t_f() else {
         return missing(
             name,
@@ -734,7 +918,7 @@ fn fig_residual(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
                 .collect();
             if pts.len() >= 2 {
                 p.series
-                    .push(Series::line(&strategy_label(s), strategy_color(s), pts));
+                    .push(Series::line(&strategy_label(d, s), strategy_color(s), pts));
             }
         }
     }
@@ -749,8 +933,10 @@ fn fig_residual(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
     fig(
         name,
         title,
-        "Distance of the tip from the end point B after t_f, servos holding the final command \
-         (strategy A: zero torque)."
+        "Distance of the tip from the end point B after t_f (the strategies table's \
+         “residual motion after t_f” is its maximum over the logged window). B and C: the servos \
+         hold the final command, so what remains is vibration about B. A: zero torque after t_f, \
+         so any joint rate left at t_f carries the arm away from B — a drift, not a vibration."
             .into(),
         vec![p],
         vec![],
@@ -774,7 +960,7 @@ pub(crate) fn all(d: &RunData, robot: &Robot) -> Vec<Made> {
         fig_precompensated(d, 1),
         fig_tracking(d, 0),
         fig_tracking(d, 1),
-        fig_modes(d),
+        fig_modes(d, robot),
         fig_residual(d, line),
     ]
 }

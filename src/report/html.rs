@@ -2,7 +2,7 @@
 //! network) with the robot, the maneuver, the tables beside the paper's, the figures and
 //! the arm animations.
 
-use super::data::{Loaded, RunData, STRATEGIES};
+use super::data::{route_label, Loaded, RunData, C_ROUTES, STRATEGIES};
 use super::nodes::NodeFrames;
 use super::summary::{paper_deviation, PAPER_ELBOW, PAPER_ELBOW_WINDOW, PAPER_HUB_TF};
 use super::ReportSettings;
@@ -59,6 +59,9 @@ fn fmt(v: Option<f64>, scale: f64, decimals: usize) -> String {
 /// A number with about four significant digits, without trailing zeros past the point.
 fn sig(v: f64) -> String {
     let a = v.abs();
+    if a > 0.0 && a < 1e-3 {
+        return format!("{v:.2e}");
+    }
     let d = if a >= 1000.0 {
         0
     } else if a >= 10.0 {
@@ -112,6 +115,27 @@ figure.missing h3{margin:2px 0 6px;font-size:16px}
 .controls input.slider{flex:1}
 .controls button{min-width:86px}
 .small{font-size:13px;color:#555}
+.scroll{overflow-x:auto;max-width:100%}
+table.strategies th,table.table2fit th,table.compare th{white-space:normal;vertical-align:bottom}
+table.strategies,table.table2fit{font-size:13px}
+table.strategies th,table.strategies td{padding:4px 6px}
+tr.windows th{font-weight:400;font-style:italic;background:#f7f8fb}
+td.mark{white-space:nowrap;font-weight:600}
+table.compare td.paper,table.compare td{white-space:normal}
+table.compare td.mark{white-space:nowrap}
+table.compare td:first-child{min-width:9em}
+td.met{color:#006b4e;background:#e8f6f0}
+td.missed{color:#9a3a00;background:#fdeee4}
+td.differs{color:#5a4a00;background:#f8f3dc}
+td.alike{color:#1f4b99;background:#eaf1fb}
+span.miss{color:#9a3a00;font-weight:600}
+tr.failed td{color:#777;background:#f7f1ea}
+tr.failed td.status{color:#9a3a00;font-weight:600}
+span.notresult{font-style:italic}
+.animgroup{margin:10px 0}
+.animgroup .controls{position:sticky;top:38px;background:#fff;z-index:3;padding:4px 0}
+code.hash{word-break:break-all}
+nav{overflow-x:auto;white-space:nowrap}
 "#;
 
 fn robot_section(o: &mut String, robot: &Robot, given: bool) {
@@ -186,70 +210,155 @@ fn robot_section(o: &mut String, robot: &Robot, given: bool) {
     );
 }
 
-fn scalar_rows(
-    prefix: &str,
-    v: &serde_json::Value,
-    rows: &mut Vec<(String, String)>,
-    depth: usize,
-) {
-    match v {
-        serde_json::Value::Object(map) if depth < 2 => {
-            for (k, x) in map {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                scalar_rows(&key, x, rows, depth + 1);
-            }
-        }
-        serde_json::Value::Number(n) => rows.push((prefix.into(), n.to_string())),
-        serde_json::Value::String(s) => rows.push((prefix.into(), s.clone())),
-        serde_json::Value::Bool(b) => rows.push((prefix.into(), b.to_string())),
-        serde_json::Value::Array(a) if a.len() <= 4 && a.iter().all(|x| x.is_number()) => {
-            let parts: Vec<String> = a.iter().map(|x| x.to_string()).collect();
-            rows.push((prefix.into(), format!("[{}]", parts.join(", "))));
-        }
-        _ => {}
-    }
-}
-
 fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
     let _ = writeln!(o, "<section id=\"optimal\"><h2>Optimal trajectory</h2>");
     let s = d.summary.get();
     let tf = d.t_f();
     let rb = s.and_then(|s| s.rigid_bound_t_f);
-    let _ = writeln!(
-        o,
-        "<table><tr><th class=l></th><th>ours</th><th class=l>note</th></tr>\
-         <tr><td class=l>minimum time t_f, s</td><td>{}</td><td class=l>default problem: reference ≈ 0.89 s (0.885 s without the joint-rate rows)</td></tr>\
-         <tr><td class=l>rigid-arm time-optimal bound, s</td><td>{}</td><td class=l>≈ 0.87 s for the default arm and line</td></tr>\
-         <tr><td class=l>t_f above the rigid bound</td><td>{}</td><td class=l></td></tr></table>",
-        fmt(tf, 1.0, 4),
-        fmt(rb, 1.0, 4),
-        match (tf, rb) {
-            (Some(t), Some(r)) if r > 0.0 => format!("{:+.2} %", 100.0 * (t / r - 1.0)),
-            _ => "—".into(),
-        }
-    );
+    let mut rows: Vec<(String, String)> = vec![
+        ("minimum time t_f, s".into(), fmt(tf, 1.0, 4)),
+        ("rigid-arm time-optimal bound, s".into(), fmt(rb, 1.0, 4)),
+        (
+            "t_f above the rigid bound".into(),
+            match (tf, rb) {
+                (Some(t), Some(r)) if r > 0.0 => format!("{:+.2} %", 100.0 * (t / r - 1.0)),
+                _ => "—".into(),
+            },
+        ),
+    ];
     match &d.optimize {
         Loaded::Ok(v) => {
-            let mut rows = Vec::new();
-            scalar_rows("", v, &mut rows, 0);
-            if !rows.is_empty() {
-                let _ = writeln!(
-                    o,
-                    "<details><summary>Optimizer summary (optimize.json)</summary><table>"
-                );
-                for (k, v) in rows.iter().take(60) {
-                    let _ = writeln!(
-                        o,
-                        "<tr><td class=l>{}</td><td class=l>{}</td></tr>",
-                        esc(k),
-                        esc(v)
-                    );
+            let num = |k: &str| v.get(k).and_then(|x| x.as_f64());
+            let flag = |k: &str| v.get(k).and_then(|x| x.as_bool());
+            if let Some((st, reason)) = status_of(v, "status") {
+                rows.push((
+                    "status".into(),
+                    match reason {
+                        Some(r) => format!("{st} — {r}"),
+                        None => st,
+                    },
+                ));
+            }
+            if let Some(c) = flag("converged") {
+                rows.push((
+                    "converged (every row met, optimality test passed)".into(),
+                    if c { "yes" } else { "no" }.into(),
+                ));
+            }
+            if let Some(f) = flag("feasible") {
+                rows.push((
+                    "feasible (every row met at the tolerance)".into(),
+                    if f { "yes" } else { "no" }.into(),
+                ));
+            }
+            if let Some(n) = num("iterations") {
+                let cont: Option<f64> = v.get("search").and_then(|x| x.as_array()).map(|a| {
+                    a.iter()
+                        .filter_map(|x| x.get("iterations")?.as_f64())
+                        .sum()
+                });
+                let rqp = num("rqp_iterations").unwrap_or(0.0);
+                let split = match cont {
+                    Some(c) if n - c - rqp >= 0.0 => format!(
+                        " = {c:.0} in the continuation's fixed-t_f solves + {:.0} SQP + {rqp:.0} RQP",
+                        n - c - rqp
+                    ),
+                    _ => String::new(),
+                };
+                rows.push((
+                    "iterations, all phases".into(),
+                    format!("{n:.0}{split}"),
+                ));
+            }
+            if let Some(search) = v.get("search").and_then(|x| x.as_array()) {
+                let its: Vec<String> = search
+                    .iter()
+                    .filter_map(|x| x.get("iterations")?.as_u64().map(|n| n.to_string()))
+                    .collect();
+                rows.push((
+                    "continuation: fixed-t_f solves (iterations each)".into(),
+                    format!("{} ({})", search.len(), its.join(", ")),
+                ));
+            }
+            if let Some((st, reason)) = status_of(v, "rqp_status") {
+                let n = num("rqp_iterations").map_or(String::new(), |n| format!(", {n:.0} iterations"));
+                rows.push((
+                    "second solver (RQP)".into(),
+                    format!("{st}{}{n}", reason.map_or(String::new(), |r| format!(" — {r}"))),
+                ));
+            }
+            if let Some(c) = v.get("constraints").and_then(|x| x.as_array()) {
+                let worst = c
+                    .iter()
+                    .filter(|r| {
+                        !r.get("name")
+                            .and_then(|n| n.as_str())
+                            .is_some_and(|n| n.contains("path"))
+                    })
+                    .filter_map(|r| r.get("value")?.as_f64())
+                    .fold(0.0f64, |m, x| m.max(x.abs()));
+                let viol = v
+                    .get("violations")
+                    .and_then(|x| x.as_array())
+                    .map_or(0, |a| a.len());
+                rows.push((
+                    "constraint rows (largest equality residual; rows violated)".into(),
+                    format!("{} ({worst:.1e}; {viol})", c.len()),
+                ));
+            }
+            if let Some(rest) = v.get("rest").and_then(|x| x.as_str()) {
+                let words = match rest {
+                    "modal" => "modal: rigid-body mode rates and the low flexible modes at rest",
+                    "joints" => "joints: the paper's Eq. (3), q̇ = 0 and q̈ = 0 at t_f",
+                    "exact" => "exact: every nodal rate and element deformation zero",
+                    other => other,
+                };
+                rows.push(("rest condition at t_f".into(), words.into()));
+                if rest != "joints" {
+                    let acc = v
+                        .get("final_joint_accels")
+                        .and_then(|x| x.as_array())
+                        .map(|a| {
+                            a.iter()
+                                .filter_map(|x| x.as_f64())
+                                .map(|x| format!("{x:.1}"))
+                                .collect::<Vec<_>>()
+                                .join(" / ")
+                        });
+                    rows.push((
+                        "the paper's Eq. (3) joint conditions".into(),
+                        format!(
+                            "not imposed (this rest is not Eq. 3); joint accelerations at t_f, hub / elbow: {} rad/s²",
+                            acc.unwrap_or_else(|| "—".into())
+                        ),
+                    ));
                 }
-                let _ = writeln!(o, "</table></details>");
+            }
+            if let Some(m) = v.get("constrained_modes_hz").and_then(|x| x.as_array()) {
+                let f: Vec<String> = m
+                    .iter()
+                    .filter_map(|x| x.as_f64())
+                    .map(|x| format!("{x:.2}"))
+                    .collect();
+                if !f.is_empty() {
+                    rows.push(("flexible modes held at rest, Hz".into(), f.join(", ")));
+                }
+            }
+            for (k, label, scale, unit) in [
+                ("path_max_m", "design model: max distance from the line on [0, t_f]", 1000.0, "mm"),
+                ("path_rms_m", "design model: RMS distance from the line on [0, t_f]", 1000.0, "mm"),
+                ("final_tip_error_m", "design model: tip distance from B at t_f", 1000.0, "mm"),
+                (
+                    "residual_vibration_m",
+                    "design model: residual motion after t_f (max distance from B)",
+                    1000.0,
+                    "mm",
+                ),
+                ("solve_seconds", "solve time", 1.0, "s"),
+            ] {
+                if let Some(x) = num(k) {
+                    rows.push((format!("{label}, {unit}"), format!("{}", sig(x * scale))));
+                }
             }
         }
         other => {
@@ -257,6 +366,42 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 notes.push(p);
             }
         }
+    }
+    let _ = writeln!(
+        o,
+        "<table class=optimizer><tr><th class=l>optimizer</th><th class=l>this run</th></tr>"
+    );
+    for (k, v) in &rows {
+        let _ = writeln!(o, "<tr><td class=l>{}</td><td class=l>{}</td></tr>", esc(k), esc(v));
+    }
+    let _ = writeln!(
+        o,
+        "</table><p class=small>Source: summary.json (t_f, rigid bound) and optimize.json. The \
+         optimizer's iteration history is not recorded in the run's files, so no convergence \
+         plot is drawn.</p>"
+    );
+    if let Some(c) = d
+        .optimize
+        .get()
+        .and_then(|v| v.get("constraints"))
+        .and_then(|x| x.as_array())
+    {
+        let _ = writeln!(
+            o,
+            "<details><summary>Constraint rows at the solution (optimize.json)</summary><table>\
+             <tr><th class=l>row</th><th>value</th></tr>"
+        );
+        for r in c {
+            let name = r.get("name").and_then(|x| x.as_str()).unwrap_or("?");
+            let val = r.get("value").and_then(|x| x.as_f64());
+            let _ = writeln!(
+                o,
+                "<tr><td class=l>{}</td><td>{}</td></tr>",
+                esc(name),
+                val.map_or("—".into(), |x| format!("{x:.2e}"))
+            );
+        }
+        let _ = writeln!(o, "</table></details>");
     }
     let _ = writeln!(o, "</section>");
 }
@@ -266,42 +411,94 @@ fn strategies_section(o: &mut String, d: &RunData) {
         o,
         "<section id=\"strategies\"><h2>Straight-line tracking: strategies A, B, C</h2>"
     );
+    let c_route = d.c_route();
     let _ = writeln!(
         o,
         "<p class=small>A: the optimal torques as current commands (open loop). B: PD servos \
-         commanded with q*, q̇*. C: PD servos with precompensated commands. Paper columns in \
-         amber: measured on the Sandia hardware.</p>"
+         commanded with q*, q̇*. C: PD servos with precompensated commands, by one of two routes: \
+         the <b>identified operators</b> (the paper's route: Eq. 7 identified on B's log and \
+         inverted for the hub, Eq. 9 or a windowed Eq. 7 inverse for the elbow) or the \
+         <b>servo-model inverse</b> (the known servo loop, Eq. 4–5, inverted so that it delivers \
+         the optimal torques). The run keeps the route with the smaller maximum tip deviation as \
+         C{}. Windows: maximum and RMS tip deviation and maximum joint error over the maneuver \
+         [0, t_f]; tip error at t_f; residual motion is the largest tip distance from B over \
+         [t_f, end of the log] (for A a drift, see the figure); saturation over the whole run. \
+         Paper column in amber: measured on the Sandia hardware; the paper's C tracked both \
+         joints within 1.0° (✗: a C joint beyond it). Source: summary.json \
+         (strategies), computed from testbed_&lt;S&gt;.csv.</p>",
+        match c_route {
+            Some(r) => format!(": here the <b>{}</b>", route_label(r)),
+            None => " (summary.json does not say which)".into(),
+        }
     );
     let _ = writeln!(
         o,
-        "<table><tr><th class=l>strategy</th><th>max tip deviation, cm</th><th>paper</th>\
-         <th>RMS deviation, cm</th><th>tip error at t_f, mm</th><th>residual vibration, mm</th>\
-         <th>max joint error hub / elbow, deg</th><th>paper</th><th>torque saturation hub / elbow, s</th></tr>"
+        "<div class=scroll><table class=strategies><tr><th class=l>strategy</th>\
+         <th>max tip deviation, cm</th><th class=paper>paper</th>\
+         <th>RMS tip deviation, cm</th><th>tip error, mm</th>\
+         <th>residual motion, mm</th>\
+         <th>max joint error hub / elbow, deg</th>\
+         <th>torque saturation hub / elbow, s</th></tr>\
+         <tr class=windows><th class=l>window</th><th>[0, t_f]</th><th class=paper>[0, t_f]</th>\
+         <th>[0, t_f]</th><th>at t_f</th><th>after t_f</th><th>[0, t_f]</th><th>whole run</th></tr>"
     );
     let summary = d.summary.get();
-    for s in STRATEGIES {
+    let mut rows: Vec<(String, String)> = STRATEGIES
+        .iter()
+        .map(|s| (s.to_string(), super::figures::strategy_label(d, s)))
+        .collect();
+    for r in C_ROUTES {
+        if summary.is_some_and(|x| x.strategies.contains_key(r)) {
+            if Some(r) != c_route {
+                rows.push((
+                    r.to_string(),
+                    format!("C by the {} (not reported as C)", route_label(r)),
+                ));
+            }
+        }
+    }
+    if summary.is_some_and(|x| x.strategies.contains_key("hub_only")) {
+        rows.push((
+            "hub_only".into(),
+            "hub precompensated only (intermediate step)".into(),
+        ));
+    }
+    for (key, label) in &rows {
         let m = summary
-            .and_then(|x| x.strategies.get(s))
+            .and_then(|x| x.strategies.get(key))
             .cloned()
             .unwrap_or_default();
-        let pair = |v: Option<[f64; 2]>, dec: usize| match v {
-            Some([a, b]) => format!("{} / {}", fmt(Some(a), 1.0, dec), fmt(Some(b), 1.0, dec)),
+        let pair = |v: Option<[f64; 2]>, dec: usize, flag: bool| match v {
+            Some([a, b]) => {
+                let one = |x: f64| {
+                    let t = fmt(Some(x), 1.0, dec);
+                    if flag && x > 1.0 {
+                        format!("<span class=miss title=\"beyond the paper's 1.0°\">{t}✗</span>")
+                    } else {
+                        t
+                    }
+                };
+                format!("{} / {}", one(a), one(b))
+            }
             None => "—".into(),
         };
+        let is_c = key == "C" || C_ROUTES.contains(&key.as_str());
+        let paper_key = if is_c { "C" } else { key.as_str() };
         let _ = writeln!(
             o,
-            "<tr><td class=l>{s}</td><td>{}</td><td class=paper>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=paper>{}</td><td>{}</td></tr>",
+            "<tr data-strategy=\"{}\"><td class=l>{}</td><td>{}</td><td class=paper>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(key),
+            esc(label),
             fmt(m.max_tip_deviation_m, 100.0, 2),
-            paper_deviation(s),
+            paper_deviation(paper_key),
             fmt(m.rms_tip_deviation_m, 100.0, 2),
             fmt(m.final_tip_error_m, 1000.0, 2),
             fmt(m.residual_vibration_m, 1000.0, 2),
-            pair(m.max_joint_error_deg, 2),
-            if s == "C" { "within 1.0°" } else { "—" },
-            pair(m.saturation_s, 3),
+            pair(m.max_joint_error_deg, 2, is_c),
+            pair(m.saturation_s, 3, false),
         );
     }
-    let _ = writeln!(o, "</table>");
+    let _ = writeln!(o, "</table></div>");
     if summary.is_none() {
         let _ = writeln!(
             o,
@@ -312,29 +509,156 @@ fn strategies_section(o: &mut String, d: &RunData) {
     let _ = writeln!(o, "</section>");
 }
 
+/// A status field read defensively: a string, or an object with `status` (or `kind`) and
+/// `reason`; a sibling `<key>_reason` or `reason` beside it also counts.
+pub(crate) fn status_of(parent: &serde_json::Value, key: &str) -> Option<(String, Option<String>)> {
+    let v = parent.get(key)?;
+    let (status, mut reason) = match v {
+        serde_json::Value::String(s) => (s.clone(), None),
+        serde_json::Value::Object(m) => (
+            m.get("status")
+                .or_else(|| m.get("kind"))
+                .and_then(|x| x.as_str())?
+                .to_string(),
+            m.get("reason").and_then(|x| x.as_str()).map(str::to_string),
+        ),
+        _ => return None,
+    };
+    if reason.is_none() {
+        reason = parent
+            .get(format!("{key}_reason"))
+            .or_else(|| (key == "status").then(|| parent.get("reason")).flatten())
+            .and_then(|x| x.as_str())
+            .map(str::to_string);
+    }
+    Some((status, reason))
+}
+
+/// Poles, zero and DC gain of K(s + n₀)/(s² + d₁s + d₀), in words.
+fn structure(k: f64, n0: f64, d1: f64, d0: f64) -> (String, String, String) {
+    let disc = d1 * d1 - 4.0 * d0;
+    let poles = if disc < 0.0 {
+        let (re, im) = (-0.5 * d1, 0.5 * (-disc).sqrt());
+        format!(
+            "{} ± {}j (ω_n {}, ζ {:.3})",
+            sig(re),
+            sig(im),
+            sig(d0.sqrt()),
+            d1 / (2.0 * d0.sqrt())
+        )
+    } else {
+        let r = disc.sqrt();
+        format!("{}, {} (real)", sig(0.5 * (-d1 + r)), sig(0.5 * (-d1 - r)))
+    };
+    let dc = if d0 != 0.0 {
+        format!("{:.4}", k * n0 / d0)
+    } else {
+        "∞".into()
+    };
+    (poles, sig(-n0), dc)
+}
+
+/// One operator's rows: coefficients into `coef`, structure and fit quality into `fit`.
+fn tf_row(coef: &mut String, fit: &mut String, label: &str, class: &str, tf: &serde_json::Value) {
+    let g = |k: &str| tf.get(k).and_then(|v| v.as_f64());
+    let (Some(k), Some(n0), Some(d1), Some(d0)) = (g("K"), g("n0"), g("d1"), g("d0")) else {
+        let _ = writeln!(coef, "<tr><td class=l>{}</td><td colspan=4>—</td></tr>", esc(label));
+        return;
+    };
+    let (poles, zero, dc) = structure(k, n0, d1, d0);
+    let window = tf
+        .get("window_s")
+        .and_then(|w| Some((w.get(0)?.as_f64()?, w.get(1)?.as_f64()?)))
+        .map_or("—".into(), |(a, b)| format!("{a:.3}–{b:.3}"));
+    let status = status_of(tf, "status").map_or_else(
+        || {
+            g("iterations").map_or("—".into(), |n| format!("{n:.0} iterations"))
+        },
+        |(s, r)| match r {
+            Some(r) => format!("{s}: {r}"),
+            None => s,
+        },
+    );
+    let _ = writeln!(
+        coef,
+        "<tr class=\"{class}\"><td class=l>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+        esc(label),
+        sig(k),
+        sig(n0),
+        sig(d1),
+        sig(d0),
+    );
+    let _ = writeln!(
+        fit,
+        "<tr class=\"{class}\"><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=l>{}</td></tr>",
+        esc(label),
+        esc(&poles),
+        esc(&zero),
+        dc,
+        fmt(g("r2"), 1.0, 4),
+        fmt(g("nrmse"), 1.0, 4),
+        window,
+        esc(&status)
+    );
+}
+
 fn operators_section(o: &mut String, d: &RunData) {
     let s = d.summary.get();
-    let hub = s.and_then(|s| s.hub_tf);
     let _ = writeln!(
         o,
         "<section id=\"tables\"><h2>Identified operators (Tables 2 and 3)</h2>"
     );
     let _ = writeln!(
         o,
-        "<p class=small>Hub, Eq. (7): θ_m/θ_c = K(s + n₀)/(s² + d₁s + d₀), fitted to strategy B's \
-         encoder log. The paper's values are for its hardware; ours are for the virtual testbed.</p>\
-         <table><tr><th class=l>Table 2</th><th>K</th><th>n₀</th><th>d₁</th><th>d₀</th></tr>\
-         <tr><td class=l>ours</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\
-         <tr><td class='l paper'>paper</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td></tr></table>",
-        fmt(hub.map(|h| h.k), 1.0, 4),
-        fmt(hub.map(|h| h.n0), 1.0, 1),
-        fmt(hub.map(|h| h.d1), 1.0, 1),
-        fmt(hub.map(|h| h.d0), 1.0, 1),
-        PAPER_HUB_TF.k,
-        PAPER_HUB_TF.n0,
-        PAPER_HUB_TF.d1,
-        PAPER_HUB_TF.d0
+        "<p class=small>Eq. (7): θ_m/θ_c = K(s + n₀)/(s² + d₁s + d₀). The hub's is fitted to \
+         strategy B's encoder log over the fit window. Raw coefficients of two fits can differ \
+         widely while the operators agree (or the reverse), so the structure is compared too: \
+         poles, zero, DC gain K n₀/d₀, and the fit quality (R², NRMSE: RMS error over the \
+         measured range). The paper's values are for its hardware (its structure computed here \
+         from its coefficients; it gives no fit quality); ours are for the virtual testbed. \
+         Source: summary.json (hub_tf, elbow.identified_tf).</p>"
     );
+    let (mut coef, mut fit) = (String::new(), String::new());
+    match d.summary_at(&["hub_tf"]) {
+        Some(v) => tf_row(&mut coef, &mut fit, "hub, ours", "ours", v),
+        None => {
+            let _ = writeln!(
+                coef,
+                "<tr><td class=l>hub, ours</td><td colspan=4>— (no hub_tf in summary.json)</td></tr>"
+            );
+        }
+    }
+    let paper = serde_json::json!({
+        "K": PAPER_HUB_TF.k, "n0": PAPER_HUB_TF.n0, "d1": PAPER_HUB_TF.d1, "d0": PAPER_HUB_TF.d0
+    });
+    tf_row(&mut coef, &mut fit, "hub, paper", "paper", &paper);
+    if let Some(v) = d
+        .summary_at(&["elbow", "identified_tf"])
+        .filter(|v| v.is_object())
+    {
+        tf_row(&mut coef, &mut fit, "elbow, ours (windowed fit)", "ours", v);
+    }
+    let _ = writeln!(
+        o,
+        "<div class=scroll><table class=table2><tr><th class=l>Table 2</th><th>K</th><th>n₀</th>\
+         <th>d₁</th><th>d₀</th></tr>{coef}</table></div>\
+         <div class=scroll><table class=table2fit><tr><th class=l>structure, fit</th>\
+         <th class=l>poles, rad/s</th><th>zero, rad/s</th><th>DC gain</th><th>R²</th><th>NRMSE</th>\
+         <th>fit window, s</th><th class=l>status</th></tr>{fit}</table></div>"
+    );
+    if let Some(h) = s.and_then(|s| s.hub_tf) {
+        let ours_complex = h.d1 * h.d1 < 4.0 * h.d0;
+        let paper_complex = PAPER_HUB_TF.d1 * PAPER_HUB_TF.d1 < 4.0 * PAPER_HUB_TF.d0;
+        let _ = writeln!(
+            o,
+            "<p class=small>Structure: ours has {} poles, the paper's {} poles; DC gains {:.3} (ours) \
+             and {:.3} (paper).</p>",
+            if ours_complex { "a complex pair of" } else { "two real" },
+            if paper_complex { "a complex pair of" } else { "two real" },
+            h.k * h.n0 / h.d0,
+            PAPER_HUB_TF.k * PAPER_HUB_TF.n0 / PAPER_HUB_TF.d0
+        );
+    }
     let e = s.and_then(|s| s.elbow.clone()).unwrap_or_default();
     // As printed in the paper's Table 3.
     let paper = [
@@ -343,46 +667,144 @@ fn operators_section(o: &mut String, d: &RunData) {
         PAPER_ELBOW[2].to_string(),
     ];
     let w = |w: Option<[f64; 2]>| w.map_or("—".into(), |[a, b]| format!("{a:.3}–{b:.3}"));
+    let search = d.summary_at(&["elbow", "search"]);
+    let status = search.and_then(|v| status_of(v, "status"));
+    let converged = status.as_ref().is_some_and(|(s, _)| s == "Converged");
+    let evals = search
+        .and_then(|v| v.get("evaluations")?.as_u64())
+        .map_or(String::new(), |n| format!(" after {n} evaluations"));
+    let best = search
+        .and_then(|v| v.get("best_error_deg")?.as_f64())
+        .map_or(String::new(), |x| format!("; best max elbow error {x:.2}°"));
+    let start = search
+        .and_then(|v| v.get("start_error_deg")?.as_f64())
+        .map_or(String::new(), |x| format!(" (start {x:.2}°)"));
+    let status_text = match &status {
+        None => "— (no search status in summary.json)".to_string(),
+        Some((st, reason)) => {
+            let why = match (st.as_str(), reason) {
+                (_, Some(r)) => format!(": {r}"),
+                ("MaxEvaluations", None) => ": the evaluation limit was reached".into(),
+                ("Flat", None) => ": the error did not change across the simplex".into(),
+                _ => String::new(),
+            };
+            format!("{st}{why}{evals}{best}{start}")
+        }
+    };
+    let (class, values) = if converged || status.is_none() {
+        (
+            "ours",
+            [fmt(e.k2, 1.0, 4), fmt(e.omega, 1.0, 3), fmt(e.t0, 1.0, 3)],
+        )
+    } else {
+        let p = |v: String| format!("<span class=notresult title=\"the search's last best point, not a converged result\">({v})</span>");
+        (
+            "failed",
+            [
+                p(fmt(e.k2, 1.0, 4)),
+                p(fmt(e.omega, 1.0, 3)),
+                p(fmt(e.t0, 1.0, 3)),
+            ],
+        )
+    };
+    let method = d
+        .summary_at(&["elbow", "method"])
+        .and_then(|v| v.as_str())
+        .map(|m| match m {
+            "versine" => "Eq. (9)".to_string(),
+            "window_inverse" => "the windowed Eq. (7) inverse (not Eq. 9)".to_string(),
+            other => other.to_string(),
+        });
     let _ = writeln!(
         o,
         "<p class=small>Elbow, Eq. (9): θ_c = θ_d[1 + K₂(1 − cos Ω(t − t₀))] inside the elbow's \
-         active window, θ_c = θ_d outside it.</p>\
-         <table><tr><th class=l>Table 3</th><th>K₂</th><th>Ω, rad/s</th><th>t₀, s</th><th>window, s</th></tr>\
-         <tr><td class=l>ours</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\
-         <tr><td class='l paper'>paper</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td></tr></table>",
-        fmt(e.k2, 1.0, 4),
-        fmt(e.omega, 1.0, 3),
-        fmt(e.t0, 1.0, 3),
+         active window, θ_c = θ_d outside it; K₂, Ω, t₀ by a bounded search that minimizes the \
+         maximum elbow error on [0, t_f] on short testbed runs. Source: summary.json (elbow).</p>\
+         <div class=scroll><table class=table3><tr><th class=l>Table 3</th><th>K₂</th><th>Ω, rad/s</th><th>t₀, s</th><th>window, s</th><th class=l>search status</th></tr>\
+         <tr class={class}><td class=l>ours</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class='l status'>{}</td></tr>\
+         <tr><td class='l paper'>paper</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td><td class=paper>{}</td><td class='l paper'>—</td></tr></table></div>",
+        values[0],
+        values[1],
+        values[2],
         w(e.window_s),
+        esc(&status_text),
         paper[0],
         paper[1],
         paper[2],
         w(Some(PAPER_ELBOW_WINDOW))
     );
+    if !converged && status.is_some() {
+        let _ = writeln!(
+            o,
+            "<p class=\"note failed-note\">The Eq. (9) search did not converge ({}): the values in \
+             parentheses are its best point when it stopped, not an identified result.</p>",
+            esc(&status.as_ref().map_or(String::new(), |s| s.0.clone()))
+        );
+    }
+    if let Some(c) = d.summary_at(&["elbow", "candidates"]).and_then(|v| v.as_array()) {
+        let _ = writeln!(
+            o,
+            "<p class=small>Elbow candidates of the identified route (short runs, [0, t_f]); the \
+             route uses {}.</p><table><tr><th class=l>method</th><th>max elbow error, deg</th>\
+             <th>max tip deviation, cm</th></tr>",
+            esc(method.as_deref().unwrap_or("the one recorded in summary.json"))
+        );
+        for x in c {
+            let name = x.get("method").and_then(|v| v.as_str()).unwrap_or("?");
+            let _ = writeln!(
+                o,
+                "<tr><td class=l>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(name),
+                fmt(x.get("max_elbow_error_deg").and_then(|v| v.as_f64()), 1.0, 2),
+                fmt(x.get("max_tip_deviation_m").and_then(|v| v.as_f64()), 100.0, 2)
+            );
+        }
+        let _ = writeln!(o, "</table>");
+    }
     let _ = writeln!(o, "</section>");
 }
 
-fn modes_section(o: &mut String, d: &RunData) {
+fn modes_section(o: &mut String, d: &RunData, robot: &Robot) {
     let _ = writeln!(o, "<section id=\"modes\"><h2>Modes</h2>");
     match d.modes.get() {
         Some(m) if !m.frequencies_hz.is_empty() => {
             if let Some(c) = &m.describe() {
-                let _ = writeln!(o, "<p class=small>{}</p>", esc(c));
+                let _ = writeln!(o, "<p class=small>{} (source: modes.json).</p>", esc(c));
             }
-            let _ = writeln!(o, "<table><tr><th>mode</th><th>frequency, Hz</th></tr>");
-            for (i, f) in m.frequencies_hz.iter().take(12).enumerate() {
+            let nyquist = 0.5 * robot.sensors.sample_rate_hz;
+            let _ = writeln!(
+                o,
+                "<table class=modes><tr><th>mode</th><th>frequency, Hz</th><th class=l>kind</th></tr>"
+            );
+            let mut high = Vec::new();
+            for (i, f) in m.frequencies_hz.iter().enumerate() {
+                if *f >= nyquist {
+                    high.push(format!("mode {} at {}", i + 1, fmt(Some(*f), 1.0, 1)));
+                    continue;
+                }
+                let kind = if f.abs() < super::figures::RIGID_HZ {
+                    "rigid-body rotation (a free joint), not a vibration"
+                } else {
+                    "flexible"
+                };
                 let _ = writeln!(
                     o,
-                    "<tr><td>{}</td><td>{}</td></tr>",
+                    "<tr><td>{}</td><td>{}</td><td class=l>{kind}</td></tr>",
                     i + 1,
                     fmt(Some(*f), 1.0, 3)
                 );
             }
-            let _ = writeln!(
-                o,
-                "</table><p class=small>Default arm, for comparison: clamped hub and locked elbow \
-                 ≈ 1.85 and 5.1 Hz; clamped hub, free elbow ≈ 3.7 and 12 Hz.</p>"
-            );
+            let _ = writeln!(o, "</table>");
+            if !high.is_empty() {
+                let _ = writeln!(
+                    o,
+                    "<p class=small>Above the servos' Nyquist frequency ({nyquist:.0} Hz at {:.0} Hz \
+                     sampling), not modes of interest for the maneuver (the stiff brackets' and \
+                     the mesh's): {} Hz.</p>",
+                    robot.sensors.sample_rate_hz,
+                    esc(&high.join(", "))
+                );
+            }
         }
         _ => {
             let p = d
@@ -398,6 +820,7 @@ fn modes_section(o: &mut String, d: &RunData) {
 /// The animation payload for one nodes file (frames thinned to at most 1500).
 fn anim_json(
     id: &str,
+    group: &str,
     label: &str,
     f: &NodeFrames,
     line: ([f64; 2], [f64; 2]),
@@ -409,7 +832,7 @@ fn anim_json(
     let mut s = String::new();
     let _ = write!(
         s,
-        "{{\"id\":\"{id}\",\"label\":\"{}\",\"factor\":{},",
+        "{{\"id\":\"{id}\",\"group\":\"{group}\",\"label\":\"{}\",\"factor\":{},",
         esc(label),
         jnum(factor)
     );
@@ -449,12 +872,28 @@ fn anim_json(
     s
 }
 
-fn anim_label(name: &str) -> String {
+fn anim_label(d: &RunData, name: &str) -> String {
     match name {
         "optimal" => "Optimal trajectory (design model)".into(),
-        "A" | "B" | "C" => format!("Strategy {name} on the testbed"),
+        "A" | "B" | "C" => format!(
+            "Strategy {} on the testbed",
+            super::figures::strategy_label(d, name)
+        ),
         other => format!("Run “{other}”"),
     }
+}
+
+fn controls_html(group: &str, label: &str) -> String {
+    format!(
+        "<div class=controls id=\"controls-{group}\" data-group=\"{group}\" aria-label=\"{}\">\
+         <button class=play type=button>▶ Play</button>\
+         <input class=slider type=range min=0 max=0 step=1 value=0 aria-label=\"time\">\
+         <span class=tlabel>t = 0 s</span>\
+         <label>bending <select class=factor>\
+         <option value=1>×1 (true)</option><option value=5>×5</option><option value=10>×10</option>\
+         <option value=20>×20</option><option value=50>×50</option></select></label></div>",
+        esc(label)
+    )
 }
 
 fn animation_section(
@@ -471,33 +910,31 @@ fn animation_section(
         o,
         "<p class=small>Links drawn through the nodal positions (blue), bending magnified by the \
          selected factor about each link's chord (the true shape in grey), the straight line A–B \
-         (dashed) and the tip trace (orange). Add <code>#t=0.4</code> to the address to open at \
-         a given time.</p>"
+         (dashed) and the tip trace (vermillion). The testbed runs share one time slider and one \
+         scale, so the arms can be compared at the same instant. Add <code>#t=0.4</code> to the \
+         address to open at a given time.</p>"
     );
     let mut names = Vec::new();
     let mut payload = Vec::new();
-    let _ = writeln!(o, "<div class=anims>");
+    let mut blocks: Vec<(&str, Vec<String>)> = vec![("optimal", vec![]), ("testbed", vec![])];
     for (name, l) in &d.nodes {
         match l {
             Loaded::Ok(f) => {
                 let id = format!("a{}", names.len());
-                let label = anim_label(name);
-                let _ = writeln!(
-                    o,
-                    "<div class=anim id=\"anim-{id}\" data-name=\"{}\"><h3>{}</h3>\
-                     <svg class=arm id=\"arm-{}\" xmlns=\"http://www.w3.org/2000/svg\" role=img aria-label=\"{}\"></svg>\
-                     <div class=controls><button class=play type=button>▶ Play</button>\
-                     <input class=slider type=range min=0 max=0 step=1 value=0 aria-label=\"time\">\
-                     <span class=tlabel>t = 0 s</span>\
-                     <label>bending <select class=factor>\
-                     <option value=1>×1 (true)</option><option value=5>×5</option><option value=10>×10</option>\
-                     <option value=20>×20</option><option value=50>×50</option></select></label></div></div>",
+                let label = anim_label(d, name);
+                let group = if name == "optimal" { "optimal" } else { "testbed" };
+                let html = format!(
+                    "<div class=anim id=\"anim-{id}\" data-name=\"{}\" data-group=\"{group}\"><h3>{}</h3>\
+                     <svg class=arm id=\"arm-{}\" xmlns=\"http://www.w3.org/2000/svg\" role=img aria-label=\"{}\"></svg></div>",
                     esc(name),
                     esc(&label),
                     esc(name),
                     esc(&label)
                 );
-                payload.push(anim_json(&id, &label, f, line, d.t_f(), factor));
+                if let Some((_, v)) = blocks.iter_mut().find(|(g, _)| *g == group) {
+                    v.push(html);
+                }
+                payload.push(anim_json(&id, group, &label, f, line, d.t_f(), factor));
                 names.push(name.clone());
             }
             other => {
@@ -507,7 +944,27 @@ fn animation_section(
             }
         }
     }
-    let _ = writeln!(o, "</div>");
+    for (group, items) in &blocks {
+        if items.is_empty() {
+            continue;
+        }
+        let label = if *group == "optimal" {
+            "controls of the optimal trajectory's animation"
+        } else {
+            "controls shared by the testbed animations"
+        };
+        let head = if *group == "optimal" {
+            "The optimal trajectory (design model)".to_string()
+        } else {
+            format!("The testbed runs ({} animations, one time slider, one scale)", items.len())
+        };
+        let _ = writeln!(
+            o,
+            "<div class=animgroup id=\"group-{group}\"><h3 class=grouphead>{head}</h3>{}<div class=anims>{}</div></div>",
+            controls_html(group, label),
+            items.join("")
+        );
+    }
     for want in ["optimal", "C"] {
         if !names.iter().any(|n| n == want) && !d.nodes.iter().any(|(n, _)| n == want) {
             let _ = writeln!(
@@ -546,12 +1003,13 @@ pub(crate) fn page(
     }
     let mut body = String::new();
     robot_section(&mut body, robot, settings.robot.is_some());
+    super::compare::section(&mut body, d, robot);
     optimal_section(&mut body, d, &mut notes);
     let (animations, payload) =
         animation_section(&mut body, d, robot, settings.deformation_factor, &mut notes);
     strategies_section(&mut body, d);
     operators_section(&mut body, d);
-    modes_section(&mut body, d);
+    modes_section(&mut body, d, robot);
     let _ = writeln!(body, "<section id=\"figures\"><h2>Figures</h2>");
     for f in figs {
         match f {
@@ -581,6 +1039,14 @@ pub(crate) fn page(
         }
     }
     let _ = writeln!(body, "</section>");
+    let fig_list: Vec<(String, String)> = figs
+        .iter()
+        .filter_map(|f| match f {
+            Rendered::Figure { name, title, .. } => Some((name.clone(), title.clone())),
+            Rendered::Missing { .. } => None,
+        })
+        .collect();
+    super::files::section(&mut body, d, settings, &fig_list);
     let folder = d
         .dir
         .file_name()
@@ -602,9 +1068,9 @@ pub(crate) fn page(
     );
     let _ = writeln!(
         o,
-        "<nav><a href=\"#robot\">Robot</a><a href=\"#optimal\">Optimal t_f</a><a href=\"#animation\">Animation</a>\
-         <a href=\"#strategies\">Strategies</a><a href=\"#tables\">Tables 2, 3</a><a href=\"#modes\">Modes</a>\
-         <a href=\"#figures\">Figures</a></nav><main>"
+        "<nav><a href=\"#robot\">Robot</a><a href=\"#comparison\">Comparison</a><a href=\"#optimal\">Optimal t_f</a>\
+         <a href=\"#animation\">Animation</a><a href=\"#strategies\">Strategies</a><a href=\"#tables\">Tables 2, 3</a>\
+         <a href=\"#modes\">Modes</a><a href=\"#figures\">Figures</a><a href=\"#files\">Files</a></nav><main>"
     );
     if !notes.is_empty() {
         let _ = writeln!(

@@ -28,8 +28,10 @@
 //! println!("{}", outcome.html.display());
 //! ```
 
+mod compare;
 mod data;
 mod figures;
+mod files;
 mod font;
 mod html;
 mod nodes;
@@ -37,7 +39,7 @@ mod plot;
 mod summary;
 
 pub use data::{
-    perpendicular_deviation, ElbowOp, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
+    perpendicular_deviation, route_label, ElbowOp, C_ROUTES, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
     Summary, TestbedLog, STRATEGIES,
 };
 pub use nodes::{write_nodes_csv, NodeFrames};
@@ -82,6 +84,9 @@ pub struct ReportSettings {
     /// The robot the run used, for the robot table; `None` (the default): the embedded
     /// Sandia arm, and the page says so.
     pub robot: Option<crate::Robot>,
+    /// The command line that produced the folder or the report, shown under provenance;
+    /// `None` (the default): "not recorded".
+    pub command_line: Option<String>,
 }
 
 impl Default for ReportSettings {
@@ -93,6 +98,7 @@ impl Default for ReportSettings {
             svg: true,
             deformation_factor: 10.0,
             robot: None,
+            command_line: None,
         }
     }
 }

@@ -3,17 +3,21 @@
 
 use super::font::FAMILY;
 use plotters::coord::Shift;
+use plotters::element::ComposedElement;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Colours used across the report (colour-blind-safe qualitative palette).
+/// Colours used across the report: the Okabe–Ito palette, whose colours stay distinct
+/// for the common forms of colour blindness.
 pub(crate) mod palette {
     use plotters::style::RGBColor;
     pub const BLUE: RGBColor = RGBColor(0, 114, 178);
-    pub const ORANGE: RGBColor = RGBColor(230, 120, 0);
-    pub const GREEN: RGBColor = RGBColor(0, 150, 110);
-    pub const RED: RGBColor = RGBColor(200, 40, 40);
-    pub const PURPLE: RGBColor = RGBColor(140, 80, 170);
+    pub const SKY: RGBColor = RGBColor(86, 180, 233);
+    pub const GREEN: RGBColor = RGBColor(0, 158, 115);
+    /// Okabe–Ito vermillion.
+    pub const RED: RGBColor = RGBColor(213, 94, 0);
+    /// Okabe–Ito reddish purple.
+    pub const PURPLE: RGBColor = RGBColor(204, 121, 167);
     pub const GRAY: RGBColor = RGBColor(110, 110, 110);
     pub const BLACK: RGBColor = RGBColor(20, 20, 20);
 }
@@ -240,6 +244,23 @@ fn tick(v: f64, span: f64) -> String {
     }
 }
 
+/// A legend swatch `w` pixels wide: a solid line, or two dashes for a dashed series.
+fn swatch<DB: DrawingBackend>(
+    (x, y): (i32, i32),
+    w: i32,
+    style: ShapeStyle,
+    dashed: bool,
+) -> ComposedElement<(i32, i32), DB, PathElement<(i32, i32)>, PathElement<(i32, i32)>> {
+    let (a, b) = if dashed {
+        (w * 9 / 22, w * 14 / 22)
+    } else {
+        (w / 2, w / 2)
+    };
+    EmptyElement::at((x, y))
+        + PathElement::new(vec![(0, 0), (a, 0)], style)
+        + PathElement::new(vec![(b, 0), (w, 0)], style)
+}
+
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
@@ -257,16 +278,16 @@ fn draw_panel<DB: DrawingBackend>(
         .margin_bottom(z(6))
         .margin_left(z(10))
         .margin_right(z(28))
-        .x_label_area_size(z(52))
-        .y_label_area_size(z(78))
+        .x_label_area_size(z(66))
+        .y_label_area_size(z(100))
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .label_style((FAMILY, z(15)).into_font().color(&palette::BLACK))
-        .axis_desc_style((FAMILY, z(17)).into_font().color(&palette::BLACK))
+        .label_style((FAMILY, z(22)).into_font().color(&palette::BLACK))
+        .axis_desc_style((FAMILY, z(22)).into_font().color(&palette::BLACK))
         .bold_line_style(RGBColor(218, 218, 218))
         .light_line_style(RGBColor(240, 240, 240))
         .axis_style(RGBColor(90, 90, 90))
@@ -313,9 +334,10 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(err)?,
         };
         if !s.name.is_empty() {
+            let dashed = s.stroke == Stroke::Dashed;
             drawn
                 .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + zi(22), y)], style));
+                .legend(move |p| swatch(p, zi(26), style, dashed));
             legend = true;
         }
     }
@@ -332,12 +354,9 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(err)?;
             if let Some(l) = &m.label {
                 let c = m.color;
-                drawn.label(l.as_str()).legend(move |(x, y)| {
-                    PathElement::new(
-                        vec![(x, y), (x + zi(22), y)],
-                        ShapeStyle::from(&c).stroke_width(k),
-                    )
-                });
+                drawn
+                    .label(l.as_str())
+                    .legend(move |p| swatch(p, zi(26), ShapeStyle::from(&c).stroke_width(k), true));
                 legend = true;
             }
         }
@@ -347,10 +366,10 @@ fn draw_panel<DB: DrawingBackend>(
             .configure_series_labels()
             .position(legend_corner(p, (x0, x1), (y0, y1)))
             .margin(z(10))
-            .legend_area_size(z(32))
+            .legend_area_size(z(40))
             .background_style(WHITE.mix(0.88))
             .border_style(RGBColor(170, 170, 170))
-            .label_font((FAMILY, z(15)).into_font().color(&palette::BLACK))
+            .label_font((FAMILY, z(19)).into_font().color(&palette::BLACK))
             .draw()
             .map_err(err)?;
     }
@@ -363,7 +382,7 @@ fn draw_figure<DB: DrawingBackend>(
     k: u32,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
-    let title = (FAMILY, 22 * k)
+    let title = (FAMILY, 26 * k)
         .into_font()
         .style(FontStyle::Bold)
         .color(&palette::BLACK);
