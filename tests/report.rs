@@ -125,6 +125,7 @@ fn full_folder_renders_every_figure_and_table() {
         "our max deviations in cm"
     );
     assert!(html.contains("1.850"), "mode table");
+    assert!(html.contains("id=\"files\"") && html.contains("id=\"comparison\""));
     assert!(
         html.contains("hub clamped, elbow locked"),
         "mode conditions"
@@ -237,4 +238,118 @@ fn missing_stages_become_notes() {
     // Not a folder: an error naming it.
     let e = write_report(&empty.path().join("nope"), &ReportSettings::default()).unwrap_err();
     assert!(e.to_string().contains("nope"), "{e}");
+}
+
+/// The `<tr>` of the page's table row that contains `marker`.
+fn row_with<'a>(html: &'a str, marker: &str) -> &'a str {
+    let at = html
+        .find(marker)
+        .unwrap_or_else(|| panic!("no row with {marker}"));
+    let start = html[..at].rfind("<tr").unwrap();
+    let end = at + html[at..].find("</tr>").unwrap();
+    &html[start..end]
+}
+
+#[test]
+fn run_folder_names_each_method_and_marks_the_papers_claims() {
+    let dir = tempfile::tempdir().unwrap();
+    report_support::write_full_folder(dir.path());
+    let out = write_report(dir.path(), &ReportSettings::default()).unwrap();
+    keep(dir.path());
+    assert!(out.notes.is_empty(), "{:?}", out.notes);
+    let html = std::fs::read_to_string(&out.html).unwrap();
+
+    // Comparison with the paper: C (servo-model inverse) 2.0 cm < 2.5 cm is met, the
+    // identified route's 7.3 cm is not; the elbow's 1.12° misses "within 1.0°", the hub's
+    // 0.72° meets it; A's 12 cm is of the paper's kind (over 11 cm).
+    assert!(html.contains("id=\"comparison\""));
+    let mark = |m: &str| {
+        let r = row_with(&html, m);
+        r.split("data-mark=").nth(1).unwrap()[..4].to_string()
+    };
+    assert_eq!(mark("max tip deviation, C (servo-model inverse)"), "met>");
+    assert_eq!(
+        mark("max tip deviation, C by the identified operators"),
+        "miss"
+    );
+    assert_eq!(
+        mark("elbow joint tracking, C (servo-model inverse)"),
+        "miss"
+    );
+    assert_eq!(mark("hub joint tracking, C (servo-model inverse)"), "met>");
+    assert_eq!(mark("max tip deviation, A"), "alik");
+    assert!(row_with(&html, "max tip deviation, B").contains("[0, t_f]"));
+
+    // The strategies table names C's method, lists the other route once, states windows.
+    assert!(row_with(&html, "data-strategy=\"C\"").contains("servo-model inverse"));
+    assert!(row_with(&html, "data-strategy=\"C_identified\"").contains("not reported as C"));
+    assert!(!html.contains("data-strategy=\"C_servo_model\""));
+    assert!(row_with(&html, "<tr class=windows>").contains("after t_f"));
+    assert!(row_with(&html, "data-strategy=\"C\"").contains("1.12✗"));
+
+    // Table 3: the search that reached its limit is marked, its values not shown as a result.
+    let t3 = row_with(&html, "MaxEvaluations");
+    assert!(
+        t3.contains("class=failed") && t3.contains("class=notresult"),
+        "{t3}"
+    );
+    // Table 2: structure and fit quality beside the coefficients.
+    let fit = row_with(&html, "<td class=l>hub, ours</td><td class=l>");
+    assert!(
+        fit.contains("0.9993") && fit.contains("0.0027") && fit.contains("-30.00, -60.00 (real)"),
+        "{fit}"
+    );
+
+    // Figs. 9 and 10 draw both routes' commands and say which is C.
+    for name in ["fig09_hub_precompensated", "fig10_elbow_precompensated"] {
+        let svg = std::fs::read_to_string(dir.path().join(format!("figures/{name}.svg"))).unwrap();
+        assert!(
+            svg.contains("by the identified operators")
+                && svg.contains("by the servo-model inverse"),
+            "{name}"
+        );
+    }
+    let fig9 = html
+        .split("id=\"fig09_hub_precompensated\"")
+        .nth(1)
+        .unwrap();
+    let cap = fig9
+        .split("<figcaption>")
+        .nth(1)
+        .unwrap()
+        .split("</figcaption>")
+        .next()
+        .unwrap();
+    assert!(
+        cap.contains("strategy C is the servo-model inverse"),
+        "{cap}"
+    );
+
+    // The files section lists every file of the folder; provenance hashes the robot file.
+    for e in std::fs::read_dir(dir.path()).unwrap() {
+        let e = e.unwrap();
+        if e.path().is_file() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name != "report.html" {
+                assert!(html.contains(&format!("data-file=\"{name}\"")), "{name}");
+            }
+        }
+    }
+    let hash = html
+        .split("<code class=hash>")
+        .nth(1)
+        .unwrap()
+        .split('<')
+        .next()
+        .unwrap();
+    assert!(
+        hash.len() == 64 && hash.chars().all(|c| c.is_ascii_hexdigit()),
+        "{hash}"
+    );
+    assert!(html.contains("href=\"figures/fig07_tip_deviation.svg\""));
+
+    // One set of controls for the three testbed animations.
+    assert_eq!(html.matches("<svg class=arm").count(), 4);
+    assert_eq!(html.matches("class=controls").count(), 2);
+    assert_eq!(html.matches("data-group=\"testbed\"").count(), 4);
 }

@@ -1,6 +1,8 @@
 //! report.html in a real headless browser (Debian's chromium): after load the figures and
 //! the arm animations are present and drawn, the screenshot is not blank, and the time
-//! slider (set through the page's `#t=` fragment) moves the arm.
+//! slider (set through the page's `#t=` fragment) moves the arm; the testbed animations
+//! share one slider and do not play by themselves; the comparison with the paper, both
+//! routes to strategy C and the files section are on the rendered page.
 //!
 //! Without chromium the test is skipped with a message, unless CI is set: then a missing
 //! browser is a failure.
@@ -125,7 +127,7 @@ fn report_renders_in_headless_chromium() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    report_support::write_folder(dir.path());
+    report_support::write_full_folder(dir.path());
     let out =
         flexslew::report::write_report(dir.path(), &flexslew::report::ReportSettings::default())
             .unwrap();
@@ -136,7 +138,7 @@ fn report_renders_in_headless_chromium() {
     let dom2 = run_chromium(&bin, &format!("{url}#t=0.7"), &["--dump-dom".into()]);
     for dom in [&dom1, &dom2] {
         assert!(
-            dom.contains("data-anim-ready=\"2\""),
+            dom.contains("data-anim-ready=\"4\""),
             "animations did not start: {}",
             &dom[..dom.len().min(400)]
         );
@@ -173,6 +175,65 @@ fn report_renders_in_headless_chromium() {
         y2 - y1 > 0.3,
         "the arm did not move with the slider: tip y {y1} -> {y2}"
     );
+    // One slider for the testbed runs: every one of them is drawn at the fragment's time.
+    for (dom, t) in [(&dom1, 0.2), (&dom2, 0.7)] {
+        let group: f64 = attr(dom, "id=\"controls-testbed\"", "data-t")
+            .expect("shared testbed controls")
+            .parse()
+            .unwrap();
+        assert!(
+            (group - t).abs() < 1e-9,
+            "shared slider at {group}, not {t}"
+        );
+        for s in ["A", "B", "C"] {
+            let ts: f64 = attr(dom, &format!("id=\"arm-{s}\""), "data-t")
+                .unwrap()
+                .parse()
+                .unwrap();
+            assert!((ts - t).abs() < 0.006, "arm {s} at {ts}, slider at {t}");
+        }
+        let testbed = dom.split("id=\"group-testbed\"").nth(1).unwrap();
+        assert_eq!(testbed.matches("class=\"slider\"").count(), 1, "one slider");
+    }
+    // Nothing plays by itself: after 5 s of page time without a fragment every arm is at t = 0.
+    let dom0 = run_chromium(&bin, &url, &["--dump-dom".into()]);
+    for s in ["optimal", "A", "B", "C"] {
+        assert_eq!(
+            attr(&dom0, &format!("id=\"arm-{s}\""), "data-t").as_deref(),
+            Some("0.0000"),
+            "arm {s} moved without a click"
+        );
+    }
+    // The comparison with the paper (marks drawn), both routes to C, the files section.
+    let section = |id: &str| -> String {
+        let at = dom1
+            .find(&format!("id=\"{id}\""))
+            .unwrap_or_else(|| panic!("no section {id}"));
+        dom1[at..].split("</section>").next().unwrap().to_string()
+    };
+    let cmp = section("comparison");
+    assert!(
+        cmp.contains("data-mark=\"met\"") && cmp.contains("data-mark=\"missed\""),
+        "comparison marks"
+    );
+    assert!(cmp.contains("over 11 cm") && cmp.contains("within 1.0°"));
+    let strategies = section("strategies");
+    assert!(
+        strategies.contains("servo-model inverse") && strategies.contains("identified operators"),
+        "both routes to C"
+    );
+    let files = section("files");
+    for f in [
+        "trajectory.csv",
+        "testbed_C_identified.csv",
+        "commands_C_servo_model.csv",
+        "robot.toml",
+    ] {
+        assert!(
+            files.contains(&format!("data-file=\"{f}\"")),
+            "files section lacks {f}"
+        );
+    }
     let arm1 = attr(&dom1, "class=\"arm-links\"", "points").unwrap();
     let arm2 = attr(&dom2, "class=\"arm-links\"", "points").unwrap();
     assert_ne!(arm1, arm2);

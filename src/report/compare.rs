@@ -210,10 +210,7 @@ pub(crate) fn section(o: &mut String, d: &RunData, robot: &Robot) {
     let c_route = d.c_route();
     let c_name = |s: &str| -> String {
         match s {
-            "C" => format!(
-                "C ({})",
-                c_route.map_or("method not recorded", route_label)
-            ),
+            "C" => format!("C ({})", c_route.map_or("method not recorded", route_label)),
             r if C_ROUTES.contains(&r) => format!("C by the {}", route_label(r)),
             other => other.to_string(),
         }
@@ -346,7 +343,11 @@ fn why_a(o: &mut String, d: &RunData, robot: &Robot, a: Option<f64>) {
          friction, no backlash and an ideal current amplifier. Open-loop torques therefore meet \
          nearly the plant they were computed for; what remains of A's error comes from J_m, B_m, \
          the finer mesh, the damping and the servo rate's zero-order hold of the torques.{}</p>",
-        if better { "is far better" } else { "is no better" },
+        if better {
+            "is far better"
+        } else {
+            "is no better"
+        },
         cm(a),
         t.elements_per_link,
         t.damping,
@@ -373,7 +374,16 @@ mod tests {
         let bcb: Vec<(f64, f64)> = (0..=100)
             .map(|i| {
                 let t = i as f64 / 100.0;
-                (t, if t < 0.35 { 7.0 } else if t < 0.65 { 0.0 } else { -7.0 })
+                (
+                    t,
+                    if t < 0.35 {
+                        7.0
+                    } else if t < 0.65 {
+                        0.0
+                    } else {
+                        -7.0
+                    },
+                )
             })
             .collect();
         let (sat, small, sw) = torque_shape(&bcb, 7.0, 1.0).unwrap();

@@ -1,7 +1,9 @@
 //! The report's figures, after the paper's Figs. 3–12, built from what an output folder
 //! holds. A figure whose inputs are missing becomes a note saying which file is needed.
 
-use super::data::{perpendicular_deviation, route_label, RunData, TestbedLog, C_ROUTES, STRATEGIES};
+use super::data::{
+    perpendicular_deviation, route_label, RunData, TestbedLog, C_ROUTES, STRATEGIES,
+};
 use super::plot::{palette, Band, Figure, Mark, Panel, Series};
 use crate::trajectory::{Trajectory, TrajectorySample};
 use crate::Robot;
@@ -287,8 +289,7 @@ fn fig_deviation(d: &RunData, line: ([f64; 2], [f64; 2])) -> Made {
     for s in STRATEGIES {
         if let Some(log) = d.log(s) {
             let line = Series::line(&strategy_label(d, s), strategy_color(s), dev(log));
-            p.series
-                .push(if s == "C" { line.width(3) } else { line });
+            p.series.push(if s == "C" { line.width(3) } else { line });
         }
     }
     let other = other_route(d).and_then(|r| Some((r, d.route_log(r)?)));
@@ -497,7 +498,8 @@ fn fig_identification(d: &RunData) -> Made {
                     color: palette::SKY,
                 });
             }
-            e.series.push(Series::line("encoder − model", palette::BLACK, resid));
+            e.series
+                .push(Series::line("encoder − model", palette::BLACK, resid));
             panels.push(e);
             format!(
                 "Strategy B's hub command, the encoder angle, and the command filtered by the \
@@ -556,20 +558,21 @@ fn fig_precompensated(d: &RunData, joint: usize) -> Made {
     if routes.is_empty() {
         match d.commands_c.get() {
             Some(c) => routes.push((
-                format!("θ_c of strategy C ({})", d.c_route().map_or("method not recorded", route_label)),
+                format!(
+                    "θ_c of strategy C ({})",
+                    d.c_route().map_or("method not recorded", route_label)
+                ),
                 c,
                 palette::GREEN,
             )),
-            None => {
-                return missing(
-                    name,
-                    title,
-                    format!(
-                        "{}; it is written by the precompensation stage (`flexslew precompensate`).",
-                        d.commands_c.problem("commands_C.csv").unwrap_or_default()
-                    ),
-                )
-            }
+            None => return missing(
+                name,
+                title,
+                format!(
+                    "{}; it is written by the precompensation stage (`flexslew precompensate`).",
+                    d.commands_c.problem("commands_C.csv").unwrap_or_default()
+                ),
+            ),
         }
     }
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };
@@ -731,7 +734,10 @@ fn fig_tracking(d: &RunData, joint: usize) -> Made {
         .points
         .iter()
         .filter(|(t, _)| *t <= tf + 1e-9)
-        .fold((0.0, 0.0f64), |m, &(t, v)| if v.abs() > m.1.abs() { (t, v) } else { m });
+        .fold(
+            (0.0, 0.0f64),
+            |m, &(t, v)| if v.abs() > m.1.abs() { (t, v) } else { m },
+        );
     if worst.1.abs() > 1.0 {
         e.vlines.push(Mark::new(
             worst.0,
@@ -783,12 +789,7 @@ fn fig_modes(d: &RunData, robot: &Robot) -> Made {
             ),
         );
     };
-    let colors = [
-        palette::BLUE,
-        palette::RED,
-        palette::GREEN,
-        palette::PURPLE,
-    ];
+    let colors = [palette::BLUE, palette::RED, palette::GREEN, palette::PURPLE];
     // Shapes are one vector per mode; a node-major table (one row per node) is transposed.
     let node_major = !m.shapes.is_empty()
         && m.shapes.len() == m.node_s.len()
@@ -836,7 +837,8 @@ fn fig_modes(d: &RunData, robot: &Robot) -> Made {
             }
         });
         let series = Series::line(&format!("mode {}{f}", k + 1), colors[c], pts);
-        p.series.push(if c % 2 == 1 { series.dashed() } else { series });
+        p.series
+            .push(if c % 2 == 1 { series.dashed() } else { series });
     }
     if p.series.is_empty() {
         return missing(name, title, "modes.json holds no usable mode shape.".into());

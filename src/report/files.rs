@@ -45,8 +45,7 @@ pub(crate) fn describe(name: &str) -> Option<(String, &'static str)> {
             "t_f (s), knots_hub and knots_elbow (rad: the knots of α₁, α₂ of Eq. 2), x.",
         ),
         "summary.json" => (
-            "The run's figures of merit and identified operators (the tables of this page)."
-                .into(),
+            "The run's figures of merit and identified operators (the tables of this page).".into(),
             "t_f, rigid_bound_t_f (s); strategies: max_tip_deviation_m, rms_tip_deviation_m \
              (m, on [0, t_f]), final_tip_error_m (m, at t_f), residual_vibration_m (m, after \
              t_f), max_joint_error_deg (deg, on [0, t_f]), saturation_s (s); C_method; hub_tf \
@@ -219,8 +218,8 @@ pub(crate) fn section(
          <th class=l>what it holds</th><th class=l>columns or keys, units</th></tr>"
     );
     for (name, bytes) in &d.files {
-        let (what, cols) = describe(name)
-            .unwrap_or_else(|| ("Not written by flexslew run.".into(), "—"));
+        let (what, cols) =
+            describe(name).unwrap_or_else(|| ("Not written by flexslew run.".into(), "—"));
         let _ = writeln!(
             o,
             "<tr data-file=\"{n}\"><td class=l><a href=\"{n}\"><code>{n}</code></a></td><td>{bytes}</td>\
@@ -232,14 +231,23 @@ pub(crate) fn section(
     }
     let _ = writeln!(o, "</table></div>");
     if !figures.is_empty() {
-        let _ = writeln!(o, "<p>Figures (folder <code>figures/</code>):</p><ul class=figlist>");
+        let _ = writeln!(
+            o,
+            "<p>Figures (folder <code>figures/</code>):</p><ul class=figlist>"
+        );
         for (name, title) in figures {
             let mut links = Vec::new();
             if settings.png {
-                links.push(format!("<a href=\"figures/{0}.png\">{0}.png</a>", esc(name)));
+                links.push(format!(
+                    "<a href=\"figures/{0}.png\">{0}.png</a>",
+                    esc(name)
+                ));
             }
             if settings.svg {
-                links.push(format!("<a href=\"figures/{0}.svg\">{0}.svg</a>", esc(name)));
+                links.push(format!(
+                    "<a href=\"figures/{0}.svg\">{0}.svg</a>",
+                    esc(name)
+                ));
             }
             let _ = writeln!(o, "<li>{} — {}</li>", esc(title), links.join(", "));
         }
@@ -267,7 +275,10 @@ pub(crate) fn section(
         settings
             .command_line
             .as_deref()
-            .map_or("not recorded".into(), |c| format!("<code>{}</code>", esc(c))),
+            .map_or("not recorded".into(), |c| format!(
+                "<code>{}</code>",
+                esc(c)
+            )),
     );
 }
 

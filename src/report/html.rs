@@ -252,11 +252,10 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 ));
             }
             if let Some(n) = num("iterations") {
-                let cont: Option<f64> = v.get("search").and_then(|x| x.as_array()).map(|a| {
-                    a.iter()
-                        .filter_map(|x| x.get("iterations")?.as_f64())
-                        .sum()
-                });
+                let cont: Option<f64> = v
+                    .get("search")
+                    .and_then(|x| x.as_array())
+                    .map(|a| a.iter().filter_map(|x| x.get("iterations")?.as_f64()).sum());
                 let rqp = num("rqp_iterations").unwrap_or(0.0);
                 let split = match cont {
                     Some(c) if n - c - rqp >= 0.0 => format!(
@@ -265,10 +264,7 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                     ),
                     _ => String::new(),
                 };
-                rows.push((
-                    "iterations, all phases".into(),
-                    format!("{n:.0}{split}"),
-                ));
+                rows.push(("iterations, all phases".into(), format!("{n:.0}{split}")));
             }
             if let Some(search) = v.get("search").and_then(|x| x.as_array()) {
                 let its: Vec<String> = search
@@ -281,10 +277,14 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 ));
             }
             if let Some((st, reason)) = status_of(v, "rqp_status") {
-                let n = num("rqp_iterations").map_or(String::new(), |n| format!(", {n:.0} iterations"));
+                let n =
+                    num("rqp_iterations").map_or(String::new(), |n| format!(", {n:.0} iterations"));
                 rows.push((
                     "second solver (RQP)".into(),
-                    format!("{st}{}{n}", reason.map_or(String::new(), |r| format!(" — {r}"))),
+                    format!(
+                        "{st}{}{n}",
+                        reason.map_or(String::new(), |r| format!(" — {r}"))
+                    ),
                 ));
             }
             if let Some(c) = v.get("constraints").and_then(|x| x.as_array()) {
@@ -345,9 +345,24 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 }
             }
             for (k, label, scale, unit) in [
-                ("path_max_m", "design model: max distance from the line on [0, t_f]", 1000.0, "mm"),
-                ("path_rms_m", "design model: RMS distance from the line on [0, t_f]", 1000.0, "mm"),
-                ("final_tip_error_m", "design model: tip distance from B at t_f", 1000.0, "mm"),
+                (
+                    "path_max_m",
+                    "design model: max distance from the line on [0, t_f]",
+                    1000.0,
+                    "mm",
+                ),
+                (
+                    "path_rms_m",
+                    "design model: RMS distance from the line on [0, t_f]",
+                    1000.0,
+                    "mm",
+                ),
+                (
+                    "final_tip_error_m",
+                    "design model: tip distance from B at t_f",
+                    1000.0,
+                    "mm",
+                ),
                 (
                     "residual_vibration_m",
                     "design model: residual motion after t_f (max distance from B)",
@@ -372,7 +387,12 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
         "<table class=optimizer><tr><th class=l>optimizer</th><th class=l>this run</th></tr>"
     );
     for (k, v) in &rows {
-        let _ = writeln!(o, "<tr><td class=l>{}</td><td class=l>{}</td></tr>", esc(k), esc(v));
+        let _ = writeln!(
+            o,
+            "<tr><td class=l>{}</td><td class=l>{}</td></tr>",
+            esc(k),
+            esc(v)
+        );
     }
     let _ = writeln!(
         o,
@@ -560,9 +580,21 @@ fn structure(k: f64, n0: f64, d1: f64, d0: f64) -> (String, String, String) {
 
 /// One operator's rows: coefficients into `coef`, structure and fit quality into `fit`.
 fn tf_row(coef: &mut String, fit: &mut String, label: &str, class: &str, tf: &serde_json::Value) {
+    // The paper's coefficients as it prints them; ours to about four significant digits.
+    let c = |v: f64| {
+        if class == "paper" {
+            v.to_string()
+        } else {
+            sig(v)
+        }
+    };
     let g = |k: &str| tf.get(k).and_then(|v| v.as_f64());
     let (Some(k), Some(n0), Some(d1), Some(d0)) = (g("K"), g("n0"), g("d1"), g("d0")) else {
-        let _ = writeln!(coef, "<tr><td class=l>{}</td><td colspan=4>—</td></tr>", esc(label));
+        let _ = writeln!(
+            coef,
+            "<tr><td class=l>{}</td><td colspan=4>—</td></tr>",
+            esc(label)
+        );
         return;
     };
     let (poles, zero, dc) = structure(k, n0, d1, d0);
@@ -571,9 +603,7 @@ fn tf_row(coef: &mut String, fit: &mut String, label: &str, class: &str, tf: &se
         .and_then(|w| Some((w.get(0)?.as_f64()?, w.get(1)?.as_f64()?)))
         .map_or("—".into(), |(a, b)| format!("{a:.3}–{b:.3}"));
     let status = status_of(tf, "status").map_or_else(
-        || {
-            g("iterations").map_or("—".into(), |n| format!("{n:.0} iterations"))
-        },
+        || g("iterations").map_or("—".into(), |n| format!("{n:.0} iterations")),
         |(s, r)| match r {
             Some(r) => format!("{s}: {r}"),
             None => s,
@@ -583,10 +613,10 @@ fn tf_row(coef: &mut String, fit: &mut String, label: &str, class: &str, tf: &se
         coef,
         "<tr class=\"{class}\"><td class=l>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
         esc(label),
-        sig(k),
-        sig(n0),
-        sig(d1),
-        sig(d0),
+        c(k),
+        c(n0),
+        c(d1),
+        c(d0),
     );
     let _ = writeln!(
         fit,
@@ -697,7 +727,9 @@ fn operators_section(o: &mut String, d: &RunData) {
             [fmt(e.k2, 1.0, 4), fmt(e.omega, 1.0, 3), fmt(e.t0, 1.0, 3)],
         )
     } else {
-        let p = |v: String| format!("<span class=notresult title=\"the search's last best point, not a converged result\">({v})</span>");
+        let p = |v: String| {
+            format!("<span class=notresult title=\"the search's last best point, not a converged result\">({v})</span>")
+        };
         (
             "failed",
             [
@@ -741,8 +773,12 @@ fn operators_section(o: &mut String, d: &RunData) {
             esc(&status.as_ref().map_or(String::new(), |s| s.0.clone()))
         );
     }
-    if let Some(c) = d.summary_at(&["elbow", "candidates"]).and_then(|v| v.as_array()) {
-        let _ = writeln!(
+    if let Some(c) = d
+        .summary_at(&["elbow", "candidates"])
+        .and_then(|v| v.as_array())
+    {
+        let _ =
+            writeln!(
             o,
             "<p class=small>Elbow candidates of the identified route (short runs, [0, t_f]); the \
              route uses {}.</p><table><tr><th class=l>method</th><th>max elbow error, deg</th>\
@@ -755,8 +791,16 @@ fn operators_section(o: &mut String, d: &RunData) {
                 o,
                 "<tr><td class=l>{}</td><td>{}</td><td>{}</td></tr>",
                 esc(name),
-                fmt(x.get("max_elbow_error_deg").and_then(|v| v.as_f64()), 1.0, 2),
-                fmt(x.get("max_tip_deviation_m").and_then(|v| v.as_f64()), 100.0, 2)
+                fmt(
+                    x.get("max_elbow_error_deg").and_then(|v| v.as_f64()),
+                    1.0,
+                    2
+                ),
+                fmt(
+                    x.get("max_tip_deviation_m").and_then(|v| v.as_f64()),
+                    100.0,
+                    2
+                )
             );
         }
         let _ = writeln!(o, "</table>");
@@ -922,7 +966,11 @@ fn animation_section(
             Loaded::Ok(f) => {
                 let id = format!("a{}", names.len());
                 let label = anim_label(d, name);
-                let group = if name == "optimal" { "optimal" } else { "testbed" };
+                let group = if name == "optimal" {
+                    "optimal"
+                } else {
+                    "testbed"
+                };
                 let html = format!(
                     "<div class=anim id=\"anim-{id}\" data-name=\"{}\" data-group=\"{group}\"><h3>{}</h3>\
                      <svg class=arm id=\"arm-{}\" xmlns=\"http://www.w3.org/2000/svg\" role=img aria-label=\"{}\"></svg></div>",
@@ -956,7 +1004,10 @@ fn animation_section(
         let head = if *group == "optimal" {
             "The optimal trajectory (design model)".to_string()
         } else {
-            format!("The testbed runs ({} animations, one time slider, one scale)", items.len())
+            format!(
+                "The testbed runs ({} animations, one time slider, one scale)",
+                items.len()
+            )
         };
         let _ = writeln!(
             o,
@@ -1108,5 +1159,43 @@ mod tests {
         assert_eq!(jnum(-0.0000001), "0");
         assert_eq!(jnum(2.0), "2");
         assert_eq!(jnum(-1.2345678), "-1.234568");
+        assert_eq!(sig(0.00000165), "1.65e-6");
+        assert_eq!(sig(2583.3), "2583");
+    }
+
+    #[test]
+    fn status_fields_read_defensively() {
+        let v = serde_json::json!({"status": "MaxEvaluations"});
+        assert_eq!(
+            status_of(&v, "status"),
+            Some(("MaxEvaluations".into(), None))
+        );
+        let v = serde_json::json!({"status": {"status": "Stalled", "reason": "no progress"}});
+        assert_eq!(
+            status_of(&v, "status"),
+            Some(("Stalled".into(), Some("no progress".into())))
+        );
+        let v =
+            serde_json::json!({"rqp_status": "Skipped", "rqp_status_reason": "the SQP converged"});
+        assert_eq!(
+            status_of(&v, "rqp_status"),
+            Some(("Skipped".into(), Some("the SQP converged".into())))
+        );
+        assert_eq!(status_of(&v, "status"), None);
+        assert_eq!(status_of(&serde_json::json!({"status": 3}), "status"), None);
+    }
+
+    #[test]
+    fn operator_structure() {
+        // s² + 3s + 2 = (s + 1)(s + 2); DC gain K n₀/d₀.
+        let (poles, zero, dc) = structure(2.0, 4.0, 3.0, 2.0);
+        assert!(poles.contains("-1.000, -2.000 (real)"), "{poles}");
+        assert_eq!((zero.as_str(), dc.as_str()), ("-4.000", "4.0000"));
+        // s² + 2s + 5: -1 ± 2j, ω_n = √5, ζ = 1/√5.
+        let (poles, _, _) = structure(1.0, 1.0, 2.0, 5.0);
+        assert!(
+            poles.contains("-1.000 ± 2.000j") && poles.contains("ζ 0.447"),
+            "{poles}"
+        );
     }
 }

@@ -39,8 +39,8 @@ mod plot;
 mod summary;
 
 pub use data::{
-    perpendicular_deviation, route_label, ElbowOp, C_ROUTES, HubTf, Loaded, LogSample, Modes, RunData, StrategyMetrics,
-    Summary, TestbedLog, STRATEGIES,
+    perpendicular_deviation, route_label, ElbowOp, HubTf, Loaded, LogSample, Modes, RunData,
+    StrategyMetrics, Summary, TestbedLog, C_ROUTES, STRATEGIES,
 };
 pub use nodes::{write_nodes_csv, NodeFrames};
 pub use summary::{summary_table, PAPER_HUB_TF};

@@ -267,3 +267,59 @@ pub fn write_folder(dir: &Path) {
         "counts": {"simulations": 130, "qp_solves": 42}});
     std::fs::write(dir.join("optimize.json"), opt.to_string()).unwrap();
 }
+
+/// The folder of [`write_folder`] plus what `flexslew run` adds: both routes to strategy C
+/// (their commands and logs; the servo-model route reported as C), the fit quality of the
+/// hub operator, an elbow search that reached its evaluation limit, the robot file and the
+/// testbed nodes of A and B.
+pub fn write_full_folder(dir: &Path) {
+    write_folder(dir);
+    let copy = |from: &str, to: &str| {
+        std::fs::copy(dir.join(from), dir.join(to)).unwrap();
+    };
+    copy("commands_C.csv", "commands_C_servo_model.csv");
+    copy("testbed_C.csv", "testbed_C_servo_model.csv");
+    // The identified route: a larger hub lead, and a log that strays 7 cm from the line.
+    let tr = trajectory();
+    let cmd = JointCommands {
+        samples: tr
+            .samples
+            .iter()
+            .map(|s| CommandSample {
+                t: s.t,
+                q1c: s.q1 + 0.08 * s.q1dot,
+                q1cdot: s.q1dot + 0.08 * s.q1ddot,
+                q2c: s.q2 + 0.03 * s.q2dot,
+                q2cdot: s.q2dot,
+            })
+            .collect(),
+    };
+    cmd.write_csv(&dir.join("commands_C_identified.csv"))
+        .unwrap();
+    let b = std::fs::read_to_string(dir.join("testbed_B.csv")).unwrap();
+    std::fs::write(dir.join("testbed_C_identified.csv"), b).unwrap();
+    copy("nodes_C.csv", "nodes_A.csv");
+    copy("nodes_C.csv", "nodes_B.csv");
+    std::fs::write(
+        dir.join("robot.toml"),
+        flexslew::Robot::sandia().to_toml_string(),
+    )
+    .unwrap();
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let c = s["strategies"]["C"].clone();
+    s["strategies"]["C_servo_model"] = c.clone();
+    let mut id = c;
+    id["max_tip_deviation_m"] = 0.073.into();
+    id["max_joint_error_deg"] = serde_json::json!([13.6, 9.1]);
+    s["strategies"]["C_identified"] = id;
+    s["strategies"]["C"]["max_joint_error_deg"] = serde_json::json!([0.72, 1.12]);
+    s["strategies"]["C_servo_model"]["max_joint_error_deg"] = serde_json::json!([0.72, 1.12]);
+    s["C_method"] = "servo_model".into();
+    s["hub_tf"] = serde_json::json!({"K": 1.0, "n0": 1800.0, "d1": 90.0, "d0": 1800.0,
+        "r2": 0.9993, "nrmse": 0.0027, "window_s": [0.0, TF]});
+    s["elbow"]["search"] = serde_json::json!({"evaluations": 60, "start_error_deg": 18.9,
+        "best_error_deg": 9.1, "status": "MaxEvaluations"});
+    s["elbow"]["method"] = "versine".into();
+    std::fs::write(dir.join("summary.json"), s.to_string()).unwrap();
+}
