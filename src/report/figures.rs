@@ -565,14 +565,16 @@ fn fig_precompensated(d: &RunData, joint: usize) -> Made {
                 c,
                 palette::GREEN,
             )),
-            None => return missing(
-                name,
-                title,
-                format!(
+            None => {
+                return missing(
+                    name,
+                    title,
+                    format!(
                     "{}; it is written by the precompensation stage (`flexslew precompensate`).",
                     d.commands_c.problem("commands_C.csv").unwrap_or_default()
                 ),
-            ),
+                )
+            }
         }
     }
     let q = |s: &TrajectorySample| if joint == 0 { s.q1 } else { s.q2 };

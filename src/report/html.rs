@@ -372,7 +372,7 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 ("solve_seconds", "solve time", 1.0, "s"),
             ] {
                 if let Some(x) = num(k) {
-                    rows.push((format!("{label}, {unit}"), format!("{}", sig(x * scale))));
+                    rows.push((format!("{label}, {unit}"), sig(x * scale)));
                 }
             }
         }
@@ -468,13 +468,11 @@ fn strategies_section(o: &mut String, d: &RunData) {
         .map(|s| (s.to_string(), super::figures::strategy_label(d, s)))
         .collect();
     for r in C_ROUTES {
-        if summary.is_some_and(|x| x.strategies.contains_key(r)) {
-            if Some(r) != c_route {
-                rows.push((
-                    r.to_string(),
-                    format!("C by the {} (not reported as C)", route_label(r)),
-                ));
-            }
+        if summary.is_some_and(|x| x.strategies.contains_key(r)) && Some(r) != c_route {
+            rows.push((
+                r.to_string(),
+                format!("C by the {} (not reported as C)", route_label(r)),
+            ));
         }
     }
     if summary.is_some_and(|x| x.strategies.contains_key("hub_only")) {

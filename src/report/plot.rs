@@ -244,13 +244,16 @@ fn tick(v: f64, span: f64) -> String {
     }
 }
 
+/// Two path pieces drawn at one legend anchor.
+type Swatch<DB> = ComposedElement<(i32, i32), DB, PathElement<(i32, i32)>, PathElement<(i32, i32)>>;
+
 /// A legend swatch `w` pixels wide: a solid line, or two dashes for a dashed series.
 fn swatch<DB: DrawingBackend>(
     (x, y): (i32, i32),
     w: i32,
     style: ShapeStyle,
     dashed: bool,
-) -> ComposedElement<(i32, i32), DB, PathElement<(i32, i32)>, PathElement<(i32, i32)>> {
+) -> Swatch<DB> {
     let (a, b) = if dashed {
         (w * 9 / 22, w * 14 / 22)
     } else {
