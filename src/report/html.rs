@@ -999,17 +999,18 @@ fn animation_section(
         } else {
             "controls shared by the testbed animations"
         };
+        // The optimal trajectory's single animation carries its own heading.
         let head = if *group == "optimal" {
-            "The optimal trajectory (design model)".to_string()
+            String::new()
         } else {
             format!(
-                "The testbed runs ({} animations, one time slider, one scale)",
+                "<h3 class=grouphead>The testbed runs ({} animations, one time slider, one scale)</h3>",
                 items.len()
             )
         };
         let _ = writeln!(
             o,
-            "<div class=animgroup id=\"group-{group}\"><h3 class=grouphead>{head}</h3>{}<div class=anims>{}</div></div>",
+            "<div class=animgroup id=\"group-{group}\">{head}{}<div class=anims>{}</div></div>",
             controls_html(group, label),
             items.join("")
         );

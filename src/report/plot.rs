@@ -201,7 +201,7 @@ fn legend_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> Serie
     use SeriesLabelPosition::*;
     let corners = [UpperRight, UpperLeft, LowerRight, LowerLeft];
     let labels = p.series.len() + p.bands.len() + p.hlines.len() + p.vlines.len();
-    let h = (0.09 * labels as f64 + 0.06).min(0.6);
+    let h = (0.1 * labels as f64 + 0.06).min(0.7);
     let count = |c: &SeriesLabelPosition| -> usize {
         let (left, upper) = match c {
             UpperLeft => (true, true),
@@ -281,16 +281,16 @@ fn draw_panel<DB: DrawingBackend>(
         .margin_bottom(z(6))
         .margin_left(z(10))
         .margin_right(z(28))
-        .x_label_area_size(z(66))
-        .y_label_area_size(z(100))
+        .x_label_area_size(z(76))
+        .y_label_area_size(z(112))
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .label_style((FAMILY, z(22)).into_font().color(&palette::BLACK))
-        .axis_desc_style((FAMILY, z(22)).into_font().color(&palette::BLACK))
+        .label_style((FAMILY, z(26)).into_font().color(&palette::BLACK))
+        .axis_desc_style((FAMILY, z(24)).into_font().color(&palette::BLACK))
         .bold_line_style(RGBColor(218, 218, 218))
         .light_line_style(RGBColor(240, 240, 240))
         .axis_style(RGBColor(90, 90, 90))
@@ -369,10 +369,10 @@ fn draw_panel<DB: DrawingBackend>(
             .configure_series_labels()
             .position(legend_corner(p, (x0, x1), (y0, y1)))
             .margin(z(10))
-            .legend_area_size(z(40))
+            .legend_area_size(z(42))
             .background_style(WHITE.mix(0.88))
             .border_style(RGBColor(170, 170, 170))
-            .label_font((FAMILY, z(19)).into_font().color(&palette::BLACK))
+            .label_font((FAMILY, z(20)).into_font().color(&palette::BLACK))
             .draw()
             .map_err(err)?;
     }
@@ -385,7 +385,7 @@ fn draw_figure<DB: DrawingBackend>(
     k: u32,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
-    let title = (FAMILY, 26 * k)
+    let title = (FAMILY, 28 * k)
         .into_font()
         .style(FontStyle::Bold)
         .color(&palette::BLACK);
