@@ -347,6 +347,8 @@ fn run_folder_names_each_method_and_marks_the_papers_claims() {
         "{hash}"
     );
     assert!(html.contains("href=\"figures/fig07_tip_deviation.svg\""));
+    assert!(row_with(&html, "data-file=\"commands_C.csv\"")
+        .contains("the same as commands_C_servo_model.csv"));
 
     // One set of controls for the three testbed animations.
     assert_eq!(html.matches("<svg class=arm").count(), 4);

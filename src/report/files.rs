@@ -110,6 +110,26 @@ pub(crate) fn describe(name: &str) -> Option<(String, &'static str)> {
     Some(d)
 }
 
+/// For strategy C's files, the route file with the same bytes (the route reported as C).
+fn same_as(d: &RunData, name: &str, bytes: u64) -> Option<String> {
+    let (stem, ext) = name.rsplit_once('.')?;
+    if stem != "commands_C" && stem != "testbed_C" {
+        return None;
+    }
+    let mine = std::fs::read(d.dir.join(name)).ok()?;
+    d.files
+        .iter()
+        .filter(|(n, b)| *b == bytes && n != name)
+        .map(|(n, _)| n)
+        .find(|n| {
+            n.strip_prefix(stem)
+                .and_then(|r| r.strip_suffix(ext))
+                .is_some_and(|r| r.starts_with('_'))
+                && std::fs::read(d.dir.join(n.as_str())).ok().as_ref() == Some(&mine)
+        })
+        .cloned()
+}
+
 /// SHA-256 of `data` as 64 hex digits (FIPS 180-4).
 pub(crate) fn sha256_hex(data: &[u8]) -> String {
     const K: [u32; 64] = [
@@ -218,8 +238,11 @@ pub(crate) fn section(
          <th class=l>what it holds</th><th class=l>columns or keys, units</th></tr>"
     );
     for (name, bytes) in &d.files {
-        let (what, cols) =
+        let (mut what, cols) =
             describe(name).unwrap_or_else(|| ("Not written by flexslew run.".into(), "—"));
+        if let Some(twin) = same_as(d, name, *bytes) {
+            what.push_str(&format!(" Byte for byte the same as {twin}."));
+        }
         let _ = writeln!(
             o,
             "<tr data-file=\"{n}\"><td class=l><a href=\"{n}\"><code>{n}</code></a></td><td>{bytes}</td>\

@@ -1,9 +1,12 @@
 //! The report: the paper's figures (Figs. 3–12: optimal torques τ*(t) of Eq. 2 and angles
 //! q*(t), Fig. 7's straight-line tracking of strategies A, B, C, the identified hub operator
 //! of Eq. 7/8, the precompensated commands of the inverse operator and Eq. 9, and joint
-//! tracking), mode shapes, residual vibration, the paper's Tables 2 and 3 beside ours, and
-//! an animation of the arm, written as PNG and SVG figures and one self-contained
-//! `report.html` (no network, no server, no external scripts).
+//! tracking), mode shapes, the residual motion after t_f, the paper's Tables 2 and 3 beside
+//! ours, a comparison with the paper's results and claims, the folder's files with their
+//! columns and units, and animations of the arm, written as PNG and SVG figures and one
+//! self-contained `report.html` (no network, no server, no external scripts). Strategy C
+//! is reached by two routes, the identified operators (Eq. 7–9) and the servo-model
+//! inverse; the page names the route wherever C appears.
 //!
 //! The report reads an output folder (layout of `flexslew run`) and renders whatever is
 //! there: a missing or unreadable file replaces the figures that need it with a note.
@@ -12,11 +15,13 @@
 //! - `figures/<name>.png` and `.svg` for `fig03_hub_torque`, `fig04_elbow_torque`,
 //!   `fig05_hub_angle`, `fig06_elbow_angle`, `fig07_tip_deviation`, `fig07b_tip_paths`,
 //!   `fig08_hub_identification`, `fig09_hub_precompensated`, `fig10_elbow_precompensated`,
-//!   `fig11_hub_tracking_C`, `fig12_elbow_tracking_C`, `modes`, `residual_vibration`;
+//!   `fig11_hub_tracking_C`, `fig12_elbow_tracking_C`, `modes`, `residual_vibration`
+//!   (the residual motion after t_f);
 //! - `report.html`, whose arm animations (from `nodes_<name>.csv`) open at a given time
 //!   with the address fragment `#t=SECONDS` (and bending factor `&f=FACTOR`) and expose
 //!   the drawn state as `data-t`, `data-frame`, `data-tip-x`, `data-tip-y` on each
-//!   `<svg class="arm">`.
+//!   `<svg class="arm">`; the testbed runs share one time slider (`#controls-testbed`,
+//!   whose `data-t` is the shown time) and one scale.
 //!
 //! The figures for a README come from a real run:
 //! `flexslew run --out flexslew-out` (or `flexslew report --from flexslew-out` to redraw),
