@@ -100,8 +100,12 @@ pub(crate) fn section(o: &mut String, d: &RunData, robot: &Robot) {
         "<section id=\"comparison\"><h2>Comparison with the paper</h2>\
          <p class=small>Each of the paper's results (measured on the Sandia hardware) beside this \
          run's (the virtual testbed), with the time window of each metric. ✓/✗: a claim of the \
-         paper that holds or not here; ≈/≠: a shape or size of the same or of a different kind. \
-         t_f is this run's optimal final time.</p>"
+         paper that holds or not here; ≈/≠: a shape or size of the same or of a different kind \
+         (≈ when t_f is within 20 % of the paper's, A over 11 cm, B within 25 % of 13 cm, the \
+         hub torque coasts below 10 % of its limit for at least 10 % of t_f between saturated \
+         arcs, the elbow torque stays below 10 % of its limit for at least half of t_f, a \
+         versine fits q₂* with R² ≥ 0.9, the hub operator's DC gain is within 5 % of the \
+         paper's). t_f is this run's optimal final time.</p>"
     );
     let mut rows = Vec::new();
     let tf = d.t_f();
@@ -300,7 +304,12 @@ pub(crate) fn section(o: &mut String, d: &RunData, robot: &Robot) {
         ours_dc.map_or("—".into(), |g| format!("{g:.3}")),
         "fit window (Table 2)",
         match ours_dc {
-            Some(g) if (g - 1.0).abs() <= 0.05 => Mark::Alike,
+            Some(g)
+                if (g / dc(PAPER_HUB_TF.k, PAPER_HUB_TF.n0, PAPER_HUB_TF.d0) - 1.0).abs()
+                    <= 0.05 =>
+            {
+                Mark::Alike
+            }
             Some(_) => Mark::Differs,
             None => Mark::Unknown,
         },

@@ -168,8 +168,8 @@ pub struct RunData {
     /// The commands of both routes to strategy C, keyed by route ("C_identified",
     /// "C_servo_model"): `commands_<route>.csv`.
     pub route_commands: BTreeMap<String, Loaded<JointCommands>>,
-    /// The testbed logs of both routes to C and of the hub-only run, keyed "C_identified",
-    /// "C_servo_model", "hub": `testbed_<key>.csv`.
+    /// The testbed logs of both routes to C, keyed "C_identified", "C_servo_model":
+    /// `testbed_<route>.csv`.
     pub route_logs: BTreeMap<String, Loaded<TestbedLog>>,
     /// `nodes_<name>.csv` files, `optimal` first, then A, B, C, then others by name.
     pub nodes: Vec<(String, Loaded<NodeFrames>)>,
@@ -264,7 +264,7 @@ impl RunData {
         let mut files: Vec<(String, u64)> = entries
             .filter_map(|e| e.ok())
             .filter_map(|e| {
-                let meta = e.metadata().ok().filter(|m| m.is_file())?;
+                let meta = std::fs::metadata(e.path()).ok().filter(|m| m.is_file())?;
                 Some((e.file_name().to_string_lossy().into_owned(), meta.len()))
             })
             .collect();
@@ -281,7 +281,6 @@ impl RunData {
             .collect();
         let route_logs = C_ROUTES
             .iter()
-            .chain(&["hub"])
             .map(|r| {
                 let p = f(&format!("testbed_{r}.csv"));
                 let l = load(&p, |t, o| {
@@ -335,7 +334,7 @@ impl RunData {
         self.testbed.get(strategy).and_then(Loaded::get)
     }
 
-    /// The log of a route to C ("C_identified", "C_servo_model") or of the hub-only run.
+    /// The log of a route to C ("C_identified", "C_servo_model").
     pub fn route_log(&self, route: &str) -> Option<&TestbedLog> {
         self.route_logs.get(route).and_then(Loaded::get)
     }
