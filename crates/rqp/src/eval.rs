@@ -125,6 +125,12 @@ impl<P: Problem + ?Sized> Evaluator<'_, P> {
         }
     }
 
+    /// Check a buffer filled with values and derivatives outside `values`/`gradients`
+    /// (a batch).
+    pub fn check_full(&self, out: &Evaluation) -> Result<(), String> {
+        self.check(out, false).and_then(|()| self.check(out, true))
+    }
+
     fn check(&self, out: &Evaluation, gradients: bool) -> Result<(), String> {
         if !out.has_dims(self.dims) {
             return Err("the problem changed the size of the evaluation buffer".into());

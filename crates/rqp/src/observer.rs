@@ -44,6 +44,12 @@ pub struct IterationInfo<'a> {
     pub damped: bool,
     /// `Values` evaluations so far.
     pub evaluations: usize,
+    /// Newton method: the Levenberg–Marquardt shift the step was computed with (NaN for
+    /// the BFGS method).
+    pub damping: f64,
+    /// Newton method: the decrease of `f` the undamped Newton step predicted at the
+    /// previous iterate (NaN for the BFGS method).
+    pub predicted_decrease: f64,
 }
 
 /// Receives one [`IterationInfo`] per iteration.

@@ -65,6 +65,17 @@ pub struct Evaluation {
     /// Set to `true` by the problem when it filled the derivatives during a `Values` request.
     /// The solver resets it to `false` before every `Values` request.
     pub gradients_filled: bool,
+    /// Set by the solver before a `Values` request: `true` when it will ask for the
+    /// derivatives at this point in any case (a problem whose derivatives come in the same
+    /// pass should then fill them), `false` for a trial point that may well be rejected
+    /// (a problem whose values alone are much cheaper may then compute values only).
+    /// [`Evaluation::new`] sets it to `true`.
+    pub gradients_wanted: bool,
+    /// Least-squares residuals `R(x)` of the problem's [`Problem::least_squares`] row,
+    /// filled with the values (empty when the problem has none).
+    pub residuals: Vec<f64>,
+    /// Their Jacobian `dR_k/dx_j`, filled with the derivatives (`residuals.len() x n`).
+    pub jac_residuals: DMatrix<f64>,
 }
 
 impl Evaluation {
@@ -78,7 +89,18 @@ impl Evaluation {
             jac_c: DMatrix::zeros(d.n_eq, d.n),
             jac_g: DMatrix::zeros(d.n_ineq, d.n),
             gradients_filled: false,
+            gradients_wanted: true,
+            residuals: Vec::new(),
+            jac_residuals: DMatrix::zeros(0, d.n),
         }
+    }
+
+    /// A zeroed buffer with room for `residuals` least-squares residuals.
+    pub fn with_residuals(d: Dims, residuals: usize) -> Self {
+        let mut e = Self::new(d);
+        e.residuals = vec![0.0; residuals];
+        e.jac_residuals = DMatrix::zeros(residuals, d.n);
+        e
     }
 
     /// Whether the buffer still has the shapes of `d` (the problem did not resize it).
@@ -88,6 +110,7 @@ impl Evaluation {
             && self.grad_f.len() == d.n
             && self.jac_c.shape() == (d.n_eq, d.n)
             && self.jac_g.shape() == (d.n_ineq, d.n)
+            && self.jac_residuals.shape() == (self.residuals.len(), d.n)
     }
 
     /// Name of the first non-finite value, if any.
@@ -101,6 +124,9 @@ impl Evaluation {
         if let Some(i) = self.g.iter().position(|v| !v.is_finite()) {
             return Some(format!("g[{i}] = {}", self.g[i]));
         }
+        if let Some(i) = self.residuals.iter().position(|v| !v.is_finite()) {
+            return Some(format!("residuals[{i}] = {}", self.residuals[i]));
+        }
         None
     }
 
@@ -109,7 +135,11 @@ impl Evaluation {
         if let Some(j) = self.grad_f.iter().position(|v| !v.is_finite()) {
             return Some(format!("grad_f[{j}] = {}", self.grad_f[j]));
         }
-        for (name, m) in [("jac_c", &self.jac_c), ("jac_g", &self.jac_g)] {
+        for (name, m) in [
+            ("jac_c", &self.jac_c),
+            ("jac_g", &self.jac_g),
+            ("jac_residuals", &self.jac_residuals),
+        ] {
             for i in 0..m.nrows() {
                 for j in 0..m.ncols() {
                     if !m[(i, j)].is_finite() {
@@ -144,6 +174,13 @@ pub trait Problem {
         let _ = max_step;
     }
 
+    /// Step limits at the point `x`, for limits that depend on it (e.g. relative to a final
+    /// time). Default: [`Problem::step_limits`].
+    fn step_limits_at(&self, x: &[f64], max_step: &mut [f64]) {
+        let _ = x;
+        self.step_limits(max_step);
+    }
+
     /// Evaluate at `x` (always within the bounds) what `request` asks; see [`Request`].
     fn evaluate(
         &mut self,
@@ -151,4 +188,86 @@ pub trait Problem {
         request: Request,
         out: &mut Evaluation,
     ) -> Result<(), EvalError>;
+
+    /// The exact Hessian of the Lagrangian `L = f - lambda^T c - mu^T g` at `x` (the point
+    /// of the last successful evaluation) into `out` (`n x n`, symmetric). Return
+    /// `Ok(false)` when the problem does not provide it (the default); the Newton method
+    /// then asks [`Problem::hessian_product`], and failing that differences the exact
+    /// gradients ([`Problem::evaluate_batch`]).
+    fn hessian(
+        &mut self,
+        x: &[f64],
+        lambda: &[f64],
+        mu: &[f64],
+        out: &mut DMatrix<f64>,
+    ) -> Result<bool, EvalError> {
+        let _ = (x, lambda, mu, out);
+        Ok(false)
+    }
+
+    /// The product of the Hessian of the Lagrangian (as [`Problem::hessian`]) with `v`, into
+    /// `out`. Return `Ok(false)` when not provided (the default).
+    fn hessian_product(
+        &mut self,
+        x: &[f64],
+        lambda: &[f64],
+        mu: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        let _ = (x, lambda, mu, v, out);
+        Ok(false)
+    }
+
+    /// Values and derivatives at several points, independent of each other (the
+    /// differences of the Newton method's Hessian). The default evaluates them one after
+    /// the other with [`Problem::evaluate`]; a problem whose evaluations can run side by
+    /// side (e.g. on copies of a simulator, one per thread) may override it. Each buffer
+    /// comes sized by the solver; one result per point.
+    fn evaluate_batch(
+        &mut self,
+        points: &[Vec<f64>],
+        out: &mut [Evaluation],
+    ) -> Vec<Result<(), EvalError>> {
+        points
+            .iter()
+            .zip(out.iter_mut())
+            .map(|(x, e)| {
+                e.gradients_filled = false;
+                e.gradients_wanted = true;
+                self.evaluate(x, Request::Values, e)?;
+                if !e.gradients_filled {
+                    self.evaluate(x, Request::Gradients, e)?;
+                }
+                Ok(())
+            })
+            .collect()
+    }
+
+    /// The least-squares extension of one inequality row, for the Gauss–Newton
+    /// restoration of the Newton method: `Some(ls)` when row `ls.row` of `g` has the form
+    /// `g = a(x) - ||R(x)||^2` with residuals `R` (`ls.residuals` of them, filled into
+    /// [`Evaluation::residuals`] and [`Evaluation::jac_residuals`]) and `a` depending on
+    /// the variables held in restoration ([`Problem::restoration_fixed`]) only. While that
+    /// row is violated, restoration minimizes `||R||^2`. Default `None`.
+    fn least_squares(&self) -> Option<LeastSquares> {
+        None
+    }
+
+    /// Mark the variables that feasibility restoration keeps where they are (e.g. a final
+    /// time, so that restoration does not trade the objective for feasibility). Pre-filled
+    /// with `false`. With none marked (the default), restoration steps keep the linearized
+    /// objective unchanged (`grad f^T d = 0`) instead.
+    fn restoration_fixed(&self, fixed: &mut [bool]) {
+        let _ = fixed;
+    }
+}
+
+/// Which inequality row has least-squares residuals; see [`Problem::least_squares`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LeastSquares {
+    /// Index of the row in `g`.
+    pub row: usize,
+    /// Number of residuals.
+    pub residuals: usize,
 }

@@ -8,10 +8,16 @@ pub enum Status {
     /// First-order KKT conditions hold within the tolerances of [`crate::Settings`].
     Converged,
     /// The iterates converged to a stationary point of the constraint violation that is
-    /// not feasible: the constraints cannot be met near here.
+    /// not feasible in the problem's own units: the constraints cannot be met near here.
     LocallyInfeasible,
-    /// [`crate::Settings::max_iterations`] or `max_evaluations` was reached.
+    /// [`crate::Settings::max_iterations`] was reached.
     IterationLimit,
+    /// [`crate::Settings::max_evaluations`] was reached.
+    EvaluationLimit,
+    /// The point is feasible (in the problem's own units) but the multipliers grow without
+    /// bound: the constraint gradients are (nearly) dependent at the solution, so no KKT
+    /// point with finite multipliers exists near here (a degenerate problem).
+    UnboundedMultipliers,
     /// Evaluations kept failing (error or non-finite value) and the line search could not
     /// back off to a point where they succeed. Carries the last error message.
     EvaluationFailure(String),
@@ -50,6 +56,11 @@ pub struct Counts {
     pub hessian_resets: usize,
     /// Iterations that used elastic mode.
     pub elastic_iterations: usize,
+    /// Newton method: evaluations (values and derivatives) for difference Hessians, or
+    /// Hessian calls.
+    pub hessian_evaluations: usize,
+    /// Newton method: restoration steps taken.
+    pub restoration_steps: usize,
 }
 
 /// The result of a solve.

@@ -4,9 +4,97 @@
 //! Tolerances apply to the *scaled* problem (see [`Settings::auto_scale`]); with scaling
 //! off (or when no scaling was needed) they apply to the user's problem as written.
 
+/// The method of a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// QP subproblems with a damped (Powell) BFGS approximation of the Hessian of the
+    /// Lagrangian, an L1-merit line search, elastic mode (the default). Needs first
+    /// derivatives only; iterates may be infeasible.
+    #[default]
+    Bfgs,
+    /// Newton steps on the Hessian of the Lagrangian ([`HessianSource`]) through feasible
+    /// iterates: the active rows' equality QP in null-space form with a
+    /// Levenberg–Marquardt shift, then feasibility restoration ([`NewtonSettings`]).
+    Newton,
+}
+
+/// Where the Newton method takes the Hessian of the Lagrangian from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HessianSource {
+    /// [`crate::Problem::hessian`] if the problem provides it, else
+    /// [`crate::Problem::hessian_product`], else differences of the exact gradients (the
+    /// default).
+    #[default]
+    Auto,
+    /// [`crate::Problem::hessian`] only (a problem without it ends with
+    /// [`crate::Status::EvaluationFailure`]).
+    Exact,
+    /// `n` products [`crate::Problem::hessian_product`] with the unit vectors.
+    Products,
+    /// Forward differences of the exact gradients, `n` evaluations per iteration
+    /// through [`crate::Problem::evaluate_batch`] (counted in
+    /// [`crate::Counts::hessian_evaluations`]).
+    Differences,
+}
+
+/// Settings of the Newton method ([`Method::Newton`]). Its convergence test uses
+/// [`Settings::tol_stationarity`] (on the active rows' least-squares multipliers, relative
+/// to `max(1, ||grad f||_inf)`) and [`Settings::tol_feasibility`] (the problem's own units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonSettings {
+    /// Where the Hessian comes from. Default [`HessianSource::Auto`].
+    pub hessian: HessianSource,
+    /// Difference step of the Hessian, `h_j = hessian_step * max(1, |x_j|)`. Default 1e-6.
+    pub hessian_step: f64,
+    /// Also converged when the reduced Hessian is positive definite and the undamped
+    /// Newton step would lower `f` by less than this fraction of `|f|` (0: never).
+    /// Default 0.
+    pub gain_tolerance: f64,
+    /// Stop as stalled when `f` fell by less than `gain_tolerance * |f|` over this many
+    /// iterations (0: never). Default 20.
+    pub stall_iterations: usize,
+    /// Initial Levenberg–Marquardt shift `nu` (relative to the largest eigenvalue of the
+    /// reduced Hessian). It grows by 4 after a rejected step and falls by 3 after a step
+    /// smaller than half the largest step limit (a rejected step at 0 starts it at 1e-8).
+    /// Default 0: pure Newton steps first.
+    pub initial_damping: f64,
+    /// Inequalities with a slack `g_i` up to this plus [`Settings::tol_feasibility`] (the
+    /// problem's units) are in the model, their slack used up by the step. Default 0 (the
+    /// active ones only).
+    pub active_slack: f64,
+    /// An inequality in the model leaves it when its least-squares multiplier is negative
+    /// and its slack exceeds this fraction of `|f|` (less the feasibility tolerance).
+    /// Default 0 (whenever its multiplier is negative).
+    pub inactive_slack: f64,
+    /// Largest entry of a restoration step. Default 0.3.
+    pub restoration_max_step: f64,
+    /// Restoration steps allowed per restoration. Default 12.
+    pub restoration_iterations: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self {
+            hessian: HessianSource::Auto,
+            hessian_step: 1e-6,
+            gain_tolerance: 0.0,
+            stall_iterations: 20,
+            initial_damping: 0.0,
+            active_slack: 0.0,
+            inactive_slack: 0.0,
+            restoration_max_step: 0.3,
+            restoration_iterations: 12,
+        }
+    }
+}
+
 /// Settings of an RQP solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
+    /// The method. Default [`Method::Bfgs`].
+    pub method: Method,
+    /// Settings of [`Method::Newton`]. Default [`NewtonSettings::default`].
+    pub newton: NewtonSettings,
     /// Maximum number of SQP iterations (QP subproblems solved at distinct iterates).
     /// Default 200.
     pub max_iterations: usize,
@@ -72,6 +160,8 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
+            method: Method::Bfgs,
+            newton: NewtonSettings::default(),
             max_iterations: 200,
             max_evaluations: 2000,
             tol_stationarity: 1e-8,
@@ -115,6 +205,8 @@ impl Settings {
             ("min_penalty", self.min_penalty),
             ("elastic_weight", self.elastic_weight),
             ("elastic_multiplier_limit", self.elastic_multiplier_limit),
+            ("newton.hessian_step", self.newton.hessian_step),
+            ("newton.restoration_max_step", self.newton.restoration_max_step),
         ];
         for (field, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -148,6 +240,17 @@ impl Settings {
             );
         }
         for (field, v) in [
+            ("newton.gain_tolerance", self.newton.gain_tolerance),
+            ("newton.initial_damping", self.newton.initial_damping),
+            ("newton.inactive_slack", self.newton.inactive_slack),
+            ("newton.active_slack", self.newton.active_slack.min(f64::MAX)),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v, "a finite number >= 0");
+            }
+        }
+        for (field, v) in [
+            ("newton.restoration_iterations", self.newton.restoration_iterations),
             ("max_iterations", self.max_iterations),
             ("max_evaluations", self.max_evaluations),
             ("stall_iterations", self.stall_iterations),

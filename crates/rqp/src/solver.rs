@@ -11,6 +11,8 @@
 
 use crate::bfgs::Bfgs;
 use crate::eval::{Evaluator, Scaling};
+use crate::newton::Newton;
+use crate::settings::Method;
 use crate::problem::Evaluation;
 use crate::qp::QpError;
 use crate::subproblem::Subproblem;
@@ -43,6 +45,44 @@ pub fn solve_with_observer<P: Problem + ?Sized>(
     settings: &Settings,
     observer: &mut dyn Observer,
 ) -> Result<Solution, SolveError> {
+    let Start {
+        mut ev,
+        lower,
+        upper,
+        x,
+        raw,
+    } = prepare(problem, x0, settings)?;
+    if settings.method == Method::Newton {
+        let newton = Newton::new(&*ev.problem, settings, lower, upper, &raw);
+        return Ok(newton.iterate(&mut ev, x, observer));
+    }
+    let mut max_step = vec![f64::INFINITY; x.len()];
+    ev.problem.step_limits(&mut max_step);
+    let scaling = if settings.auto_scale {
+        Scaling::from_gradients(&raw, settings.max_scaled_gradient)
+    } else {
+        Scaling::identity(ev.dims)
+    };
+    let mut run = Run::new(settings, scaling, lower, upper, max_step, x, raw);
+    Ok(run.iterate(&mut ev, observer))
+}
+
+/// A checked start: the evaluator, the bounds, x0 projected onto them and its evaluation
+/// (values and derivatives).
+pub(crate) struct Start<'p, P: Problem + ?Sized> {
+    pub ev: Evaluator<'p, P>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub x: Vec<f64>,
+    pub raw: Evaluation,
+}
+
+/// Check the settings, x0, the bounds and the step limits; evaluate at x0.
+pub(crate) fn prepare<'p, P: Problem + ?Sized>(
+    problem: &'p mut P,
+    x0: &[f64],
+    settings: &Settings,
+) -> Result<Start<'p, P>, SolveError> {
     settings.validate()?;
     let dims = problem.dims();
     let n = dims.n;
@@ -93,18 +133,22 @@ pub fn solve_with_observer<P: Problem + ?Sized>(
         dims,
         counts: Default::default(),
     };
-    let mut raw = Evaluation::new(dims);
+    let mut raw = match ev.problem.least_squares() {
+        Some(ls) => Evaluation::with_residuals(dims, ls.residuals),
+        None => Evaluation::new(dims),
+    };
     ev.values(&x, &mut raw)
         .and_then(|()| ev.gradients(&x, &mut raw))
         .map_err(SolveError::StartEvaluation)?;
-    let scaling = if settings.auto_scale {
-        Scaling::from_gradients(&raw, settings.max_scaled_gradient)
-    } else {
-        Scaling::identity(dims)
-    };
-    let mut run = Run::new(settings, scaling, lower, upper, max_step, x, raw);
-    Ok(run.iterate(&mut ev, observer))
+    Ok(Start {
+        ev,
+        lower,
+        upper,
+        x,
+        raw,
+    })
 }
+
 
 /// A point with its (raw and scaled) evaluation.
 #[derive(Clone)]
@@ -251,6 +295,8 @@ impl<'s> Run<'s> {
             second_order_correction: false,
             damped: false,
             evaluations: ev.counts.values,
+            damping: f64::NAN,
+            predicted_decrease: f64::NAN,
         };
         if observer.iteration(&info) == Action::Stop {
             return self.finish(ev, Status::UserStop, None);
@@ -378,6 +424,8 @@ impl<'s> Run<'s> {
                 second_order_correction: soc,
                 damped,
                 evaluations: ev.counts.values,
+            damping: f64::NAN,
+            predicted_decrease: f64::NAN,
             };
             if observer.iteration(&info) == Action::Stop {
                 return self.finish(ev, Status::UserStop, None);
@@ -514,7 +562,7 @@ impl<'s> Run<'s> {
 }
 
 /// KKT residuals of `e` at `x` with the given multipliers.
-fn kkt(
+pub(crate) fn kkt(
     x: &[f64],
     e: &Evaluation,
     lambda: &[f64],

@@ -6,10 +6,14 @@
 #![allow(dead_code)]
 #![allow(clippy::needless_range_loop)]
 
+use nalgebra::DMatrix;
 use rqp::{Dims, EvalError, Evaluation, Problem, Request};
 
 /// Fills values and derivatives at `x`.
 pub type EvalFn = fn(&[f64], &mut Evaluation);
+
+/// Fills the Hessian of the Lagrangian `f - lambda^T c - mu^T g` at `x`.
+pub type HessFn = fn(&[f64], &[f64], &[f64], &mut DMatrix<f64>);
 
 /// One HS problem with its standard start and published solution.
 pub struct Hs {
@@ -23,6 +27,10 @@ pub struct Hs {
     pub eval: EvalFn,
     /// Fill derivatives during `Values` (and set `gradients_filled`).
     pub fill_gradients_with_values: bool,
+    /// The exact Hessian of the Lagrangian, where transcribed.
+    pub hess: Option<HessFn>,
+    /// Offer the exact Hessian (when there is one) to the solver.
+    pub offer_hessian: bool,
 }
 
 impl Problem for Hs {
@@ -39,6 +47,31 @@ impl Problem for Hs {
             e.gradients_filled = true;
         }
         Ok(())
+    }
+    fn hessian(
+        &mut self,
+        x: &[f64],
+        lambda: &[f64],
+        mu: &[f64],
+        out: &mut DMatrix<f64>,
+    ) -> Result<bool, EvalError> {
+        match self.hess {
+            Some(h) if self.offer_hessian => {
+                out.fill(0.0);
+                h(x, lambda, mu, out);
+                Ok(true)
+            }
+            _ => Ok(false),
+        }
+    }
+}
+
+/// Fill `out` from the rows of `m`.
+fn set(out: &mut DMatrix<f64>, m: &[&[f64]]) {
+    for (i, r) in m.iter().enumerate() {
+        for (j, v) in r.iter().enumerate() {
+            out[(i, j)] = *v;
+        }
     }
 }
 
@@ -62,18 +95,22 @@ fn hs(
         x_star: x_star.to_vec(),
         eval,
         fill_gradients_with_values: false,
+        hess: None,
+        offer_hessian: true,
     }
 }
 
 pub fn hs6() -> Hs {
-    hs("HS6", (2, 1, 0), &[-1.2, 1.0], 0.0, &[1.0, 1.0], |x, e| {
+    let mut p = hs("HS6", (2, 1, 0), &[-1.2, 1.0], 0.0, &[1.0, 1.0], |x, e| {
         e.f = (1.0 - x[0]).powi(2);
         e.grad_f[0] = -2.0 * (1.0 - x[0]);
         e.grad_f[1] = 0.0;
         e.c[0] = 10.0 * (x[1] - x[0] * x[0]);
         e.jac_c[(0, 0)] = -20.0 * x[0];
         e.jac_c[(0, 1)] = 10.0;
-    })
+    });
+    p.hess = Some(|_, l, _, h| set(h, &[&[2.0 + 20.0 * l[0], 0.0], &[0.0, 0.0]]));
+    p
 }
 
 pub fn hs7() -> Hs {
@@ -91,7 +128,7 @@ pub fn hs7() -> Hs {
 
 pub fn hs14() -> Hs {
     let s7 = 7f64.sqrt();
-    hs(
+    let mut p = hs(
         "HS14",
         (2, 1, 1),
         &[2.0, 2.0],
@@ -108,7 +145,9 @@ pub fn hs14() -> Hs {
             e.jac_g[(0, 0)] = -0.5 * x[0];
             e.jac_g[(0, 1)] = -2.0 * x[1];
         },
-    )
+    );
+    p.hess = Some(|_, _, m, h| set(h, &[&[2.0 + 0.5 * m[0], 0.0], &[0.0, 2.0 + 2.0 * m[0]]]));
+    p
 }
 
 pub fn hs26() -> Hs {
@@ -134,7 +173,7 @@ pub fn hs26() -> Hs {
 }
 
 pub fn hs28() -> Hs {
-    hs(
+    let mut p = hs(
         "HS28",
         (3, 1, 0),
         &[-4.0, 1.0, 1.0],
@@ -152,7 +191,9 @@ pub fn hs28() -> Hs {
             e.jac_c[(0, 1)] = 2.0;
             e.jac_c[(0, 2)] = 3.0;
         },
-    )
+    );
+    p.hess = Some(|_, _, _, h| set(h, &[&[2.0, 2.0, 0.0], &[2.0, 4.0, 2.0], &[0.0, 2.0, 2.0]]));
+    p
 }
 
 pub fn hs35() -> Hs {
@@ -179,6 +220,7 @@ pub fn hs35() -> Hs {
         },
     );
     p.lower = vec![0.0; 3];
+    p.hess = Some(|_, _, _, h| set(h, &[&[4.0, 2.0, 2.0], &[2.0, 4.0, 0.0], &[2.0, 0.0, 2.0]]));
     p
 }
 
@@ -206,7 +248,7 @@ pub fn hs39() -> Hs {
 }
 
 pub fn hs43() -> Hs {
-    hs(
+    let mut p = hs(
         "HS43",
         (4, 0, 3),
         &[0.0; 4],
@@ -240,11 +282,23 @@ pub fn hs43() -> Hs {
                 }
             }
         },
-    )
+    );
+    p.hess = Some(|_, _, m, h| {
+        let d = [
+            2.0 + 2.0 * (m[0] + m[1] + 2.0 * m[2]),
+            2.0 + 2.0 * m[0] + 4.0 * m[1] + 2.0 * m[2],
+            4.0 + 2.0 * (m[0] + m[1] + m[2]),
+            2.0 + 2.0 * m[0] + 4.0 * m[1],
+        ];
+        for j in 0..4 {
+            h[(j, j)] = d[j];
+        }
+    });
+    p
 }
 
 pub fn hs48() -> Hs {
-    hs(
+    let mut p = hs(
         "HS48",
         (5, 2, 0),
         &[3.0, 5.0, -3.0, 2.0, -2.0],
@@ -267,7 +321,20 @@ pub fn hs48() -> Hs {
                 e.jac_c[(1, j)] = r[j];
             }
         },
-    )
+    );
+    p.hess = Some(|_, _, _, h| {
+        set(
+            h,
+            &[
+                &[2.0, 0.0, 0.0, 0.0, 0.0],
+                &[0.0, 2.0, -2.0, 0.0, 0.0],
+                &[0.0, -2.0, 2.0, 0.0, 0.0],
+                &[0.0, 0.0, 0.0, 2.0, -2.0],
+                &[0.0, 0.0, 0.0, -2.0, 2.0],
+            ],
+        )
+    });
+    p
 }
 
 pub fn hs71() -> Hs {
@@ -332,6 +399,17 @@ pub fn hs76() -> Hs {
         },
     );
     p.lower = vec![0.0; 4];
+    p.hess = Some(|_, _, _, h| {
+        set(
+            h,
+            &[
+                &[2.0, 0.0, -1.0, 0.0],
+                &[0.0, 1.0, 0.0, 0.0],
+                &[-1.0, 0.0, 2.0, 1.0],
+                &[0.0, 0.0, 1.0, 1.0],
+            ],
+        )
+    });
     p
 }
 
