@@ -61,6 +61,10 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
 #[test]
 fn bad_warm_starts_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
+    let far = format!(
+        "{{\"t_f\": 100.0, \"x\": [100.0{}]}}",
+        ", 0.0".repeat(38)
+    );
     let cases = [
         ("missing.json", None, "cannot read warm start"),
         ("notjson.json", Some("t_f = 1"), "not valid JSON"),
@@ -75,8 +79,29 @@ fn bad_warm_starts_are_clear_errors() {
             Some("{\"x\": [0.9, \"a\"]}"),
             "x[1] = \"a\" is not a number",
         ),
+        (
+            "negative_tf.json",
+            Some("{\"t_f\": -1, \"x\": [0.9, 0.1]}"),
+            "t_f = -1 is not a positive, finite time in s",
+        ),
+        (
+            "text_tf.json",
+            Some("{\"t_f\": \"fast\", \"x\": [0.9, 0.1]}"),
+            "t_f = \"fast\" is not a positive, finite time in s",
+        ),
+        (
+            "disagreeing_tf.json",
+            Some("{\"t_f\": 0.8, \"x\": [0.9, 0.1]}"),
+            "t_f = 0.8 s disagrees with x[0] = 0.9 s",
+        ),
+        (
+            "out_of_bounds_tf.json",
+            Some(far.as_str()),
+            "t_f = 100 s is outside",
+        ),
     ];
-    for (name, text, expected) in cases {
+    for (name, text, expected) in &cases {
+        let (name, expected) = (*name, *expected);
         let path = dir.path().join(name);
         if let Some(t) = text {
             std::fs::write(&path, t).unwrap();

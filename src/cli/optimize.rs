@@ -72,7 +72,8 @@ fn read_decision(path: &Path) -> anyhow::Result<Vec<f64>> {
             path.display()
         )
     })?;
-    x.iter()
+    let x: Vec<f64> = x
+        .iter()
         .enumerate()
         .map(|(i, v)| {
             v.as_f64().with_context(|| {
@@ -82,7 +83,26 @@ fn read_decision(path: &Path) -> anyhow::Result<Vec<f64>> {
                 )
             })
         })
-        .collect()
+        .collect::<anyhow::Result<_>>()?;
+    // The file's t_f is the final time x[0]: a positive, finite time that agrees with it
+    // (the bounds on t_f are checked against the robot's maneuver by the solve).
+    if let Some(t) = value.get("t_f") {
+        let t_f = t.as_f64().filter(|v| v.is_finite() && *v > 0.0);
+        let Some(t_f) = t_f else {
+            anyhow::bail!(
+                "warm start {}: t_f = {t} is not a positive, finite time in s",
+                path.display()
+            );
+        };
+        if let Some(&x0) = x.first() {
+            anyhow::ensure!(
+                (t_f - x0).abs() <= 1e-9 * t_f,
+                "warm start {}: t_f = {t_f} s disagrees with x[0] = {x0} s (x[0] is the final time)",
+                path.display()
+            );
+        }
+    }
+    Ok(x)
 }
 
 fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
@@ -151,11 +171,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "iter",
                         "feasible"
                     ),
-                    Phase::Sqp => eprintln!(
-                        "SQP on Eq. (3), Hessian by differences of exact gradients\n{:>5} {:>12} {:>11} {:>10} {:>10} {:>10} {:>9} {:>7}",
-                        "iter", "t_f [s]", "path row", "rows", "mu", "optimality", "step", "damping"
+                    Phase::Newton => eprintln!(
+                        "Newton method on Eq. (3), Hessian by differences of exact gradients\n{:>5} {:>12} {:>10} {:>10} {:>10} {:>9} {:>7} {:>6}",
+                        "iter", "t_f [s]", "violation", "optimality", "gain [s]", "step", "damping", "evals"
                     ),
-                    Phase::Rqp => eprintln!("RQP on Eq. (3) from the SQP's point"),
+                    Phase::Bfgs => eprintln!("quasi-Newton method on Eq. (3) from the Newton method's point"),
                 }
             }
             if let Some(s) = p.solve {
@@ -172,30 +192,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     }
                 );
             }
-            if let Some(it) = p.sqp {
-                eprintln!(
-                    "{:>5} {:>12.7} {:>11.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.1e}",
+            match (p.phase, p.info) {
+                (Phase::Newton, Some(it)) => eprintln!(
+                    "{:>5} {:>12.7} {:>10.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.1e} {:>6}",
                     it.iteration,
-                    it.t_f,
-                    it.path_row,
-                    it.row_violation,
-                    it.multiplier,
-                    it.optimality,
-                    it.predicted_gain,
-                    it.step,
-                    it.damping
-                );
-            }
-            if let Some(info) = p.info {
-                rqp::Observer::iteration(&mut table, info);
+                    it.x[0],
+                    it.violation,
+                    it.stationarity,
+                    it.predicted_decrease,
+                    it.step_norm,
+                    it.damping,
+                    it.evaluations
+                ),
+                (Phase::Bfgs, Some(info)) => {
+                    rqp::Observer::iteration(&mut table, info);
+                }
+                _ => {}
             }
         } else if let Some(b) = &bar {
             b.set_message(format!(
                 "{}: t_f {:.5} s, violation {:.1e}",
                 match p.phase {
                     Phase::Search => "continuation",
-                    Phase::Sqp => "SQP",
-                    Phase::Rqp => "RQP",
+                    Phase::Newton => "Newton",
+                    Phase::Bfgs => "quasi-Newton",
                 },
                 p.t_f,
                 p.violation
@@ -235,7 +255,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         eprintln!(
             "{}: t_f = {:.4} s (rigid-arm bound {:.4} s), rest {}, {} iterations, {:.2} s",
-            if result.converged {
+            if result.status.converged() {
                 "converged"
             } else {
                 "NOT converged"
@@ -256,9 +276,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             result.residual_vibration_m * 1e3
         );
     }
-    if !result.feasible {
+    if !result.status.feasible() {
         anyhow::bail!(
-            "the optimizer did not converge (status {}); best point t_f = {:.4} s, violated constraints: {}",
+            "the optimizer found no feasible point ({}); best point t_f = {:.4} s, violated constraints: {}",
             result.status,
             result.t_f,
             if result.violations.is_empty() {

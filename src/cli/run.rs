@@ -70,7 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     anyhow::ensure!(
-        result.optimum.feasible,
+        result.optimum.status.feasible(),
         "the minimum-time problem has no feasible point ({}); every later stage ran on its best point (t_f = {:.4} s)",
         result.optimum.status,
         result.optimum.t_f

@@ -295,9 +295,9 @@ pub fn run_pipeline(
         progress(Event::Tick(Stage::Optimize, iter));
         rqp::Action::Continue
     })?;
-    if !optimum.feasible && !settings.continue_infeasible {
+    if !optimum.status.feasible() && !settings.continue_infeasible {
         return Err(PipelineError::Infeasible {
-            status: optimum.status.clone(),
+            status: optimum.status.to_string(),
             t_f: optimum.t_f,
             violations: optimum.violations.join("; "),
         });

@@ -162,7 +162,7 @@ pub fn summary_json(r: &PipelineResult) -> Value {
         "t_f": r.optimum.t_f,
         "rigid_bound_t_f": r.optimum.rigid_bound_t_f,
         "optimize": {
-            "converged": r.optimum.converged,
+            "converged": r.optimum.status.converged(),
             "iterations": r.optimum.iterations,
             "solve_seconds": r.optimum.solve_seconds,
             "final_tip_error_m": r.optimum.final_tip_error_m,

@@ -16,7 +16,7 @@
 //!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3). (With
 //!    `first_feasible == false` it also brackets the smallest such t_f by regula falsi.)
 //!
-//! [`super::sqp`] descends from that point to a KKT point of Eq. (3).
+//! The Newton method of [`rqp`] descends from that point to a KKT point of Eq. (3).
 
 use super::controls::ALPHA_BOUND;
 use super::problem::{PathTolerance, SlewProblem};
@@ -81,6 +81,10 @@ pub struct SearchOutcome {
     pub iterations: usize,
     /// The bracket closed to the tolerance.
     pub converged: bool,
+    /// The report callback asked to stop.
+    pub stopped: bool,
+    /// The last fixed-t_f solve's point.
+    pub last: Vec<f64>,
 }
 
 struct Eval {
@@ -371,7 +375,8 @@ fn with_jacobian(
 }
 
 /// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (`x0[0]` = its
-/// t_f). `report` sees every fixed-t_f solve.
+/// t_f). `report` sees every fixed-t_f solve ([`rqp::Action::Stop`] ends the search
+/// there).
 /// With `first_feasible`, stop at the first feasible t_f (going up from the guess when the
 /// guess is infeasible).
 pub fn search(
@@ -379,8 +384,9 @@ pub fn search(
     x0: &[f64],
     settings: &SearchSettings,
     first_feasible: bool,
-    report: &mut dyn FnMut(&InnerSolve),
+    report: &mut dyn FnMut(&InnerSolve) -> rqp::Action,
 ) -> Result<SearchOutcome, SimError> {
+    let mut stopped = false;
     let (t_min, t_max) = problem.t_bounds;
     let mut solves = Vec::new();
     let mut iterations = 0;
@@ -422,7 +428,7 @@ pub fn search(
             },
         };
         iterations += out.iterations;
-        report(&out);
+        stopped = report(&out) == rqp::Action::Stop;
         solves.push(out);
         let ok = out.feasible && out.h <= 0.0;
         let h = if out.feasible { out.h } else { f64::INFINITY };
@@ -445,7 +451,9 @@ pub fn search(
             side = -1;
         }
         let bracketed = t_lo.is_finite() && t_hi.is_finite();
-        if (first_feasible && best.is_some()) || (bracketed && t_hi - t_lo <= settings.t_tolerance)
+        if stopped
+            || (first_feasible && best.is_some())
+            || (bracketed && t_hi - t_lo <= settings.t_tolerance)
         {
             break;
         }
@@ -480,6 +488,8 @@ pub fn search(
         solves,
         iterations,
         converged,
+        stopped,
+        last: x_work,
     })
 }
 

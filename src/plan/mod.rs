@@ -5,10 +5,11 @@
 //! [0, t_f]; minimize t_f subject to the final tip at B, rest at t_f (modal by default) and
 //! ∫ d² dt ≤ ε (Eq. 3), solved by recursive (sequential) quadratic programming with exact
 //! gradients from forward sensitivities. The start comes from the rigid-arm time-optimal
-//! solution along the line; a continuation in t_f finds a feasible point ([`homotopy`]), an
-//! SQP with the Hessian of the Lagrangian by differences of the exact gradients descends
-//! from it to a KKT point ([`sqp`]), and the quasi-Newton RQP of [`rqp`] takes over when it
-//! does not converge.
+//! solution along the line; a continuation in t_f finds a feasible point ([`homotopy`]), the
+//! Newton method of [`rqp`] (Hessian of the Lagrangian by differences of the exact
+//! gradients, every iterate feasible) descends from it to a KKT point, and the quasi-Newton
+//! method of [`rqp`] takes over when it does not converge. The planner only states the
+//! problem ([`problem`]); every solver iteration is [`rqp`]'s.
 //!
 //! - [`controls`]: Eq. (2) on the knot grid;
 //! - [`rigid`]: the rigid two-link arm and inverse kinematics of the undeformed arm;
@@ -17,9 +18,9 @@
 //! - [`rest`]: the rest conditions at t_f;
 //! - [`problem`]: Eq. (3) as an [`rqp::Problem`];
 //! - [`homotopy`]: fixed-t_f least squares and the continuation in t_f;
-//! - [`sqp`]: Newton SQP on Eq. (3) through feasible iterates;
 //! - [`solve`]: [`optimize`], the driver, and its result;
-//! - [`output`]: 1 kHz trajectory, residual vibration, summary.
+//! - [`output`]: 1 kHz trajectory, residual vibration;
+//! - [`result`]: the result and its JSON summary.
 //!
 //! ```no_run
 //! use flexslew::plan::{optimize, OptimizeSettings};
@@ -33,10 +34,10 @@ pub mod homotopy;
 pub mod output;
 pub mod problem;
 pub mod rest;
+pub mod result;
 pub mod rigid;
 pub mod sim;
 pub mod solve;
-pub mod sqp;
 pub mod topp;
 
 #[cfg(test)]
@@ -49,11 +50,107 @@ pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
-pub use solve::{optimize, optimize_from, OptimizeResult, Phase, Progress, Shape, WorkCounts};
-pub use sqp::{SqpIteration, SqpOutcome, SqpSettings, SqpStatus};
+pub use result::{OptimizeResult, Shape, WorkCounts};
+pub use solve::{optimize, optimize_from, Phase, Progress};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 
 use crate::dynamics::NewmarkSettings;
+
+/// Settings of the Newton phase ([`rqp::Method::Newton`] on Eq. (3), part of
+/// [`OptimizeSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SqpSettings {
+    /// Iterations allowed. Default 150.
+    pub max_iterations: usize,
+    /// Converged at a feasible point when ‖∇t_f − Aᵀ y‖∞ (the rows scaled to unit gradient
+    /// at the start) and the path row's complementarity y_g·g are below this. Default 1e-6.
+    pub optimality_tolerance: f64,
+    /// Or when the reduced Hessian is positive definite and the undamped Newton step would
+    /// lower t_f by less than this fraction of t_f (the local quadratic model's estimate of
+    /// the gain left). Default 2e-5.
+    pub gain_tolerance: f64,
+    /// Iterations over which t_f must fall by the gain tolerance, else the Newton method
+    /// stops as stalled. Default 20.
+    pub stall_iterations: usize,
+    /// Difference step of the Hessian, relative to max(1, |x_j|). Default 1e-6.
+    pub hessian_step: f64,
+    /// Largest change of a knot per step, rad. Default 0.3.
+    pub max_knot_step: f64,
+    /// Largest relative change of t_f per step. Default 0.02.
+    pub max_time_step: f64,
+    /// Initial Levenberg–Marquardt shift of the reduced Hessian. Default 1e-4.
+    pub initial_damping: f64,
+    /// The path row leaves the model when its multiplier is negative and its slack exceeds
+    /// this fraction of t_f. Default 0.05.
+    pub inactive_slack: f64,
+    /// Restoration steps per trial point. Default 12.
+    pub restoration_iterations: usize,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        SqpSettings {
+            max_iterations: 150,
+            optimality_tolerance: 1e-6,
+            gain_tolerance: 2e-5,
+            stall_iterations: 20,
+            hessian_step: 1e-6,
+            max_knot_step: 0.3,
+            max_time_step: 0.02,
+            initial_damping: 1e-4,
+            inactive_slack: 0.05,
+            restoration_iterations: 12,
+        }
+    }
+}
+
+/// How [`optimize`] ended, with the solvers' statuses in words.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlanStatus {
+    /// Every constraint is met and an optimality test passed.
+    Converged { reason: String },
+    /// Every constraint is met, no optimality test passed (the trajectory is usable: e.g.
+    /// the solve stopped at its iteration limit while still improving t_f).
+    Feasible { reason: String },
+    /// A constraint is violated at the best point.
+    Infeasible { reason: String },
+}
+
+impl PlanStatus {
+    /// Feasible and an optimality test passed.
+    pub fn converged(&self) -> bool {
+        matches!(self, PlanStatus::Converged { .. })
+    }
+
+    /// Every constraint met at [`OptimizeSettings::feasibility_tolerance`].
+    pub fn feasible(&self) -> bool {
+        !matches!(self, PlanStatus::Infeasible { .. })
+    }
+
+    /// `"converged"`, `"feasible"` or `"infeasible"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlanStatus::Converged { .. } => "converged",
+            PlanStatus::Feasible { .. } => "feasible",
+            PlanStatus::Infeasible { .. } => "infeasible",
+        }
+    }
+
+    /// The solvers' statuses in words.
+    pub fn reason(&self) -> &str {
+        match self {
+            PlanStatus::Converged { reason }
+            | PlanStatus::Feasible { reason }
+            | PlanStatus::Infeasible { reason } => reason,
+        }
+    }
+}
+
+impl std::fmt::Display for PlanStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({})", self.name(), self.reason())
+    }
+}
 
 /// Settings of [`optimize`]; every default is here, once.
 #[derive(Debug, Clone)]
@@ -76,11 +173,12 @@ pub struct OptimizeSettings {
     pub path: PathTolerance,
     /// The continuation in t_f ([`homotopy`]). Default [`SearchSettings::default`].
     pub search: SearchSettings,
-    /// The SQP from the continuation's feasible point ([`sqp`]). Default
+    /// The Newton phase from the continuation's feasible point. Default
     /// [`SqpSettings::default`].
     pub sqp: SqpSettings,
-    /// RQP ([`rqp`], quasi-Newton) iterations allowed from the SQP's point when the SQP
-    /// did not converge, as a second attempt at the KKT conditions (0: never). Default 20.
+    /// Quasi-Newton ([`rqp::Method::Bfgs`]) iterations allowed from the Newton phase's
+    /// point when that did not converge, as a second attempt at the KKT conditions
+    /// (0: never). Default 20.
     pub rqp_iterations: usize,
     /// A terminal row |c| (tip m, modal coordinates √(kg)·m and √(kg)·m/s, joint rad/s and
     /// rad/s², or nodal rad/s and rad) and the path row (s, or a fraction of ε) count as met
@@ -145,7 +243,7 @@ impl Default for OptimizeSettings {
 }
 
 /// Why [`optimize`] could not run (a solve that ran but did not converge is an
-/// [`OptimizeResult`] with `converged == false`).
+/// [`OptimizeResult`] whose [`PlanStatus`] says so).
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
     #[error("maneuver {which} point ({x}, {y}) m is outside the workspace of the undeformed arm: it is {r:.4} m from the hub, the arm reaches {inner:.4} m to {outer:.4} m")]
@@ -274,6 +372,7 @@ impl OptimizeSettings {
             ("sqp.hessian_step", self.sqp.hessian_step),
             ("sqp.max_knot_step", self.sqp.max_knot_step),
             ("sqp.max_time_step", self.sqp.max_time_step),
+            ("sqp.initial_damping", self.sqp.initial_damping),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(field, v.to_string(), "a positive, finite number");
@@ -282,6 +381,7 @@ impl OptimizeSettings {
         for (field, v) in [
             ("sqp.optimality_tolerance", self.sqp.optimality_tolerance),
             ("sqp.gain_tolerance", self.sqp.gain_tolerance),
+            ("sqp.inactive_slack", self.sqp.inactive_slack),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v.to_string(), "a finite number ≥ 0");

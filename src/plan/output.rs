@@ -12,16 +12,17 @@
 use super::controls::Controls;
 use super::homotopy::InnerSolve;
 use super::problem::SlewProblem;
-use super::solve::{OptimizeResult, Shape, WorkCounts};
+use super::result::{OptimizeResult, Shape, WorkCounts};
+use super::PlanStatus;
 use super::OptimizeSettings;
 use crate::dynamics::{simulate, History, Newmark, State};
 use crate::trajectory::{Trajectory, TrajectorySample};
 use nalgebra::DVector;
 
 pub(crate) struct Meta {
-    pub converged: bool,
-    pub feasible: bool,
-    pub status: String,
+    pub status: PlanStatus,
+    pub newton_status: Option<rqp::Status>,
+    pub newton_iterations: usize,
     pub rigid_bound_t_f: f64,
     pub iterations: usize,
     pub solve_seconds: f64,
@@ -30,7 +31,7 @@ pub(crate) struct Meta {
     pub violations: Vec<String>,
     pub search: Vec<InnerSolve>,
     pub search_bracket: [f64; 2],
-    pub rqp_status: String,
+    pub rqp_status: Option<rqp::Status>,
     pub rqp_iterations: usize,
 }
 
@@ -252,9 +253,9 @@ pub(crate) fn finish(
     let qr = model.joint_rates(&pass.rate);
     let qa = model.joint_rates(&pass.accel);
     Ok(OptimizeResult {
-        converged: meta.converged,
-        feasible: meta.feasible,
         status: meta.status,
+        newton_status: meta.newton_status,
+        newton_iterations: meta.newton_iterations,
         rest: problem.rest.condition,
         t_f,
         rigid_bound_t_f: meta.rigid_bound_t_f,
@@ -281,49 +282,4 @@ pub(crate) fn finish(
         trajectory: traj,
         x,
     })
-}
-
-impl OptimizeResult {
-    /// The JSON summary of `flexslew optimize --json` (and `optimize.json`).
-    pub fn summary_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "converged": self.converged,
-            "feasible": self.feasible,
-            "status": self.status,
-            "rest": self.rest.name(),
-            "t_f": self.t_f,
-            "rigid_bound_t_f": self.rigid_bound_t_f,
-            "iterations": self.iterations,
-            "solve_seconds": self.solve_seconds,
-            "final_tip_error_m": self.final_tip_error_m,
-            "final_joint_rates": self.final_joint_rates,
-            "final_joint_accels": self.final_joint_accels,
-            "path_rms_m": self.path_rms_m,
-            "path_max_m": self.path_max_m,
-            "residual_vibration_m": self.residual_vibration_m,
-            "replay_1khz": {
-                "final_tip_error_m": self.replay_final_tip_error_m,
-                "residual_vibration_m": self.replay_residual_vibration_m,
-            },
-            "constrained_modes_hz": self.constrained_modes_hz,
-            "constraints": self.constraints.iter().map(|(n, v)| serde_json::json!({"name": n, "value": v})).collect::<Vec<_>>(),
-            "violations": self.violations,
-            "shape": self.shape,
-            "work": self.work,
-            "search": self.search,
-            "search_bracket_s": self.search_bracket,
-            "rqp_status": self.rqp_status,
-            "rqp_iterations": self.rqp_iterations,
-        })
-    }
-
-    /// The decision vector as JSON: t_f, the full knot vectors, and x.
-    pub fn decision_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "t_f": self.t_f,
-            "knots_hub": self.knots[0],
-            "knots_elbow": self.knots[1],
-            "x": self.x,
-        })
-    }
 }

@@ -57,10 +57,16 @@ pub struct SlewProblem {
     pub t_bounds: (f64, f64),
     /// Largest change of t_f per iteration, s.
     pub t_step: f64,
+    /// Largest change of t_f per iteration as a fraction of t_f (∞: none).
+    pub t_step_fraction: f64,
     /// Largest change of a knot per iteration, rad.
     pub knot_step: f64,
     /// Evaluations that failed (simulation errors).
     pub failures: usize,
+    /// Simulator copies for [`rqp::Problem::evaluate_batch`], one per thread.
+    pub workers: Vec<Simulator>,
+    /// Wall time in [`rqp::Problem::evaluate_batch`], s.
+    pub batch_seconds: f64,
 }
 
 impl SlewProblem {
@@ -83,8 +89,40 @@ impl SlewProblem {
         self.fill(x, self.sim.pass(), out, true);
     }
 
+    /// ε of the path row's residuals: the path row is g = t_f − ‖R‖² (RMS tolerance) or
+    /// 1 − ‖R‖² (fixed ε), R_k = √(w_k t_f / (N ε_ref)) d_k with the trapezoid weights w_k,
+    /// ε_ref = d_rms² or ε.
+    fn eps_ref(&self) -> f64 {
+        match self.path {
+            PathTolerance::Rms(r) => r * r,
+            PathTolerance::Integral(e) => e,
+        }
+    }
+
     /// Fill values (and, with `grad`, Jacobians) from a pass at x.
     fn fill(&self, x: &[f64], pass: &Pass, out: &mut rqp::Evaluation, grad: bool) {
+        self.fill_rows(x, pass, out, grad);
+        if out.residuals.is_empty() {
+            return;
+        }
+        let n = pass.path_d.len() - 1;
+        let eps_ref = self.eps_ref();
+        let st = x[0].sqrt();
+        for k in 0..=n {
+            let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+            let a = (w / n as f64 / eps_ref).sqrt();
+            out.residuals[k] = a * st * pass.path_d[k];
+            if grad {
+                for j in 0..x.len() {
+                    out.jac_residuals[(k, j)] = a * st * pass.path_jac[(k, j)];
+                }
+                out.jac_residuals[(k, 0)] += a * pass.path_d[k] / (2.0 * st);
+            }
+        }
+    }
+
+    /// Fill the objective and the rows (and, with `grad`, their Jacobians).
+    fn fill_rows(&self, x: &[f64], pass: &Pass, out: &mut rqp::Evaluation, grad: bool) {
         let model = &self.sim.model;
         let c = &model.tip_coeff;
         let th = &pass.theta;
@@ -160,22 +198,75 @@ impl rqp::Problem for SlewProblem {
         }
     }
 
+    fn step_limits_at(&self, x: &[f64], max_step: &mut [f64]) {
+        self.step_limits(max_step);
+        max_step[0] = max_step[0].min(self.t_step_fraction * x[0]);
+    }
+
     fn evaluate(
         &mut self,
         x: &[f64],
-        _request: rqp::Request,
+        request: rqp::Request,
         out: &mut rqp::Evaluation,
     ) -> Result<(), rqp::EvalError> {
-        // Values and gradients come from the same pass; a Gradients request (only if the
-        // solver ignores `gradients_filled`) recomputes both.
-        match self.sim.run(x, true) {
-            Ok(_) => {}
-            Err(e) => {
-                self.failures += 1;
-                return Err(Box::new(e));
-            }
+        // Values and gradients come from the same pass with sensitivities when the solver
+        // wants both; a trial point gets a value-only pass (a quarter of the cost), and a
+        // later Gradients request a pass with sensitivities.
+        let grad = request == rqp::Request::Gradients || out.gradients_wanted;
+        if let Err(e) = self.sim.run(x, grad) {
+            self.failures += 1;
+            return Err(Box::new(e));
         }
-        self.fill(x, self.sim.pass(), out, true);
+        self.fill(x, self.sim.pass(), out, grad);
         Ok(())
+    }
+
+    fn evaluate_batch(
+        &mut self,
+        points: &[Vec<f64>],
+        out: &mut [rqp::Evaluation],
+    ) -> Vec<Result<(), rqp::EvalError>> {
+        use rayon::prelude::*;
+        let start = std::time::Instant::now();
+        let threads = rayon::current_num_threads().clamp(1, points.len().max(1));
+        while self.workers.len() < threads {
+            self.workers.push(self.sim.clone());
+        }
+        let chunk = points.len().div_ceil(threads).max(1);
+        let mut workers = std::mem::take(&mut self.workers);
+        let this = &*self;
+        let results: Vec<Result<(), rqp::EvalError>> = workers
+            .par_iter_mut()
+            .zip(points.par_chunks(chunk).zip(out.par_chunks_mut(chunk)))
+            .flat_map_iter(|(sim, (xs, outs))| {
+                xs.iter()
+                    .zip(outs.iter_mut())
+                    .map(|(x, e)| match sim.run(x, true) {
+                        Ok(pass) => {
+                            this.fill(x, pass, e, true);
+                            e.gradients_filled = true;
+                            Ok(())
+                        }
+                        Err(err) => Err(Box::new(err) as rqp::EvalError),
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        self.workers = workers;
+        self.failures += results.iter().filter(|r| r.is_err()).count();
+        self.batch_seconds += start.elapsed().as_secs_f64();
+        results
+    }
+
+    fn least_squares(&self) -> Option<rqp::LeastSquares> {
+        Some(rqp::LeastSquares {
+            row: 0,
+            residuals: self.sim.steps + 1,
+        })
+    }
+
+    fn restoration_fixed(&self, fixed: &mut [bool]) {
+        // Restoration at the step's t_f: the knots alone restore the rows.
+        fixed[0] = true;
     }
 }

@@ -227,17 +227,22 @@ impl Simulator {
 
     /// Perpendicular distance of the tip from the line and its gradient w.r.t. θ
     /// (written into `grad`).
-    fn distance(&self, theta: &DVector<f64>, grad: &mut DVector<f64>) -> f64 {
-        let c = &self.model.tip_coeff;
-        let [nx, ny] = self.line_n;
+    fn distance(
+        tip_coeff: &DVector<f64>,
+        line_n: [f64; 2],
+        line_a: [f64; 2],
+        theta: &DVector<f64>,
+        grad: &mut DVector<f64>,
+    ) -> f64 {
+        let [nx, ny] = line_n;
         let mut tip = [0.0; 2];
         for i in 0..theta.len() {
             let (s, co) = theta[i].sin_cos();
-            tip[0] += c[i] * co;
-            tip[1] += c[i] * s;
-            grad[i] = c[i] * (-nx * s + ny * co);
+            tip[0] += tip_coeff[i] * co;
+            tip[1] += tip_coeff[i] * s;
+            grad[i] = tip_coeff[i] * (-nx * s + ny * co);
         }
-        nx * (tip[0] - self.line_a[0]) + ny * (tip[1] - self.line_a[1])
+        nx * (tip[0] - line_a[0]) + ny * (tip[1] - line_a[1])
     }
 
     /// Simulate the N steps at decision vector x; with `sensitivities`, also propagate
@@ -270,8 +275,15 @@ impl Simulator {
         self.pass.s_rate.fill(0.0);
         self.pass.s_accel.fill(0.0);
         self.pass.path_grad.fill(0.0);
-        let mut dgrad = std::mem::replace(&mut self.dgrad, DVector::zeros(0));
-        let d0 = self.distance(&state.theta, &mut dgrad);
+        // The distance gradient lives in `self.dgrad` throughout (a failed step leaves the
+        // simulator whole for the next run).
+        let d0 = Self::distance(
+            &self.model.tip_coeff,
+            self.line_n,
+            self.line_a,
+            &state.theta,
+            &mut self.dgrad,
+        );
         let mut sum_d2 = 0.5 * d0 * d0;
         self.pass.path_d[0] = d0;
         self.pass.path_jac.fill(0.0);
@@ -288,20 +300,25 @@ impl Simulator {
             let tsens = Instant::now();
             sim_time += tsens - ts;
             let w_end = if k + 1 == n_steps { 0.5 } else { 1.0 };
-            let d = self.distance(&state.theta, &mut dgrad);
+            let d = Self::distance(
+                &self.model.tip_coeff,
+                self.line_n,
+                self.line_a,
+                &state.theta,
+                &mut self.dgrad,
+            );
             sum_d2 += w_end * d * d;
             path_max = path_max.max(d.abs());
             self.pass.path_d[k + 1] = d;
             if sensitivities {
                 self.sensitivity_step(&state, dt, ddt, gamma, beta, tm, kk, x, k + 1)?;
                 // ∂d/∂p = (∂d/∂θ)ᵀ S_θ;  ∂(Σ w d²)/∂p += 2 w d ∂d/∂p
-                self.prow.gemv_tr(1.0, &self.pass.s_theta, &dgrad, 0.0);
+                self.prow.gemv_tr(1.0, &self.pass.s_theta, &self.dgrad, 0.0);
                 self.pass.path_grad.axpy(2.0 * w_end * d, &self.prow, 1.0);
                 self.pass.path_jac.row_mut(k + 1).tr_copy_from(&self.prow);
                 sens_time += tsens.elapsed();
             }
         }
-        self.dgrad = dgrad;
         self.pass.path_grad *= dt;
         self.pass.path_grad[0] += ddt * sum_d2;
         self.pass.path_integral = dt * sum_d2;

@@ -9,25 +9,24 @@
 //! 4. continuation in t_f ([`super::homotopy`]): t_f raised from the guess until the best
 //!    tracking (a constrained Gauss–Newton least squares at fixed t_f) meets the path
 //!    tolerance; if none does, the next initial guess is tried;
-//! 5. SQP on Eq. (3) from that feasible point ([`super::sqp`]), every iterate kept
-//!    feasible;
-//! 6. if the SQP did not converge, RQP on Eq. (3) from its point (its point is taken only
-//!    if it is feasible and no slower);
+//! 5. the Newton method of [`rqp`] ([`rqp::Method::Newton`]) on Eq. (3) from that feasible
+//!    point, every iterate kept feasible (settings [`super::SqpSettings`]);
+//! 6. if it did not converge, the quasi-Newton method of [`rqp`] from its point (its point
+//!    is taken only if it is feasible and no slower);
 //! 7. the result: the optimum's constraint values, its 1 kHz trajectory and the residual
 //!    vibration after t_f ([`super::output`]).
 
 use super::controls::{Controls, ALPHA_BOUND};
 use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
+use super::result::{OptimizeResult, WorkCounts};
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
-use super::sqp::{restored, sqp, SqpIteration, SqpOutcome, SqpStatus};
 use super::topp::{time_optimal, RigidOptimum};
-use super::{OptimizeSettings, PlanError};
+use super::{OptimizeSettings, PlanError, PlanStatus};
 use crate::fem::FeModel;
-use crate::trajectory::Trajectory;
 use crate::Robot;
 use std::time::Instant;
 
@@ -36,10 +35,11 @@ use std::time::Instant;
 pub enum Phase {
     /// The continuation in t_f (one report per fixed-t_f solve).
     Search,
-    /// SQP on Eq. (3) with the Hessian by differences (one report per accepted iteration).
-    Sqp,
-    /// The RQP solve of Eq. (3) from the SQP's point (one report per iteration).
-    Rqp,
+    /// The Newton method on Eq. (3) (one report per accepted iteration).
+    Newton,
+    /// The quasi-Newton method on Eq. (3) from the Newton method's point (one report per
+    /// iteration).
+    Bfgs,
 }
 
 /// What the progress callback sees.
@@ -49,112 +49,14 @@ pub struct Progress<'a> {
     pub phase: Phase,
     /// Current t_f, s.
     pub t_f: f64,
-    /// Search: RMS path deviation of the fixed-t_f optimum, m (NaN in the RQP phase).
+    /// Search: RMS path deviation of the fixed-t_f optimum, m (NaN in the solver phases).
     pub path_rms_m: f64,
-    /// Search: largest scaled terminal row; RQP: the solver's violation.
+    /// Search: largest scaled terminal row; solver phases: the solver's violation.
     pub violation: f64,
     /// Search: the fixed-t_f solve.
     pub solve: Option<&'a InnerSolve>,
-    /// SQP: its iteration.
-    pub sqp: Option<&'a SqpIteration>,
-    /// RQP: the solver's iteration record.
+    /// Newton and quasi-Newton phases: the solver's iteration record.
     pub info: Option<&'a rqp::IterationInfo<'a>>,
-}
-
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct WorkCounts {
-    /// Simulations of the N Newmark steps (each with sensitivities during the solve).
-    pub simulations: usize,
-    pub sensitivity_passes: usize,
-    pub newton_iterations: usize,
-    pub solver_iterations: usize,
-    pub qp_solves: usize,
-    pub failed_evaluations: usize,
-    /// Simulations with sensitivities for the SQP's Hessian (on all threads).
-    pub hessian_passes: usize,
-    /// Wall time in the Newmark steps and in the sensitivity recursion (outside the
-    /// Hessian), in the Hessian's parallel passes, and the rest (solvers, set-up), s.
-    pub simulation_seconds: f64,
-    pub sensitivity_seconds: f64,
-    pub hessian_seconds: f64,
-    pub solver_seconds: f64,
-}
-
-/// Numbers describing the optimum's shape (to set beside the paper's Figs. 3–6).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Shape {
-    /// Fraction of [0, t_f] with |τ_1| ≥ 0.99 τ_1,max.
-    pub hub_saturation_fraction: f64,
-    /// Times at which τ_1 changes sign, s.
-    pub hub_switch_times: Vec<f64>,
-    /// Fraction of [0, t_f] with |τ_2| ≥ 0.1 τ_2,max.
-    pub elbow_active_fraction: f64,
-    /// Times at which τ_2 changes sign, s.
-    pub elbow_switch_times: Vec<f64>,
-    /// Range of q_2 over the maneuver, degrees.
-    pub q2_min_deg: f64,
-    pub q2_max_deg: f64,
-    /// R² of a versine fit q_2 ≈ q_2(0) + c (1 − cos 2πt/t_f) over [0, t_f].
-    pub q2_versine_r2: f64,
-}
-
-/// The result of [`optimize`].
-#[derive(Debug, Clone)]
-pub struct OptimizeResult {
-    /// Every constraint is met and an optimality test passed (the SQP's, see
-    /// [`super::SqpSettings`], or the RQP solve's).
-    pub converged: bool,
-    /// Every constraint is met at [`super::OptimizeSettings::feasibility_tolerance`] (the
-    /// trajectory is usable even when `converged` is false: the solve stopped at its
-    /// iteration limit while still improving t_f).
-    pub feasible: bool,
-    /// How the solve ended (SQP and RQP status).
-    pub status: String,
-    pub rest: RestCondition,
-    /// Final time, s.
-    pub t_f: f64,
-    /// Rigid-arm time-optimal bound along the line, s.
-    pub rigid_bound_t_f: f64,
-    /// Decision vector (t_f, free α knots of joint 1, of joint 2).
-    pub x: Vec<f64>,
-    /// Full knot vectors of α_1, α_2 (ends included), rad.
-    pub knots: [Vec<f64>; 2],
-    /// Iterations over all phases: Gauss–Newton iterations of the continuation, SQP and RQP
-    /// iterations.
-    pub iterations: usize,
-    pub solve_seconds: f64,
-    pub work: WorkCounts,
-    /// Distance of the tip from B at t_f, m.
-    pub final_tip_error_m: f64,
-    pub final_joint_rates: [f64; 2],
-    pub final_joint_accels: [f64; 2],
-    /// RMS and max perpendicular tip distance from the line over [0, t_f], m.
-    pub path_rms_m: f64,
-    pub path_max_m: f64,
-    /// Max tip distance from B over the vibration window after t_f, zero torque, m.
-    pub residual_vibration_m: f64,
-    /// The same figures from the 1 kHz re-simulation that produced the trajectory.
-    pub replay_final_tip_error_m: f64,
-    pub replay_residual_vibration_m: f64,
-    /// Every constraint row at the optimum: name and value (equalities: residual;
-    /// the path row: g ≥ 0 scaled as in [`super::problem`]).
-    pub constraints: Vec<(String, f64)>,
-    /// Human-readable list of violated rows at the solver tolerance.
-    pub violations: Vec<String>,
-    /// Frequencies of the flexible modes the modal rest condition constrains, Hz.
-    pub constrained_modes_hz: Vec<f64>,
-    /// The continuation's fixed-t_f solves, in order.
-    pub search: Vec<InnerSolve>,
-    /// The continuation's final bracket on t_f, s.
-    pub search_bracket: [f64; 2],
-    /// The RQP solve from the SQP's point (only when the SQP did not converge): status and
-    /// iterations.
-    pub rqp_status: String,
-    pub rqp_iterations: usize,
-    pub shape: Shape,
-    /// The optimal motion at the output rate (re-simulated; zero torque after t_f up to the
-    /// next sample).
-    pub trajectory: Trajectory,
 }
 
 /// Everything set up before the first solve.
@@ -224,8 +126,11 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
             (4.0 * rigid.t_f).min(2.0 * settings.max_final_time),
         ),
         t_step: settings.t_step.max(0.02 * rigid.t_f),
+        t_step_fraction: f64::INFINITY,
         knot_step: settings.knot_step,
         failures: 0,
+        workers: Vec::new(),
+        batch_seconds: 0.0,
     };
     Ok(Setup { problem, rigid })
 }
@@ -297,15 +202,19 @@ fn solve(
     let start = Instant::now();
     let Setup { mut problem, rigid } = set_up(robot, settings)?;
     let mut iterations = 0;
+    let mut stopped = false;
     let mut all_solves = Vec::new();
     // A warm start restored at its t_f; else the continuation from it, else the cold
     // start's (a warm start under a stricter rest condition, say).
     let restored_start = match warm {
         Some(x0) => {
             check_start(&problem, x0)?;
-            restored(&mut problem, x0, settings.feasibility_tolerance)
-                .ok()
-                .flatten()
+            let mut rs = newton_settings(settings);
+            rs.newton.restoration_iterations = WARM_RESTORATION;
+            match rqp::restore(&mut problem, x0, &rs) {
+                Ok(r) if r.feasible => Some(r.x),
+                _ => None,
+            }
         }
         None => None,
     };
@@ -339,7 +248,8 @@ fn solve(
                 )?,
             };
             iterations += outcome.iterations;
-            let x = outcome.x.clone().unwrap_or_default();
+            stopped = outcome.stopped;
+            let x = outcome.x.clone().unwrap_or(outcome.last.clone());
             (x, guess, [outcome.t_lo, outcome.t_hi])
         }
     };
@@ -352,6 +262,7 @@ fn solve(
         search_bracket,
         all_solves,
         iterations,
+        stopped,
         start,
         progress,
     )
@@ -379,6 +290,9 @@ fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
     };
     Err(PlanError::WarmStart(reason))
 }
+
+/// Restoration steps a warm start may take at its t_f.
+const WARM_RESTORATION: usize = 20;
 
 /// Fixed-t_f solves the continuation from a warm start may take (t_f up by about 25 %).
 const WARM_SOLVES: usize = 8;
@@ -411,9 +325,8 @@ fn continuation(
                 path_rms_m: s.path_rms_m,
                 violation: s.row_violation,
                 solve: Some(s),
-                sqp: None,
                 info: None,
-            });
+            })
         };
         let mut search_settings = settings.search;
         if start.is_some() {
@@ -423,7 +336,7 @@ fn continuation(
         let mut out = search(problem, &x0, &search_settings, true, &mut report)?;
         iterations += out.iterations;
         all_solves.extend(out.solves.iter().copied());
-        if out.x.is_some() {
+        if out.x.is_some() || out.stopped {
             out.iterations = iterations;
             return Ok((out, guess));
         }
@@ -442,7 +355,61 @@ fn continuation(
     })
 }
 
-/// SQP (and, if it did not converge, RQP) from `x_start`, then the result.
+/// The Newton method's settings: [`super::SqpSettings`] on [`rqp::Settings`].
+pub(crate) fn newton_settings(settings: &OptimizeSettings) -> rqp::Settings {
+    let q = &settings.sqp;
+    rqp::Settings {
+        method: rqp::Method::Newton,
+        max_iterations: q.max_iterations.max(1),
+        max_evaluations: usize::MAX,
+        tol_stationarity: q.optimality_tolerance.max(f64::MIN_POSITIVE),
+        tol_feasibility: settings.feasibility_tolerance,
+        newton: rqp::NewtonSettings {
+            hessian: rqp::HessianSource::Differences,
+            hessian_step: q.hessian_step,
+            gain_tolerance: q.gain_tolerance,
+            stall_iterations: q.stall_iterations,
+            initial_damping: q.initial_damping,
+            // The path row stays in the model (minimum-time optima have it active) unless
+            // its multiplier is negative with a large slack, as when other rows decide t_f.
+            active_slack: f64::INFINITY,
+            inactive_slack: q.inactive_slack,
+            restoration_max_step: settings.search.max_knot_step,
+            restoration_iterations: q.restoration_iterations,
+        },
+        ..settings.solver.clone()
+    }
+}
+
+/// The progress callback as an observer of a solver phase.
+fn observer<'a>(
+    progress: &'a mut dyn FnMut(&Progress) -> rqp::Action,
+    guess: usize,
+    phase: Phase,
+) -> impl FnMut(&rqp::IterationInfo) -> rqp::Action + 'a {
+    move |info: &rqp::IterationInfo| {
+        progress(&Progress {
+            guess,
+            phase,
+            t_f: info.x[0],
+            path_rms_m: f64::NAN,
+            violation: info.violation,
+            solve: None,
+            info: Some(info),
+        })
+    }
+}
+
+/// The solver's status in words.
+fn describe(method: &str, status: &Option<rqp::Status>, iterations: usize) -> String {
+    match status {
+        Some(s) => format!("{method} {s:?} after {iterations} iterations"),
+        None => format!("{method} skipped"),
+    }
+}
+
+/// The Newton method (and, if it did not converge, the quasi-Newton method) from
+/// `x_start`, then the result.
 #[allow(clippy::too_many_arguments)]
 fn finish(
     settings: &OptimizeSettings,
@@ -453,96 +420,83 @@ fn finish(
     search_bracket: [f64; 2],
     all_solves: Vec<InnerSolve>,
     mut iterations: usize,
+    mut stopped: bool,
     start: Instant,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
-    // SQP from the continuation's feasible point.
-    let mut sqp_report = |it: &SqpIteration| {
-        progress(&Progress {
-            guess: used_guess,
-            phase: Phase::Sqp,
-            t_f: it.t_f,
-            path_rms_m: f64::NAN,
-            violation: it.row_violation.max(-it.path_row),
-            solve: None,
-            sqp: Some(it),
-            info: None,
-        });
-    };
-    let sqp = sqp(
-        &mut problem,
-        &x_start,
-        &settings.sqp,
-        settings.feasibility_tolerance,
-        &mut sqp_report,
-    )
-    .unwrap_or_else(|_| SqpOutcome {
-        // A simulation failed at the start point itself: keep it, the RQP may still move.
-        x: x_start.clone(),
-        status: SqpStatus::EvaluationFailed,
-        iterations: 0,
-        feasible: false,
-        optimality: f64::NAN,
-        predicted_gain: f64::NAN,
-        hessian_passes: 0,
-        hessian_seconds: 0.0,
-    });
-    iterations += sqp.iterations;
-    let x_search = if sqp.feasible && sqp.x[0] <= x_start[0] {
-        sqp.x.clone()
-    } else {
-        x_start.clone()
-    };
-    // RQP on Eq. (3) from the SQP's point, when the SQP did not converge.
+    let tol = settings.feasibility_tolerance;
+    // The Newton method from the continuation's feasible point, with its step limits.
+    let (t_step, knot_step) = (problem.t_step, problem.knot_step);
+    problem.t_step = f64::INFINITY;
+    problem.t_step_fraction = settings.sqp.max_time_step;
+    problem.knot_step = settings.sqp.max_knot_step;
+    let passes_before = hessian_passes(&problem);
+    let (mut newton_status, mut newton_iterations, mut newton_converged) = (None, 0, false);
+    let mut x_search = x_start.clone();
+    if !stopped {
+        let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
+        // A simulation that fails at the start point itself leaves the point as it is.
+        if let Ok(sol) =
+            rqp::solve_with_observer(&mut problem, &x_start, &newton_settings(settings), &mut obs)
+        {
+            newton_iterations = sol.iterations;
+            stopped = sol.status == rqp::Status::UserStop;
+            if sol.constraint_violation <= tol && sol.x[0] <= x_start[0] {
+                x_search = sol.x.clone();
+                newton_converged = sol.converged();
+            }
+            newton_status = Some(sol.status);
+        }
+    }
+    problem.t_step = t_step;
+    problem.t_step_fraction = f64::INFINITY;
+    problem.knot_step = knot_step;
+    iterations += newton_iterations;
+    // The quasi-Newton method from the Newton method's point, when that did not converge.
     problem.path = settings.path;
     let mut solver = settings.solver.clone();
-    solver.max_iterations = settings.rqp_iterations;
-    let mut rqp_status = if sqp.converged() {
-        "skipped (the SQP converged)"
-    } else {
-        "skipped"
-    }
-    .to_string();
+    solver.method = rqp::Method::Bfgs;
+    solver.max_iterations = settings.rqp_iterations.max(1);
+    let mut rqp_status = None;
     let mut rqp_iterations = 0;
     let mut qp_solves = 0;
     let mut x_final = x_search.clone();
     let mut rqp_converged = false;
-    if settings.rqp_iterations > 0 && !sqp.converged() {
-        let mut obs = |info: &rqp::IterationInfo| {
-            progress(&Progress {
-                guess: used_guess,
-                phase: Phase::Rqp,
-                t_f: info.f,
-                path_rms_m: f64::NAN,
-                violation: info.violation,
-                solve: None,
-                sqp: None,
-                info: Some(info),
-            })
-        };
-        match rqp::solve_with_observer(&mut problem, &x_search, &solver, &mut obs) {
-            Ok(sol) => {
-                rqp_status = format!("{:?}", sol.status);
-                rqp_iterations = sol.iterations;
-                qp_solves = sol.counts.qp_solves;
-                let feasible = row_check(&mut problem, &sol.x, settings.feasibility_tolerance)?.0;
-                if feasible && sol.x[0] <= x_search[0] + settings.search.t_tolerance {
-                    x_final = sol.x.clone();
-                    rqp_converged = sol.converged();
-                }
+    if settings.rqp_iterations > 0 && !newton_converged && !stopped {
+        let mut obs = observer(&mut *progress, used_guess, Phase::Bfgs);
+        if let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &solver, &mut obs) {
+            rqp_iterations = sol.iterations;
+            qp_solves = sol.counts.qp_solves;
+            stopped = sol.status == rqp::Status::UserStop;
+            let feasible = row_check(&mut problem, &sol.x, tol)?.0;
+            if feasible && sol.x[0] <= x_search[0] + settings.search.t_tolerance {
+                x_final = sol.x.clone();
+                rqp_converged = sol.converged();
             }
-            Err(e) => rqp_status = format!("failed: {e}"),
+            rqp_status = Some(sol.status);
         }
     }
     iterations += rqp_iterations;
-    let (feasible, values) = row_check(&mut problem, &x_final, settings.feasibility_tolerance)?;
-    let converged = feasible && (rqp_converged || sqp.converged());
-    let status = format!(
-        "SQP {:?} after {} iterations (optimality {:.1e}); RQP {rqp_status} after {rqp_iterations} iterations",
-        sqp.status,
-        sqp.iterations,
-        sqp.optimality,
+    let (feasible, values) = row_check(&mut problem, &x_final, tol)?;
+    let reason = format!(
+        "{}; {}{}",
+        describe("Newton", &newton_status, newton_iterations),
+        describe("quasi-Newton", &rqp_status, rqp_iterations),
+        if stopped {
+            "; stopped by the progress callback"
+        } else {
+            ""
+        }
     );
+    let status = if !feasible {
+        PlanStatus::Infeasible { reason }
+    } else if rqp_converged || newton_converged {
+        PlanStatus::Converged { reason }
+    } else {
+        PlanStatus::Feasible { reason }
+    };
+    let hessian_passes = hessian_passes(&problem) - passes_before;
+    let hessian_seconds = problem.batch_seconds;
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
     let work = WorkCounts {
@@ -554,12 +508,12 @@ fn finish(
         failed_evaluations: problem.failures,
         simulation_seconds: counts.simulation_time.as_secs_f64(),
         sensitivity_seconds: counts.sensitivity_time.as_secs_f64(),
-        hessian_passes: sqp.hessian_passes,
-        hessian_seconds: sqp.hessian_seconds,
+        hessian_passes,
+        hessian_seconds,
         solver_seconds: (solve_seconds
             - counts.simulation_time.as_secs_f64()
             - counts.sensitivity_time.as_secs_f64()
-            - sqp.hessian_seconds)
+            - hessian_seconds)
             .max(0.0),
     };
     let names = problem.row_names();
@@ -587,9 +541,9 @@ fn finish(
         &mut problem,
         &x_final,
         output::Meta {
-            converged,
-            feasible,
             status,
+            newton_status,
+            newton_iterations,
             rigid_bound_t_f,
             iterations,
             solve_seconds,
@@ -602,6 +556,15 @@ fn finish(
             rqp_iterations,
         },
     )
+}
+
+/// Simulations on the Newton method's worker copies so far.
+fn hessian_passes(problem: &SlewProblem) -> usize {
+    problem
+        .workers
+        .iter()
+        .map(|w| w.counts().simulations)
+        .sum()
 }
 
 /// Constraint values at x (equalities, then the path row) and whether all are met.

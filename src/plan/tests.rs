@@ -77,3 +77,43 @@ fn gradients_match_central_differences_modal() {
 fn gradients_match_central_differences_joints_cubic() {
     check_gradients(RestCondition::Joints, super::Interpolation::Cubic);
 }
+
+/// A simulation that fails (a Newmark step that does not converge, on a very flexible
+/// elbow link) leaves the simulator whole: the next run gives the same answer as a fresh
+/// simulator, and the optimizer ends with a clean error or a result, never a panic.
+#[test]
+fn failed_simulation_leaves_the_simulator_usable() {
+    let mut robot = Robot::sandia();
+    let link2 = robot
+        .segments
+        .iter_mut()
+        .find(|s| s.name == "link 2")
+        .unwrap();
+    let ratio: f64 = 0.3 / 1.59; // 0.3 mm instead of 1/16 in thick
+    link2.ei *= ratio.powi(3);
+    link2.mass_per_length *= ratio;
+    let settings = OptimizeSettings::default();
+    let setup = set_up(&robot, &settings).unwrap();
+    let x0 = initial_guess(&robot, &settings, &setup.problem.sim.controls, 0.9).unwrap();
+    let mut sim = setup.problem.sim.clone();
+    let fresh = setup.problem.sim.clone();
+    // Candidates: the guess at shorter and shorter final times, knots pushed to saturation.
+    let mut failed = None;
+    for k in 0..40 {
+        let mut x = x0.clone();
+        x[0] *= 0.97f64.powi(k);
+        for v in x.iter_mut().skip(1) {
+            *v = (*v * (1.0 + 0.1 * k as f64)).clamp(-3.1, 3.1);
+        }
+        if sim.run(&x, true).is_err() {
+            failed = Some(x);
+            break;
+        }
+    }
+    let bad = failed.expect("some candidate makes a Newmark step fail");
+    // The same failure again (before the fix: a panic on an emptied work vector).
+    assert!(sim.run(&bad, true).is_err());
+    let a = sim.run(&x0, true).map(|p| p.path_integral).ok();
+    let b = fresh.clone().run(&x0, true).map(|p| p.path_integral).ok();
+    assert_eq!(a, b);
+}

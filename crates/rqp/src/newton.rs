@@ -254,9 +254,15 @@ impl<'s> Newton<'s> {
                 }
                 for (i, g) in e.e.g.iter().enumerate() {
                     if *g < 0.0 || Some(i) == self.ls_row {
-                        let row = DMatrix::from_fn(1, self.free.len(), |_, k| {
-                            jg[(i, self.free[k])]
-                        });
+                        let row = if Some(i) == self.ls_row {
+                            // g = a − ‖R‖² with a independent of the free variables:
+                            // ∂g = −2 J_Rᵀ R (the residuals here, the Jacobian given).
+                            let r = DVector::from_column_slice(&e.e.residuals);
+                            let gg = sub(jr).transpose() * r * -2.0;
+                            DMatrix::from_fn(1, self.free.len(), |_, k| gg[k])
+                        } else {
+                            DMatrix::from_fn(1, self.free.len(), |_, k| jg[(i, self.free[k])])
+                        };
                         a = stack(&a, &row);
                         // Aim slightly inside, so the next point stays feasible despite
                         // curvature.
@@ -563,7 +569,7 @@ impl Newton<'_> {
         let base = rows.a.transpose() * &rows.y;
         let grad0 = DVector::from_column_slice(&p.e.grad_f);
         let steps: Vec<f64> = (0..n)
-            .map(|j| self.ns.hessian_step * p.x[j].abs().max(1.0))
+            .map(|j| if j == 0 { self.ns.hessian_step * p.x[0] } else { self.ns.hessian_step })
             .collect();
         let points: Vec<Vec<f64>> = (0..n)
             .map(|j| {
@@ -817,7 +823,7 @@ impl Newton<'_> {
                     if feasible
                         && self.ns.gain_tolerance > 0.0
                         && qp.min_eig > 0.0
-                        && (0.0..=self.ns.gain_tolerance * cur.e.f.abs()).contains(&predicted_gain)
+                        && predicted_gain <= self.ns.gain_tolerance * cur.e.f.abs()
                     {
                         model = Some((rows, qp));
                         break Status::Converged;
