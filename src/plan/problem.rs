@@ -65,8 +65,9 @@ pub struct SlewProblem {
     pub failures: usize,
     /// Simulator copies for [`rqp::Problem::evaluate_batch`], one per thread.
     pub workers: Vec<Simulator>,
-    /// Wall time in [`rqp::Problem::evaluate_batch`], s.
+    /// Wall time in [`rqp::Problem::evaluate_batch`], s, and its simulations.
     pub batch_seconds: f64,
+    pub batch_passes: usize,
 }
 
 impl SlewProblem {
@@ -255,6 +256,7 @@ impl rqp::Problem for SlewProblem {
         self.workers = workers;
         self.failures += results.iter().filter(|r| r.is_err()).count();
         self.batch_seconds += start.elapsed().as_secs_f64();
+        self.batch_passes += points.len();
         results
     }
 

@@ -131,6 +131,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         failures: 0,
         workers: Vec::new(),
         batch_seconds: 0.0,
+        batch_passes: 0,
     };
     Ok(Setup { problem, rigid })
 }
@@ -430,7 +431,6 @@ fn finish(
     problem.t_step = f64::INFINITY;
     problem.t_step_fraction = settings.sqp.max_time_step;
     problem.knot_step = settings.sqp.max_knot_step;
-    let passes_before = hessian_passes(&problem);
     let (mut newton_status, mut newton_iterations, mut newton_converged) = (None, 0, false);
     let mut x_search = x_start.clone();
     if !stopped {
@@ -495,7 +495,7 @@ fn finish(
     } else {
         PlanStatus::Feasible { reason }
     };
-    let hessian_passes = hessian_passes(&problem) - passes_before;
+    let hessian_passes = problem.batch_passes;
     let hessian_seconds = problem.batch_seconds;
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
@@ -556,15 +556,6 @@ fn finish(
             rqp_iterations,
         },
     )
-}
-
-/// Simulations on the Newton method's worker copies so far.
-fn hessian_passes(problem: &SlewProblem) -> usize {
-    problem
-        .workers
-        .iter()
-        .map(|w| w.counts().simulations)
-        .sum()
 }
 
 /// Constraint values at x (equalities, then the path row) and whether all are met.

@@ -430,6 +430,15 @@ impl Newton<'_> {
         let mut b = DVector::zeros(off + nc);
         for (k, &i) in ineq.iter().enumerate() {
             a.set_row(k, &p.e.jac_g.row(i));
+            if Some(i) == self.ls_row {
+                // The least-squares row's gradient in the free variables in its
+                // Gauss–Newton form −2 J_Rᵀ R, as restoration uses it.
+                let r = DVector::from_column_slice(&p.e.residuals);
+                let gg = p.e.jac_residuals.tr_mul(&r) * -2.0;
+                for &j in &self.free {
+                    a[(k, j)] = gg[j];
+                }
+            }
             b[k] = p.e.g[i];
         }
         let jc = self.jc_scaled(&p.e);
@@ -569,7 +578,7 @@ impl Newton<'_> {
         let base = rows.a.transpose() * &rows.y;
         let grad0 = DVector::from_column_slice(&p.e.grad_f);
         let steps: Vec<f64> = (0..n)
-            .map(|j| if j == 0 { self.ns.hessian_step * p.x[0] } else { self.ns.hessian_step })
+            .map(|j| self.ns.hessian_step * p.x[j].abs().max(1.0))
             .collect();
         let points: Vec<Vec<f64>> = (0..n)
             .map(|j| {

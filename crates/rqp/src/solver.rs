@@ -304,10 +304,11 @@ impl<'s> Run<'s> {
         let mut stall = 0usize;
         let mut reset_done = false;
         loop {
-            if self.iterations >= self.s.max_iterations
-                || ev.counts.values >= self.s.max_evaluations
-            {
+            if self.iterations >= self.s.max_iterations {
                 return self.finish(ev, Status::IterationLimit, None);
+            }
+            if ev.counts.values >= self.s.max_evaluations {
+                return self.finish(ev, Status::EvaluationLimit, None);
             }
             // 1. QP subproblem at the current point.
             self.sub
@@ -538,6 +539,20 @@ impl<'s> Run<'s> {
                 let b = self.best.clone();
                 (b.point, (b.lambda, b.mu, b.z))
             }
+        };
+        // Infeasible means infeasible in the problem's own units: a point that meets the
+        // constraints as written (where the scaled tolerance was not met) is not.
+        let status = match status {
+            Status::LocallyInfeasible if p.viol <= self.s.tol_feasibility => {
+                if amax(&lam_s).max(amax(&mu_s)) > self.s.elastic_multiplier_limit
+                    || self.rho >= self.s.max_elastic_weight
+                {
+                    Status::UnboundedMultipliers
+                } else {
+                    Status::Stalled
+                }
+            }
+            s => s,
         };
         let sc = &self.scaling;
         let lambda: Vec<f64> = lam_s.iter().zip(&sc.c).map(|(l, s)| l * s / sc.f).collect();
