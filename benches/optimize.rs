@@ -23,7 +23,7 @@ fn cold_solve(c: &mut Criterion) {
     let r = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).unwrap();
     let w = r.work;
     eprintln!(
-        "t_f {:.4} s; solve {:.2} s = simulation {:.2} s + sensitivities {:.2} s + SQP Hessian {:.2} s ({} passes on all threads) + solvers {:.2} s; {} simulations ({} with sensitivities) outside the Hessian, {} iterations",
+        "t_f {:.4} s; solve {:.2} s = simulation {:.2} s + sensitivities {:.2} s + Newton Hessian {:.2} s ({} passes on all threads) + solvers {:.2} s; {} simulations ({} with sensitivities) outside the Hessian, {} iterations",
         r.t_f,
         r.solve_seconds,
         w.simulation_seconds,

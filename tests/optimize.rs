@@ -46,7 +46,7 @@ fn default_problem_from_cold_start_and_replay() {
         r.rigid_bound_t_f
     );
     assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.89, "t_f {} s", r.t_f);
-    assert!(r.converged, "{}", r.status);
+    assert!(r.status.converged(), "{}", r.status);
     // Issue requirement: the joints at rest at t_f.
     assert!(
         r.final_joint_rates.iter().all(|v| v.abs() < 1e-3),
@@ -66,7 +66,7 @@ fn default_problem_from_cold_start_and_replay() {
 
     // Warm start from the optimum: the SQP's test passes at once, t_f unchanged.
     let again = optimize_from(&robot, &settings, &r.x, &mut |_| rqp::Action::Continue).unwrap();
-    assert!(again.converged, "{}", again.status);
+    assert!(again.status.converged(), "{}", again.status);
     assert!(
         (again.t_f - r.t_f).abs() < 1e-6,
         "{} vs {}",

@@ -61,10 +61,7 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
 #[test]
 fn bad_warm_starts_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let far = format!(
-        "{{\"t_f\": 100.0, \"x\": [100.0{}]}}",
-        ", 0.0".repeat(38)
-    );
+    let far = format!("{{\"t_f\": 100.0, \"x\": [100.0{}]}}", ", 0.0".repeat(38));
     let cases = [
         ("missing.json", None, "cannot read warm start"),
         ("notjson.json", Some("t_f = 1"), "not valid JSON"),

@@ -266,6 +266,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             result.iterations,
             result.solve_seconds
         );
+        eprintln!("status: {}", result.status);
         eprintln!(
             "final tip error {:.2e} m, joint rates [{:.1e}, {:.1e}] rad/s, path RMS {:.3} mm (max {:.3} mm), residual vibration {:.3} mm",
             result.final_tip_error_m,

@@ -48,9 +48,9 @@ pub use controls::{Controls, Interpolation};
 pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
+pub use result::{OptimizeResult, Shape, WorkCounts};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
-pub use result::{OptimizeResult, Shape, WorkCounts};
 pub use solve::{optimize, optimize_from, Phase, Progress};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 
@@ -386,6 +386,9 @@ impl OptimizeSettings {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v.to_string(), "a finite number ≥ 0");
             }
+        }
+        if self.sqp.restoration_iterations == 0 {
+            return bad("sqp.restoration_iterations", "0".into(), "an integer ≥ 1");
         }
         Ok(())
     }

@@ -19,9 +19,9 @@
 use super::controls::{Controls, ALPHA_BOUND};
 use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
-use super::result::{OptimizeResult, WorkCounts};
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
+use super::result::{OptimizeResult, WorkCounts};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
 use super::topp::{time_optimal, RigidOptimum};

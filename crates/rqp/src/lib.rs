@@ -24,6 +24,11 @@
 //! constraint violations); a problem whose constraints cannot be met is reported as
 //! locally infeasible. Bounds hold at every evaluated point.
 //!
+//! That is the default method, [`Method::Bfgs`]. [`Method::Newton`] (chosen in
+//! [`Settings::method`]) takes Newton steps on the Hessian of the Lagrangian (exact, by
+//! products, or by differences of the exact gradients; see [`HessianSource`]) through
+//! feasible iterates, restoring feasibility after every step; see [`NewtonSettings`].
+//!
 //! ```
 //! use rqp::{Dims, EvalError, Evaluation, Problem, Request, Settings, Status};
 //!
@@ -72,8 +77,8 @@ mod subproblem;
 
 pub use error::SolveError;
 pub use fd::{FiniteDifference, Scheme, ValueProblem};
-pub use observer::{Action, IterationInfo, Observer, Silent, TablePrinter};
 pub use newton::{restore, Restored};
+pub use observer::{Action, IterationInfo, Observer, Silent, TablePrinter};
 pub use problem::{Dims, EvalError, Evaluation, LeastSquares, Problem, Request};
 pub use result::{Counts, KktResidual, Solution, Status, Violation};
 pub use settings::{HessianSource, Method, NewtonSettings, Settings};

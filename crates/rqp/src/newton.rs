@@ -109,7 +109,11 @@ impl<'s> Newton<'s> {
         let n = lower.len();
         let row_scale = (0..start.c.len())
             .map(|i| {
-                let g = start.jac_c.row(i).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let g = start
+                    .jac_c
+                    .row(i)
+                    .iter()
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
                 if g > 0.0 {
                     g
                 } else {
@@ -562,7 +566,10 @@ impl Newton<'_> {
                 v.fill(0.0);
                 v[j] = 1.0;
                 ev.counts.hessian_evaluations += 1;
-                match ev.problem.hessian_product(&p.x, &lambda, &mu_all, &v, &mut col) {
+                match ev
+                    .problem
+                    .hessian_product(&p.x, &lambda, &mu_all, &v, &mut col)
+                {
                     Ok(true) => hm.set_column(j, &DVector::from_column_slice(&col)),
                     Ok(false) if source == HessianSource::Auto && j == 0 => break,
                     Ok(false) => return Err("the problem provides no Hessian products".into()),
@@ -937,13 +944,14 @@ impl Newton<'_> {
             Some((rows, _)) if status != Status::UserStop => rows,
             _ => self.model_rows(&cur),
         };
-        let status = match status {
-            Status::Converged => Status::Converged,
-            s if amax(&rows.y.as_slice()[..]) > self.s.elastic_multiplier_limit => {
-                let _ = s;
-                Status::UnboundedMultipliers
-            }
-            s => s,
+        // A feasible end whose multipliers exceed the elastic limit: degenerate rows.
+        let degenerate = !matches!(status, Status::Converged | Status::UserStop)
+            && cur.feasible(tol)
+            && amax(rows.y.as_slice()) > self.s.elastic_multiplier_limit;
+        let status = if degenerate {
+            Status::UnboundedMultipliers
+        } else {
+            status
         };
         self.finish(ev, Some(cur), Some(rows), status, iterations, steps)
     }

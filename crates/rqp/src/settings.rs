@@ -145,7 +145,8 @@ pub struct Settings {
     /// before it declares the problem locally infeasible. Default 1e8.
     pub max_elastic_weight: f64,
     /// A QP whose multipliers exceed this (scaled problem) is taken as a sign of nearly
-    /// inconsistent linearized constraints and re-solved in elastic mode. Default 1e6.
+    /// inconsistent linearized constraints and re-solved in elastic mode; a feasible end
+    /// with multipliers beyond it is [`crate::Status::UnboundedMultipliers`]. Default 1e6.
     pub elastic_multiplier_limit: f64,
     /// Try a second-order correction (one more QP with shifted constraint values) when the
     /// full step is rejected by the merit function (avoids the Maratos effect). Default true.
@@ -206,7 +207,10 @@ impl Settings {
             ("elastic_weight", self.elastic_weight),
             ("elastic_multiplier_limit", self.elastic_multiplier_limit),
             ("newton.hessian_step", self.newton.hessian_step),
-            ("newton.restoration_max_step", self.newton.restoration_max_step),
+            (
+                "newton.restoration_max_step",
+                self.newton.restoration_max_step,
+            ),
         ];
         for (field, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -243,14 +247,20 @@ impl Settings {
             ("newton.gain_tolerance", self.newton.gain_tolerance),
             ("newton.initial_damping", self.newton.initial_damping),
             ("newton.inactive_slack", self.newton.inactive_slack),
-            ("newton.active_slack", self.newton.active_slack.min(f64::MAX)),
+            (
+                "newton.active_slack",
+                self.newton.active_slack.min(f64::MAX),
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v, "a finite number >= 0");
             }
         }
         for (field, v) in [
-            ("newton.restoration_iterations", self.newton.restoration_iterations),
+            (
+                "newton.restoration_iterations",
+                self.newton.restoration_iterations,
+            ),
             ("max_iterations", self.max_iterations),
             ("max_evaluations", self.max_evaluations),
             ("stall_iterations", self.stall_iterations),

@@ -12,9 +12,9 @@
 use crate::bfgs::Bfgs;
 use crate::eval::{Evaluator, Scaling};
 use crate::newton::Newton;
-use crate::settings::Method;
 use crate::problem::Evaluation;
 use crate::qp::QpError;
+use crate::settings::Method;
 use crate::subproblem::Subproblem;
 use crate::{
     Action, IterationInfo, KktResidual, Observer, Problem, Settings, Silent, Solution, SolveError,
@@ -148,7 +148,6 @@ pub(crate) fn prepare<'p, P: Problem + ?Sized>(
         raw,
     })
 }
-
 
 /// A point with its (raw and scaled) evaluation.
 #[derive(Clone)]
@@ -425,8 +424,8 @@ impl<'s> Run<'s> {
                 second_order_correction: soc,
                 damped,
                 evaluations: ev.counts.values,
-            damping: f64::NAN,
-            predicted_decrease: f64::NAN,
+                damping: f64::NAN,
+                predicted_decrease: f64::NAN,
             };
             if observer.iteration(&info) == Action::Stop {
                 return self.finish(ev, Status::UserStop, None);

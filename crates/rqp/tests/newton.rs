@@ -10,8 +10,8 @@ mod common;
 use common::{suite, Hs};
 use nalgebra::DMatrix;
 use rqp::{
-    Dims, EvalError, Evaluation, HessianSource, Method, NewtonSettings, Problem, Request,
-    Settings, Status,
+    Dims, EvalError, Evaluation, HessianSource, Method, NewtonSettings, Problem, Request, Settings,
+    Status,
 };
 
 fn newton(hessian: HessianSource) -> Settings {
@@ -232,13 +232,19 @@ fn iteration_and_evaluation_limits_are_different_statuses() {
             max_iterations: 2,
             ..Settings::default()
         };
-        assert_eq!(rqp::solve(&mut p, &x0, &it).unwrap().status, Status::IterationLimit);
+        assert_eq!(
+            rqp::solve(&mut p, &x0, &it).unwrap().status,
+            Status::IterationLimit
+        );
         let ev = Settings {
             method,
             max_evaluations: 3,
             ..Settings::default()
         };
-        assert_eq!(rqp::solve(&mut p, &x0, &ev).unwrap().status, Status::EvaluationLimit);
+        assert_eq!(
+            rqp::solve(&mut p, &x0, &ev).unwrap().status,
+            Status::EvaluationLimit
+        );
     }
 }
 
@@ -255,8 +261,8 @@ fn observer_stop_ends_the_newton_method_with_its_point() {
             rqp::Action::Continue
         }
     };
-    let sol = rqp::solve_with_observer(&mut p, &x0, &newton(HessianSource::Auto), &mut stop)
-        .unwrap();
+    let sol =
+        rqp::solve_with_observer(&mut p, &x0, &newton(HessianSource::Auto), &mut stop).unwrap();
     assert_eq!(sol.status, Status::UserStop);
     assert_eq!((seen, sol.iterations), (2, 2));
     assert!(sol.constraint_violation <= 1e-8);
