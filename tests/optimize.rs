@@ -47,6 +47,13 @@ fn default_problem_from_cold_start_and_replay() {
     );
     assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.89, "t_f {} s", r.t_f);
     assert!(r.status.converged(), "{}", r.status);
+    // The optimum through rqp's Newton method: where the planner's own SQP had it.
+    assert!((r.t_f - 0.8872).abs() <= 1e-4, "t_f {} s", r.t_f);
+    assert!(
+        matches!(r.newton_status, Some(rqp::Status::Converged)),
+        "{:?}",
+        r.newton_status
+    );
     // Issue requirement: the joints at rest at t_f.
     assert!(
         r.final_joint_rates.iter().all(|v| v.abs() < 1e-3),
@@ -221,6 +228,22 @@ fn a_diagonal_line_converges() {
         r.t_f,
         r.rigid_bound_t_f
     );
+}
+
+#[test]
+fn a_stop_from_the_progress_callback_ends_the_continuation_with_its_point() {
+    let mut reports = 0;
+    let r = optimize(&Robot::sandia(), &OptimizeSettings::default(), &mut |_| {
+        reports += 1;
+        rqp::Action::Stop
+    })
+    .unwrap();
+    // One fixed-t_f solve reported, then no solver phase.
+    assert_eq!(reports, 1);
+    assert!(r.status.reason().contains("stopped"), "{}", r.status);
+    assert!(!r.status.converged());
+    assert_eq!((r.newton_status.clone(), r.rqp_status.clone()), (None, None));
+    assert!(r.t_f.is_finite() && r.x.iter().all(|v| v.is_finite()));
 }
 
 #[test]

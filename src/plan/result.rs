@@ -42,7 +42,7 @@ pub struct Shape {
     pub q2_versine_r2: f64,
 }
 
-/// The result of [`optimize`].
+/// The result of [`super::optimize`].
 #[derive(Debug, Clone)]
 pub struct OptimizeResult {
     /// How the solve ended: converged, feasible (the trajectory is usable: e.g. the solve
