@@ -242,7 +242,10 @@ fn a_stop_from_the_progress_callback_ends_the_continuation_with_its_point() {
     assert_eq!(reports, 1);
     assert!(r.status.reason().contains("stopped"), "{}", r.status);
     assert!(!r.status.converged());
-    assert_eq!((r.newton_status.clone(), r.rqp_status.clone()), (None, None));
+    assert_eq!(
+        (r.newton_status.clone(), r.rqp_status.clone()),
+        (None, None)
+    );
     assert!(r.t_f.is_finite() && r.x.iter().all(|v| v.is_finite()));
 }
 
