@@ -797,6 +797,8 @@ impl Newton<'_> {
         let mut optimality;
         let mut predicted_gain = f64::NAN;
         let mut model: Option<(Rows, NullSpaceQp)> = None;
+        // The rows of the last model, for the multipliers at the end.
+        let mut last_rows: Option<Rows> = None;
         let status = loop {
             let (rows, qp) = match model.take() {
                 Some(m) => m,
@@ -805,15 +807,15 @@ impl Newton<'_> {
                     optimality = rows.optimality;
                     let feasible = cur.feasible(tol);
                     if feasible && optimality <= self.s.tol_stationarity {
-                        model = Some((rows, NullSpaceQp::empty()));
+                        last_rows = Some(rows);
                         break Status::Converged;
                     }
                     if iterations >= self.s.max_iterations {
-                        model = Some((rows, NullSpaceQp::empty()));
+                        last_rows = Some(rows);
                         break Status::IterationLimit;
                     }
                     if ev.counts.values >= self.s.max_evaluations {
-                        model = Some((rows, NullSpaceQp::empty()));
+                        last_rows = Some(rows);
                         break Status::EvaluationLimit;
                     }
                     history.push(cur.e.f);
@@ -823,13 +825,13 @@ impl Newton<'_> {
                         && history[history.len() - 1 - k] - cur.e.f
                             < self.ns.gain_tolerance * cur.e.f.abs()
                     {
-                        model = Some((rows, NullSpaceQp::empty()));
+                        last_rows = Some(rows);
                         break Status::Stalled;
                     }
                     let hess = match self.hessian(ev, &cur, &rows) {
                         Ok(h) => h,
                         Err(msg) => {
-                            model = Some((rows, NullSpaceQp::empty()));
+                            last_rows = Some(rows);
                             break Status::EvaluationFailure(msg);
                         }
                     };
@@ -841,7 +843,7 @@ impl Newton<'_> {
                         && qp.min_eig > 0.0
                         && predicted_gain <= self.ns.gain_tolerance * cur.e.f.abs()
                     {
-                        model = Some((rows, qp));
+                        last_rows = Some(rows);
                         break Status::Converged;
                     }
                     (rows, qp)
@@ -913,7 +915,7 @@ impl Newton<'_> {
             let Some(pt) = accepted else {
                 damping = (4.0 * damping).max(1e-8);
                 if step.amax() < 1e-12 {
-                    model = Some((rows, qp));
+                    last_rows = Some(rows);
                     break Status::Stalled;
                 }
                 model = Some((rows, qp));
@@ -940,8 +942,8 @@ impl Newton<'_> {
             }
         };
         // Multipliers at the final point: those of its model, else computed there.
-        let rows = match model {
-            Some((rows, _)) if status != Status::UserStop => rows,
+        let rows = match last_rows {
+            Some(rows) if status != Status::UserStop => rows,
             _ => self.model_rows(&cur),
         };
         // A feasible end whose multipliers exceed the elastic limit: degenerate rows.
@@ -1030,22 +1032,5 @@ fn info(
         evaluations: 0,
         damping,
         predicted_decrease,
-    }
-}
-
-impl NullSpaceQp {
-    /// A placeholder for a model that is not used any further.
-    fn empty() -> NullSpaceQp {
-        NullSpaceQp {
-            hess: DMatrix::zeros(0, 0),
-            grad: DVector::zeros(0),
-            u: DMatrix::zeros(0, 0),
-            sv: Vec::new(),
-            vt: DMatrix::zeros(0, 0),
-            z: DMatrix::zeros(0, 0),
-            q: DMatrix::zeros(0, 0),
-            lambda: DVector::zeros(0),
-            min_eig: f64::NAN,
-        }
     }
 }
