@@ -267,3 +267,52 @@ fn observer_stop_ends_the_newton_method_with_its_point() {
     assert_eq!((seen, sol.iterations), (2, 2));
     assert!(sol.constraint_violation <= 1e-8);
 }
+
+/// An HS problem that offers its Hessian only as products.
+struct Products(Hs);
+
+impl Problem for Products {
+    fn dims(&self) -> Dims {
+        self.0.dims
+    }
+    fn bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        self.0.bounds(l, u);
+    }
+    fn evaluate(&mut self, x: &[f64], r: Request, e: &mut Evaluation) -> Result<(), EvalError> {
+        self.0.evaluate(x, r, e)
+    }
+    fn hessian_product(
+        &mut self,
+        x: &[f64],
+        lambda: &[f64],
+        mu: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        let n = v.len();
+        let mut h = DMatrix::zeros(n, n);
+        (self.0.hess.unwrap())(x, lambda, mu, &mut h);
+        let hv = h * nalgebra::DVector::from_column_slice(v);
+        out.copy_from_slice(hv.as_slice());
+        Ok(true)
+    }
+}
+
+#[test]
+fn hessian_products_give_the_exact_hessians_iterations() {
+    for name in ["HS14", "HS43", "HS48", "HS76"] {
+        let hs = suite().into_iter().find(|p| p.name == name).unwrap();
+        let x0 = hs.x0.clone();
+        let mut exact = suite().into_iter().find(|p| p.name == name).unwrap();
+        let e = rqp::solve(&mut exact, &x0, &newton(HessianSource::Exact)).unwrap();
+        let mut p = Products(hs);
+        let s = rqp::solve(&mut p, &x0, &newton(HessianSource::Products)).unwrap();
+        assert_eq!(s.status, Status::Converged, "{name}");
+        assert_eq!(s.iterations, e.iterations, "{name}");
+        // n products per model.
+        assert!(s.counts.hessian_evaluations >= p.0.dims.n, "{name}");
+        for (a, b) in s.x.iter().zip(&e.x) {
+            assert!((a - b).abs() < 1e-9, "{name}");
+        }
+    }
+}
