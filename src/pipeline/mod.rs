@@ -423,9 +423,9 @@ pub fn run_pipeline(
         });
     }
     let optimum = optimum?;
-    if !optimum.feasible && !settings.continue_infeasible {
+    if !optimum.status.feasible() && !settings.continue_infeasible {
         return Err(PipelineError::Infeasible {
-            status: optimum.status.clone(),
+            status: optimum.status.to_string(),
             t_f: optimum.t_f,
             violations: optimum.violations.join("; "),
         });
