@@ -177,7 +177,6 @@ fn flags(command: &str) -> Vec<Flag> {
         ],
         "identify" => vec![
             ("--joint", num()),
-            // Not a window of a few samples: see `identify_on_a_window_of_a_few_samples`.
             (
                 "--window",
                 Some(
@@ -193,6 +192,9 @@ fn flags(command: &str) -> Vec<Flag> {
                         "1",
                         "0.2,0.2,0.3",
                         "-1e300,1e300",
+                        "-1e300,0.05",
+                        "0,0.05",
+                        "0,0.02",
                     ])
                     .boxed(),
                 ),
@@ -200,10 +202,9 @@ fn flags(command: &str) -> Vec<Flag> {
             ("--log", f()),
             ("--time-col", Some(one_of(&["t", "q1c", "x", ""]).boxed())),
             ("--command-col", Some(one_of(&["q2c", "t", "x"]).boxed())),
-            // Not the command column itself: see `identify_of_a_log_that_tracks_exactly`.
             (
                 "--measured-col",
-                Some(one_of(&["q2_enc", "q1_true", "x"]).boxed()),
+                Some(one_of(&["q2_enc", "q1_true", "q1c", "x"]).boxed()),
             ),
             ("--json", None),
         ],
@@ -409,10 +410,9 @@ cli_fuzz!(report_flags, "report", 12, 3);
 cli_fuzz!(optimize_flags, "optimize", 3, 2);
 
 /// Found by `identify_flags`: a log whose measured angle is the command itself (perfect
-/// tracking; the operator is the identity) keeps the fit running for minutes. Open in the
-/// identification; run with `--ignored`.
+/// tracking) kept the fit running for minutes (the matrix exponential of coefficients
+/// drifting to infinity); now a clear error within the CPU limit.
 #[test]
-#[ignore = "open: identify runs for minutes when the measured column equals the command"]
 fn identify_of_a_log_that_tracks_exactly() {
     let args = [
         "identify".to_owned(),
@@ -424,17 +424,36 @@ fn identify_of_a_log_that_tracks_exactly() {
     run_case(&args).unwrap();
 }
 
-/// Found by `identify_flags`: a window that the log clips to a few samples (here 50) keeps
-/// the fit running for minutes. Open in the identification; run with `--ignored`.
+/// Found by `identify_flags`: a window of a few samples (here 51, at the start of the move)
+/// kept the fit running for minutes; a window outside the log is refused.
 #[test]
-#[ignore = "open: identify runs for minutes on a window clipped to a few samples"]
 fn identify_on_a_window_of_a_few_samples() {
-    let args = [
-        "identify".to_owned(),
-        "--log".to_owned(),
-        "@logs/testbed_B.csv".to_owned(),
-        "--window".to_owned(),
-        "-1e300,0.05".to_owned(),
-    ];
-    run_case(&args).unwrap();
+    for window in ["0,0.05", "-1e300,0.05"] {
+        let args = [
+            "identify".to_owned(),
+            "--log".to_owned(),
+            "@logs/testbed_B.csv".to_owned(),
+            "--window".to_owned(),
+            window.to_owned(),
+        ];
+        run_case(&args).unwrap();
+    }
+}
+
+/// A robot file above the input size bound is refused by its size, before it is read (a
+/// sparse file, so the test writes nothing), the reason said once.
+#[test]
+fn a_robot_file_above_the_size_bound_is_refused_unread() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(flexslew::io::MAX_INPUT_BYTES + 1).unwrap();
+    let o = limited(&["modes", "--robot", big.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("cannot read robot file") && stderr.contains("at most"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("bytes are read").count(), 1, "{stderr}");
 }

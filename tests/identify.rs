@@ -214,3 +214,60 @@ fn reports_what_quantized_data_cannot_identify() {
     );
     assert!(fit.r2 > 0.99999, "R² {}", fit.r2);
 }
+
+/// A log whose measured angle is the command itself has no dynamics: a named error, not a
+/// fit that drifts towards infinite coefficients.
+#[test]
+fn exact_tracking_is_reported_as_no_dynamics() {
+    let (t, u) = slew(-1.0212, 0.35, 0.9);
+    let log = ServoLog::new(t, u.clone(), u, "tracking").unwrap();
+    let e = identify(&log, &IdentifySettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no servo dynamics"), "{e}");
+}
+
+/// Near-exact tracking (measured = command plus a 1e-7 rad ripple) pushes the fit towards
+/// coefficients too fast for the sampling; the fit still ends within its budgets, with a
+/// status, an operator close to the identity in DC gain, and finite numbers.
+#[test]
+fn near_exact_tracking_ends_within_the_budgets() {
+    let (t, u) = slew(-1.0212, 0.35, 0.9);
+    let y: Vec<f64> = t
+        .iter()
+        .zip(&u)
+        .map(|(t, u)| u + 1e-7 * (40.0 * t).sin())
+        .collect();
+    let log = ServoLog::new(t, u, y, "ripple").unwrap();
+    let s = IdentifySettings::default();
+    let fit = identify(&log, &s).unwrap();
+    assert!(
+        fit.evaluations <= s.lm.max_evaluations + 400,
+        "{}",
+        fit.evaluations
+    );
+    assert!(fit.iterations <= s.lm.max_iterations);
+    assert!((fit.dc_gain - 1.0).abs() < 1e-3, "DC gain {}", fit.dc_gain);
+    assert!(fit.rms_error < 1e-6, "{}", fit.rms_error);
+}
+
+/// A window of a few samples at the start of the slew (command barely moving) ends with a
+/// status or an error, within the budgets.
+#[test]
+fn a_window_of_a_few_samples_ends() {
+    let log = synthetic(&SERVO, Some((3, 1e-4)));
+    for (a, b) in [(0.0, 0.05), (0.0, 0.02), (0.4, 0.45)] {
+        let s = IdentifySettings {
+            window: Some((a, b)),
+            ..Default::default()
+        };
+        if let Ok(fit) = identify(&log, &s) {
+            assert!(
+                fit.evaluations <= s.lm.max_evaluations + 400,
+                "{}",
+                fit.evaluations
+            );
+            assert!(fit.rms_error.is_finite() && fit.r2.is_finite());
+        }
+    }
+}

@@ -24,7 +24,7 @@
 use super::lm::{self, LmSettings, LmStatus, Residuals};
 use super::log::{ServoLog, MIN_SAMPLES};
 use super::tf::{TransferFunction, PAPER_HUB_TF};
-use crate::io::fmt_num;
+use crate::io::{check_range, fmt_num, OutOfRange};
 use nalgebra::{Complex, DMatrix, DVector, Matrix2, SVector, Vector2};
 
 /// Settings of [`identify`]; defaults documented per field.
@@ -36,6 +36,56 @@ pub struct IdentifySettings {
     pub start: Option<TransferFunction>,
     /// The Levenberg–Marquardt settings ([`LmSettings::default`]).
     pub lm: LmSettings,
+}
+
+impl IdentifySettings {
+    /// Check the settings before any work (called by [`identify`]): a window of finite
+    /// T_0 < T_1 (whether it lies in the log is checked against the log), a given start
+    /// with K, n_0, d_1, d_0 finite and > 0, and the solver's budgets and tolerances in
+    /// range. The error names the field, its value and the accepted range.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        if let Some((t0, t1)) = self.window {
+            for (field, v) in [("window.T0", t0), ("window.T1", t1)] {
+                if !v.is_finite() {
+                    return Err(OutOfRange::new(field, v, "a finite time, s"));
+                }
+            }
+            if t0 >= t1 {
+                return Err(OutOfRange::new(
+                    "window.T1",
+                    t1,
+                    format!("T0 < T1 (T0 = {} s)", fmt_num(t0)),
+                ));
+            }
+        }
+        if let Some(tf) = self.start {
+            for (field, v) in [
+                ("start.K", tf.k),
+                ("start.n0", tf.n0),
+                ("start.d1", tf.d1),
+                ("start.d0", tf.d0),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(OutOfRange::new(field, v, "a finite coefficient > 0"));
+                }
+            }
+        }
+        let lm = &self.lm;
+        let count = |field: &str, v: usize, hi: usize| {
+            if (1..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(OutOfRange::new(field, v as f64, format!("1 to {hi}")))
+            }
+        };
+        count("lm.max_iterations", lm.max_iterations, 100_000)?;
+        count("lm.max_evaluations", lm.max_evaluations, 1_000_000)?;
+        check_range("lm.xtol", lm.xtol, 0.0, 1.0, "")?;
+        check_range("lm.ftol", lm.ftol, 0.0, 1.0, "")?;
+        check_range("lm.fd_step", lm.fd_step, 1e-12, 1.0, "")?;
+        check_range("lm.initial_lambda", lm.initial_lambda, 1e-12, 1e12, "")?;
+        Ok(())
+    }
 }
 
 /// Where the Levenberg–Marquardt iteration started.
@@ -93,10 +143,13 @@ pub enum IdentifyError {
     TooFew(usize),
     #[error("the {0} does not move in the fitting window (peak-to-peak 0): nothing to identify")]
     Constant(&'static str),
+    #[error("the measured angle equals the command in the fitting window (exact tracking): the log carries no servo dynamics to identify")]
+    NoDynamics,
     #[error("no automatic start found: neither the ARX fit nor any grid denominator gave a positive gain and a zero in the left half plane")]
     NoStart,
-    #[error("start {0:?} is not accepted (K > 0, n0 > 0, d1 > 0, d0 > 0, all finite)")]
-    BadStart(TransferFunction),
+    /// A setting out of its range ([`IdentifySettings::validate`]).
+    #[error("setting {0}")]
+    Setting(OutOfRange),
     /// A fitted value that is not finite (see [`crate::io::check_named`]).
     #[error("the fit's {0}")]
     Output(crate::io::BadOutput),
@@ -186,6 +239,7 @@ impl Residuals<4> for Problem<'_> {
 
 /// Identify Eq. (7) from a log (see the module doc for the method).
 pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyError> {
+    s.validate().map_err(IdentifyError::Setting)?;
     let (lo, hi) = window_indices(log, s.window)?;
     let (u, y) = (&log.command[..], &log.measured[..]);
     let ptp = |v: &[f64]| {
@@ -203,6 +257,9 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
     if range == 0.0 {
         return Err(IdentifyError::Constant("measured angle"));
     }
+    if (lo..hi).all(|i| (y[i] - u[i]).abs() <= 1e-12 * range) {
+        return Err(IdentifyError::NoDynamics);
+    }
     let mut p = Problem {
         u,
         y,
@@ -212,8 +269,7 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         sim: vec![0.0; log.len()],
     };
     let (start, start_kind, start_evals) = match s.start {
-        Some(tf) if tf.k > 0.0 && tf.n0 > 0.0 && tf.validate().is_ok() => (tf, StartKind::Given, 0),
-        Some(tf) => return Err(IdentifyError::BadStart(tf)),
+        Some(tf) => (tf, StartKind::Given, 0),
         None => automatic_start(&mut p).ok_or(IdentifyError::NoStart)?,
     };
     let res = lm::minimize(&mut p, to_logs(&start), &s.lm).ok_or(IdentifyError::NoStart)?;
@@ -277,9 +333,6 @@ fn window_indices(log: &ServoLog, w: Option<(f64, f64)>) -> Result<(usize, usize
         None => (0, log.len()),
         Some((t0, t1)) => {
             let err = |message: String| IdentifyError::Window { t0, t1, message };
-            if !(t0.is_finite() && t1.is_finite() && t0 < t1) {
-                return Err(err("expected finite T0 < T1".into()));
-            }
             let (first, last) = (log.t[0], log.t[log.len() - 1]);
             let eps = 1e-9 * log.dt;
             if t0 < first - eps || t1 > last + eps {

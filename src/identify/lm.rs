@@ -21,6 +21,9 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 pub struct LmSettings {
     /// Maximum number of iterations (Jacobian evaluations). Default 200.
     pub max_iterations: usize,
+    /// Maximum number of residual evaluations, Jacobians and rejected trial steps
+    /// included (bounds the work of every loop). Default 5000.
+    pub max_evaluations: usize,
     /// Stop when every component of the step satisfies |δ_j| ≤ xtol (|x_j| + xtol).
     /// Default 1e-11.
     pub xtol: f64,
@@ -37,6 +40,7 @@ impl Default for LmSettings {
     fn default() -> Self {
         LmSettings {
             max_iterations: 200,
+            max_evaluations: 5000,
             xtol: 1e-11,
             ftol: 1e-14,
             fd_step: 1e-6,
@@ -59,12 +63,14 @@ pub enum LmStatus {
     NoProgress,
     /// `max_iterations` reached.
     MaxIterations,
+    /// `max_evaluations` reached.
+    MaxEvaluations,
 }
 
 impl LmStatus {
-    /// Whether the status is a convergence (everything but `MaxIterations`).
+    /// Whether the status is a convergence (everything but the two budgets).
     pub fn converged(self) -> bool {
-        self != LmStatus::MaxIterations
+        !matches!(self, LmStatus::MaxIterations | LmStatus::MaxEvaluations)
     }
 }
 
@@ -133,6 +139,16 @@ pub fn minimize<const P: usize, R: Residuals<P>>(
         })
     };
     while iterations < s.max_iterations {
+        if evaluations >= s.max_evaluations {
+            return finish(
+                x,
+                cost,
+                jtj,
+                iterations,
+                evaluations,
+                LmStatus::MaxEvaluations,
+            );
+        }
         if cost == 0.0 || g.iter().all(|v| *v == 0.0) {
             return finish(
                 x,
@@ -202,7 +218,7 @@ pub fn minimize<const P: usize, R: Residuals<P>>(
                 );
             }
         } else {
-            lambda *= nu;
+            lambda = (lambda * nu).max(1e-300);
             nu *= 2.0;
             if lambda > 1e30 {
                 return finish(x, cost, jtj, iterations, evaluations, LmStatus::NoProgress);
@@ -301,6 +317,31 @@ mod tests {
             }
             true
         }
+    }
+
+    /// Residuals that reject every trial step: the evaluation budget ends the iteration.
+    struct Wall;
+    impl Residuals<1> for Wall {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&mut self, x: &SVector<f64, 1>, r: &mut [f64]) -> bool {
+            r[0] = x[0] - 1.0;
+            x[0].abs() < 2e-6
+        }
+    }
+
+    #[test]
+    fn every_loop_is_bounded_by_a_budget() {
+        let s = LmSettings {
+            max_evaluations: 5,
+            ..LmSettings::default()
+        };
+        let res = minimize(&mut Wall, SVector::<f64, 1>::new(0.0), &s).unwrap();
+        assert_eq!(res.status, LmStatus::MaxEvaluations);
+        assert!(!res.status.converged());
+        assert_eq!(res.evaluations, 5);
+        assert_eq!(res.x[0], 0.0);
     }
 
     #[test]

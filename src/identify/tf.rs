@@ -47,7 +47,15 @@ pub enum TfError {
     Step(f64),
     #[error("input has {0} samples and its derivative {1}; they must match")]
     Length(usize, usize),
+    /// The coefficients times the step are beyond what the matrix exponential takes.
+    #[error("transfer function too fast for the time step: (d0 + d1 + 1) h = {} (accepted ≤ {}; the response would decay fully within one step)", crate::io::fmt_num(*.0), crate::io::fmt_num(MAX_STEP_NORM))]
+    TooFast(f64),
 }
+
+/// Bound on the norm of the scaled generator of a discretization, (d_0 + d_1 + 1) h: beyond
+/// it the matrix exponential's scaling estimate overflows (and its count of squarings with
+/// it), and the operator is far faster than the sampling could show.
+pub const MAX_STEP_NORM: f64 = 1e6;
 
 /// Exact one-step map of the 2-state realization: x⁺ = A_d x + B_d u (zero-order hold).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,6 +130,16 @@ impl TransferFunction {
         self.k * self.n0 / self.d0
     }
 
+    /// The bound [`MAX_STEP_NORM`] on the augmented generator of a step of `h`.
+    fn check_scaled(&self, h: f64) -> Result<(), TfError> {
+        let norm = (self.d0.abs() + self.d1.abs() + 1.0) * h;
+        if norm <= MAX_STEP_NORM {
+            Ok(())
+        } else {
+            Err(TfError::TooFast(norm))
+        }
+    }
+
     fn a_matrix(&self) -> Matrix2<f64> {
         Matrix2::new(0.0, 1.0, -self.d0, -self.d1)
     }
@@ -131,6 +149,7 @@ impl TransferFunction {
     pub fn discretize(&self, h: f64) -> Result<Discrete, TfError> {
         self.validate()?;
         check_step(h)?;
+        self.check_scaled(h)?;
         let (ad, bd) = zoh(&self.a_matrix(), h);
         Ok(Discrete {
             ad,
@@ -154,6 +173,7 @@ impl TransferFunction {
     pub fn simulate_hermite(&self, h: f64, u: &[f64], udot: &[f64]) -> Result<Vec<f64>, TfError> {
         self.validate()?;
         check_step(h)?;
+        self.check_scaled(h)?;
         if u.len() != udot.len() {
             return Err(TfError::Length(u.len(), udot.len()));
         }
@@ -331,5 +351,30 @@ mod tests {
         tf.k = f64::NAN;
         assert!(tf.validate().unwrap_err().to_string().contains("K = NaN"));
         assert!(PAPER_HUB_TF.simulate(0.0, &[1.0]).is_err());
+    }
+
+    /// Coefficients whose product with the step overflows the matrix exponential's
+    /// scaling (which would then square for ever) are refused before it is called.
+    #[test]
+    fn a_too_fast_operator_is_refused() {
+        let tf = TransferFunction {
+            k: 1.0,
+            n0: 1.0,
+            d1: 1e200,
+            d0: 1e300,
+        };
+        let e = tf.simulate(1e-3, &[0.0, 1.0]).unwrap_err();
+        assert!(matches!(e, TfError::TooFast(_)), "{e}");
+        assert!(e.to_string().contains("too fast"), "{e}");
+        let e = tf.simulate_hermite(1e-3, &[0.0], &[0.0]).unwrap_err();
+        assert!(matches!(e, TfError::TooFast(_)), "{e}");
+        // At the bound itself the discretization works and stays finite.
+        let edge = TransferFunction {
+            d1: 1e3,
+            d0: MAX_STEP_NORM / 1e-3 - 1e3 - 1.0,
+            ..tf
+        };
+        let y = edge.simulate(1e-3, &[0.0, 1.0, 1.0]).unwrap();
+        assert!(y.iter().all(|v| v.is_finite()), "{y:?}");
     }
 }
