@@ -93,8 +93,9 @@ impl Default for PipelineSettings {
 }
 
 impl PipelineSettings {
-    /// Check the settings before any work: the optimizer's ([`OptimizeSettings::validate`])
-    /// and the pipeline's own; the first bad field is named in the error.
+    /// Check the settings before any work: each stage's (`validate` of the optimizer's,
+    /// testbed's, identification's, precompensation's and versine search's settings) and
+    /// the pipeline's own; the first bad field is named in the error.
     pub fn validate(&self) -> Result<(), PipelineError> {
         self.optimize.validate()?;
         let bad = |field: &'static str, value: f64, expected: &'static str| {
@@ -108,10 +109,6 @@ impl PipelineSettings {
         for (field, v) in [
             ("identified_smoothing_s", self.identified_smoothing_s),
             ("servo_model_smoothing_s", self.servo_model_smoothing_s),
-            (
-                "precompensate.smoothing_s",
-                self.precompensate.map_or(0.0, |p| p.smoothing_s),
-            ),
         ] {
             if !(0.0..=0.5).contains(&v) {
                 return bad(field, v, smoothing);
@@ -124,37 +121,18 @@ impl PipelineSettings {
                 "an interval from 0.001 to 1 s",
             );
         }
-        let settle = self.testbed.settle_time;
-        if !(settle.is_finite() && settle >= 0.0) {
-            return bad("testbed.settle_time", settle, "a time of 0 s or more");
+        self.testbed
+            .validate()
+            .map_err(|e| setting_of("testbed", e))?;
+        self.identify
+            .validate()
+            .map_err(|e| setting_of("identify", e))?;
+        if let Some(p) = &self.precompensate {
+            p.validate().map_err(|e| setting_of("precompensate", e))?;
         }
-        let v = &self.versine_search;
-        let start = [v.start.k2, v.start.omega, v.start.t0];
-        for (i, start) in start.into_iter().enumerate() {
-            let (lo, hi) = (v.lower[i], v.upper[i]);
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return bad(
-                    "versine_search.upper",
-                    hi,
-                    "finite bounds with lower < upper (K2, Omega, t0)",
-                );
-            }
-            if !(lo..=hi).contains(&start) {
-                return bad(
-                    "versine_search.start",
-                    start,
-                    "a start inside the bounds (K2, Omega, t0)",
-                );
-            }
-            let step = v.initial_step[i];
-            if !(step.is_finite() && step > 0.0) {
-                return bad(
-                    "versine_search.initial_step",
-                    step,
-                    "positive, finite steps",
-                );
-            }
-        }
+        self.versine_search
+            .validate()
+            .map_err(|e| setting_of("versine_search", e))?;
         if self.report && !cfg!(feature = "plot") {
             return Err(PipelineError::Setting {
                 field: "report",
@@ -303,39 +281,36 @@ pub struct PipelineResult {
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
     #[error("minimum-time trajectory: {0}")]
-    Plan(#[from] crate::plan::PlanError),
+    Plan(crate::plan::PlanError),
     #[error("the minimum-time problem has no feasible point ({status}); best point t_f = {t_f:.4} s; violated: {violations}")]
     Infeasible {
         status: String,
         t_f: f64,
         violations: String,
     },
-    #[error("testbed ({stage}): {source}")]
+    #[error("testbed ({stage}): {error}")]
     Testbed {
         stage: &'static str,
-        source: crate::testbed::TestbedError,
+        error: crate::testbed::TestbedError,
     },
-    #[error("identification ({joint}): {source}")]
+    #[error("identification ({joint}): {error}")]
     Identify {
         joint: &'static str,
-        source: crate::identify::IdentifyError,
+        error: crate::identify::IdentifyError,
     },
-    #[error("servo log ({joint}): {source}")]
+    #[error("servo log ({joint}): {error}")]
     Log {
         joint: &'static str,
-        source: crate::identify::LogError,
+        error: crate::identify::LogError,
     },
     #[error("precompensation: {0}")]
-    Precompensate(#[from] crate::precompensate::PrecompError),
+    Precompensate(crate::precompensate::PrecompError),
     #[error("modes: {0}")]
-    Dynamics(#[from] crate::dynamics::DynamicsError),
+    Dynamics(crate::dynamics::DynamicsError),
     #[error("the maneuver's start point is outside the arm's workspace")]
     Unreachable,
-    #[error("writing {path}: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("writing {path}: {error}")]
+    Write { path: String, error: std::io::Error },
     #[error("report: {0}")]
     Report(String),
     #[error("setting `{field}` = {value}: expected {expected}")]
@@ -344,10 +319,47 @@ pub enum PipelineError {
         value: String,
         expected: &'static str,
     },
+    /// A stage's setting out of its range.
+    #[error("setting {0}")]
+    Range(crate::io::OutOfRange),
     #[error("output folder {path}: {message}")]
     OutputFolder { path: String, message: String },
     #[error("stopped during {}; nothing was written", .stage.label())]
     Stopped { stage: Stage },
+}
+
+// Each inner error is part of the message (said once), not also a `source` that a chain
+// printer would repeat.
+impl From<crate::plan::PlanError> for PipelineError {
+    fn from(e: crate::plan::PlanError) -> Self {
+        PipelineError::Plan(e)
+    }
+}
+
+impl From<crate::precompensate::PrecompError> for PipelineError {
+    fn from(e: crate::precompensate::PrecompError) -> Self {
+        PipelineError::Precompensate(e)
+    }
+}
+
+impl From<crate::dynamics::DynamicsError> for PipelineError {
+    fn from(e: crate::dynamics::DynamicsError) -> Self {
+        PipelineError::Dynamics(e)
+    }
+}
+
+impl From<crate::io::OutOfRange> for PipelineError {
+    fn from(e: crate::io::OutOfRange) -> Self {
+        PipelineError::Range(e)
+    }
+}
+
+/// A stage's settings error, its field named from the pipeline's settings (`prefix.field`).
+fn setting_of(prefix: &str, e: crate::io::OutOfRange) -> PipelineError {
+    PipelineError::Range(crate::io::OutOfRange {
+        field: format!("{prefix}.{}", e.field),
+        ..e
+    })
 }
 
 /// `progress`'s answer as a result: [`rqp::Action::Stop`] becomes [`PipelineError::Stopped`].
@@ -434,8 +446,7 @@ pub fn run_pipeline(
     let tr = &optimum.trajectory;
 
     let testbed = |stage: &'static str, strategy: Strategy, s: &TestbedSettings| {
-        run_testbed(robot, tr, strategy, s)
-            .map_err(|source| PipelineError::Testbed { stage, source })
+        run_testbed(robot, tr, strategy, s).map_err(|error| PipelineError::Testbed { stage, error })
     };
     emit(progress, Event::Started(Stage::TestbedA))?;
     let t0 = Instant::now();
@@ -452,10 +463,10 @@ pub fn run_pipeline(
     let t_f = optimum.t_f;
     let mut hub_settings = settings.identify;
     hub_settings.window.get_or_insert((0.0, t_f));
-    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|source| {
+    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|error| {
         PipelineError::Identify {
             joint: "hub",
-            source,
+            error,
         }
     })?;
     let hub = HubMethod::Inverse(hub_fit.tf);
@@ -672,7 +683,7 @@ fn joint_log(run: &TestbedRun, j: u8) -> Result<identify::ServoLog, PipelineErro
     };
     let joint = if j == 1 { "hub" } else { "elbow" };
     identify::ServoLog::new(t, c, m, &format!("testbed {} log", run.strategy))
-        .map_err(|source| PipelineError::Log { joint, source })
+        .map_err(|error| PipelineError::Log { joint, error })
 }
 
 fn evaluate_elbow(
@@ -685,10 +696,10 @@ fn evaluate_elbow(
     settings: &TestbedSettings,
 ) -> Result<ElbowCandidate, PipelineError> {
     let cmd = precompensate(tr, hub, &elbow, precomp)?;
-    let run = run_testbed(robot, tr, Strategy::C(cmd.commands), settings).map_err(|source| {
+    let run = run_testbed(robot, tr, Strategy::C(cmd.commands), settings).map_err(|error| {
         PipelineError::Testbed {
             stage: "elbow",
-            source,
+            error,
         }
     })?;
     Ok(ElbowCandidate {
@@ -703,11 +714,60 @@ fn evaluate_elbow(
 mod tests {
     use super::*;
 
+    /// The message as the binary prints it (anyhow's `{:#}`: each error of the source
+    /// chain joined by ": ").
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut next = e.source();
+        while let Some(inner) = next {
+            text = format!("{text}: {inner}");
+            next = inner.source();
+        }
+        text
+    }
+
+    #[test]
+    fn every_inner_error_is_said_once() {
+        let os = || std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        let mut s = PipelineSettings::default();
+        s.optimize.knots = 1;
+        let plan = s.validate().unwrap_err();
+        let cases = [
+            (plan, "knots"),
+            (
+                PipelineError::Testbed {
+                    stage: "B",
+                    error: crate::testbed::TestbedError::Invalid {
+                        field: "settle_time".into(),
+                        value: "-1".into(),
+                        expected: "0 to 60 s".into(),
+                    },
+                },
+                "settle_time",
+            ),
+            (
+                PipelineError::Write {
+                    path: "out/trajectory.csv".into(),
+                    error: os(),
+                },
+                &os().to_string(),
+            ),
+            (
+                PipelineError::Precompensate(crate::precompensate::PrecompError::TooShort(1)),
+                "1 samples",
+            ),
+        ];
+        for (e, inner) in cases {
+            let shown = chain(&e);
+            assert_eq!(shown.matches(inner).count(), 1, "{shown}");
+        }
+    }
+
     #[test]
     fn validate_names_the_bad_field_before_any_work() {
         assert!(PipelineSettings::default().validate().is_ok());
         type Spoil = fn(&mut PipelineSettings);
-        let cases: [(&str, Spoil); 6] = [
+        let cases: [(&str, Spoil); 9] = [
             ("frame_interval", |s| s.frame_interval = 0.0),
             ("identified_smoothing_s", |s| {
                 s.identified_smoothing_s = f64::NAN
@@ -715,9 +775,19 @@ mod tests {
             ("servo_model_smoothing_s", |s| {
                 s.servo_model_smoothing_s = 1e6
             }),
-            ("versine_search.upper", |s| {
+            ("versine_search.upper[1]", |s| {
                 s.versine_search.upper[1] = s.versine_search.lower[1]
             }),
+            ("identify.lm.max_evaluations", |s| {
+                s.identify.lm.max_evaluations = 0
+            }),
+            ("precompensate.blend_s", |s| {
+                s.precompensate = Some(PrecompSettings {
+                    blend_s: -1.0,
+                    ..PrecompSettings::default()
+                })
+            }),
+            ("testbed.newmark.beta", |s| s.testbed.newmark.beta = 0.0),
             ("testbed.settle_time", |s| s.testbed.settle_time = -1.0),
             ("knots", |s| s.optimize.knots = 1),
         ];

@@ -37,18 +37,18 @@ pub(super) const FILES: [&str; 18] = [
 ];
 
 fn write(path: PathBuf, bytes: &[u8], files: &mut Vec<PathBuf>) -> Result<(), PipelineError> {
-    write_atomic(&path, bytes).map_err(|source| PipelineError::Write {
+    write_atomic(&path, bytes).map_err(|error| PipelineError::Write {
         path: path.display().to_string(),
-        source,
+        error,
     })?;
     files.push(path);
     Ok(())
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
-    move |source| PipelineError::Write {
+    move |error| PipelineError::Write {
         path: path.display().to_string(),
-        source,
+        error,
     }
 }
 

@@ -162,12 +162,6 @@ pub enum PrecompError {
     },
     #[error("trajectory has {0} samples; at least 2 are needed")]
     TooShort(usize),
-    #[error("setting {field} = {} is not accepted ({expected})", fmt_num(*value))]
-    Setting {
-        field: &'static str,
-        value: f64,
-        expected: &'static str,
-    },
     /// A setting, parameter or size out of its accepted range.
     #[error("{0}")]
     Range(crate::io::OutOfRange),
@@ -198,7 +192,7 @@ pub fn precompensate(
     elbow_method: &ElbowMethod,
     s: &PrecompSettings,
 ) -> Result<Precompensated, PrecompError> {
-    check_settings(s)?;
+    s.validate()?;
     let n = tr.samples.len();
     if n < 2 {
         return Err(PrecompError::TooShort(n));
@@ -501,35 +495,41 @@ fn smooth(v: &mut [f64], h: f64, sigma: f64) {
     }
 }
 
-fn check_settings(s: &PrecompSettings) -> Result<(), PrecompError> {
-    let bad = |field, value, expected| {
-        Err(PrecompError::Setting {
-            field,
-            value,
-            expected,
-        })
-    };
-    if !(s.elbow_threshold > 0.0 && s.elbow_threshold <= 1.0) {
-        return bad(
-            "elbow_threshold",
-            s.elbow_threshold,
-            "0 < threshold ≤ 1, a fraction of τ2,max",
-        );
-    }
-    if let Some(m) = s.tau2_max {
-        if !(m.is_finite() && m > 0.0) {
-            return bad("tau2_max", m, "a finite torque > 0, N·m");
+impl PrecompSettings {
+    /// Check every field before any work (called by [`precompensate`]); the error names the
+    /// field, its value and the accepted range.
+    pub fn validate(&self) -> Result<(), crate::io::OutOfRange> {
+        use crate::io::{check_range, OutOfRange};
+        if !(self.elbow_threshold > 0.0 && self.elbow_threshold <= 1.0) {
+            return Err(OutOfRange::new(
+                "elbow_threshold",
+                self.elbow_threshold,
+                "0 < threshold ≤ 1, a fraction of τ2,max",
+            ));
         }
+        if let Some(m) = self.tau2_max {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(OutOfRange::new("tau2_max", m, "a finite torque > 0 N·m"));
+            }
+        }
+        if !(self.blend_s.is_finite() && self.blend_s > 0.0) {
+            return Err(OutOfRange::new(
+                "blend_s",
+                self.blend_s,
+                "a finite ramp width > 0 s",
+            ));
+        }
+        if !(self.tail_tolerance.is_finite() && self.tail_tolerance > 0.0) {
+            return Err(OutOfRange::new(
+                "tail_tolerance",
+                self.tail_tolerance,
+                "a finite fraction > 0",
+            ));
+        }
+        check_range("smoothing_s", self.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
+        check_range("tail_max_s", self.tail_max_s, 0.0, MAX_TAIL_S, "s")?;
+        Ok(())
     }
-    if !(s.blend_s.is_finite() && s.blend_s > 0.0) {
-        return bad("blend_s", s.blend_s, "a finite ramp width > 0, s");
-    }
-    if !(s.tail_tolerance.is_finite() && s.tail_tolerance > 0.0) {
-        return bad("tail_tolerance", s.tail_tolerance, "a finite fraction > 0");
-    }
-    crate::io::check_range("smoothing_s", s.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
-    crate::io::check_range("tail_max_s", s.tail_max_s, 0.0, MAX_TAIL_S, "s")?;
-    Ok(())
 }
 
 #[cfg(test)]

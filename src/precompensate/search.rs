@@ -9,6 +9,7 @@
 //! not change is grown (4× per try, up to 64×) instead of being taken for convergence.
 
 use super::elbow::{Versine, PAPER_VERSINE};
+use crate::io::{fmt_num, OutOfRange};
 
 /// Settings of [`search_versine`]; defaults documented per field.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,28 +72,62 @@ pub struct SearchResult {
     pub status: SearchStatus,
 }
 
-/// Minimize `objective(K_2, Ω, t_0)` over the box of `s` (see the module doc).
-///
-/// # Panics
-/// On misuse of the settings: bounds not finite with lower < upper, or a non-finite or
-/// non-positive initial step.
+impl VersineSearch {
+    /// The one check of the settings, made by [`search_versine`] before any evaluation:
+    /// finite bounds with lower < upper, the start inside them, finite initial steps > 0,
+    /// tolerances ≥ 0. The error names the field (with the coordinate: 0 K_2, 1 Ω, 2 t_0),
+    /// its value and what is accepted.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        let start = [self.start.k2, self.start.omega, self.start.t0];
+        for i in 0..3 {
+            let (lo, hi) = (self.lower[i], self.upper[i]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(OutOfRange::new(
+                    format!("upper[{i}]"),
+                    hi,
+                    format!(
+                        "finite bounds with lower < upper (lower[{i}] = {})",
+                        fmt_num(lo)
+                    ),
+                ));
+            }
+            if !(lo..=hi).contains(&start[i]) {
+                return Err(OutOfRange::new(
+                    format!("start[{i}]"),
+                    start[i],
+                    format!("{} to {}, inside the bounds", fmt_num(lo), fmt_num(hi)),
+                ));
+            }
+            let step = self.initial_step[i];
+            if !(step.is_finite() && step > 0.0) {
+                return Err(OutOfRange::new(
+                    format!("initial_step[{i}]"),
+                    step,
+                    "a finite step > 0",
+                ));
+            }
+        }
+        for (field, v) in [
+            ("x_tolerance", self.x_tolerance),
+            ("f_tolerance", self.f_tolerance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(OutOfRange::new(field, v, "a finite tolerance ≥ 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Minimize `objective(K_2, Ω, t_0)` over the box of `s` (see the module doc). Settings
+/// that [`VersineSearch::validate`] refuses are an error (converted into `E`) before any
+/// evaluation.
 pub fn search_versine<E, F>(mut objective: F, s: &VersineSearch) -> Result<SearchResult, E>
 where
     F: FnMut(f64, f64, f64) -> Result<f64, E>,
+    E: From<OutOfRange>,
 {
-    for i in 0..3 {
-        assert!(
-            s.lower[i].is_finite() && s.upper[i].is_finite() && s.lower[i] < s.upper[i],
-            "VersineSearch: bounds of coordinate {i} must be finite with lower < upper, got [{}, {}]",
-            s.lower[i],
-            s.upper[i]
-        );
-        assert!(
-            s.initial_step[i].is_finite() && s.initial_step[i] > 0.0,
-            "VersineSearch: initial_step[{i}] must be finite and > 0, got {}",
-            s.initial_step[i]
-        );
-    }
+    s.validate()?;
     let scale: [f64; 3] = std::array::from_fn(|i| s.upper[i] - s.lower[i]);
     // Scaled coordinates u ∈ [0, 1]³.
     let to_x = |u: &[f64; 3]| -> [f64; 3] { std::array::from_fn(|i| s.lower[i] + u[i] * scale[i]) };
@@ -229,7 +264,7 @@ mod tests {
             f_tolerance: 1e-12,
             ..Default::default()
         };
-        let r = search_versine(|k, w, t| Ok::<_, ()>(bowl(k, w, t)), &s).unwrap();
+        let r = search_versine(|k, w, t| Ok::<_, OutOfRange>(bowl(k, w, t)), &s).unwrap();
         assert_eq!(r.status, SearchStatus::Converged);
         assert!((r.best.k2 - 0.012).abs() < 4e-5, "{:?}", r.best);
         assert!((r.best.omega - 6.5).abs() < 1.5e-2, "{:?}", r.best);
@@ -247,7 +282,7 @@ mod tests {
                 x >= s.lower[i] && x <= s.upper[i]
             });
             assert!(inside, "trial outside the box: {k} {w} {t}");
-            Ok::<_, ()>(((k - 0.08) / 0.01).powi(2) + bowl(0.012, w, t))
+            Ok::<_, OutOfRange>(((k - 0.08) / 0.01).powi(2) + bowl(0.012, w, t))
         };
         let r = search_versine(f, &s).unwrap();
         assert!(r.evaluations <= 60);
@@ -267,29 +302,63 @@ mod tests {
             |_, _, _| {
                 n += 1;
                 if n == 6 {
-                    Err("testbed failed")
+                    Err(OutOfRange::new("testbed", 6.0, "a run that works"))
                 } else {
                     Ok(1.0 / n as f64)
                 }
             },
             &VersineSearch::default(),
         );
-        assert_eq!(r.unwrap_err(), "testbed failed");
+        assert_eq!(r.unwrap_err().field, "testbed");
         assert_eq!(n, 6);
+    }
+
+    /// Bad settings are an error naming the field before any evaluation, never a panic.
+    #[test]
+    fn bad_settings_are_an_error_before_any_evaluation() {
+        type Spoil = fn(&mut VersineSearch);
+        let cases: [(&str, Spoil); 5] = [
+            ("upper[1]", |s| s.upper[1] = s.lower[1]),
+            ("upper[0]", |s| s.lower[0] = f64::NAN),
+            ("start[2]", |s| s.start.t0 = 5.0),
+            ("initial_step[1]", |s| s.initial_step[1] = 0.0),
+            ("x_tolerance", |s| s.x_tolerance = -1.0),
+        ];
+        for (field, spoil) in cases {
+            let mut s = VersineSearch::default();
+            spoil(&mut s);
+            let mut n = 0;
+            let e = search_versine(
+                |_, _, _| {
+                    n += 1;
+                    Ok::<_, OutOfRange>(1.0)
+                },
+                &s,
+            )
+            .unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().contains("accepted"), "{e}");
+            assert_eq!(n, 0);
+        }
     }
 
     #[test]
     fn a_flat_start_grows_the_simplex_instead_of_stopping() {
         // Flat within 2 rad/s of the start's Ω, descending beyond (a maximum decided
         // elsewhere until the versine's frequency moves far enough).
-        let f =
-            |_k: f64, w: f64, _t: f64| Ok::<_, ()>(1.0 - 0.1 * ((w - 5.0).abs() - 2.0).max(0.0));
+        let f = |_k: f64, w: f64, _t: f64| {
+            Ok::<_, OutOfRange>(1.0 - 0.1 * ((w - 5.0).abs() - 2.0).max(0.0))
+        };
         let r = search_versine(f, &VersineSearch::default()).unwrap();
         assert_ne!(r.status, SearchStatus::Flat);
         assert!(r.value < 0.5, "{r:?}");
         // A constant objective is reported as flat, after the initial simplex and its three
         // enlargements (4 + 3·3 evaluations), not as converged.
-        let r = search_versine(|_, _, _| Ok::<_, ()>(2.0), &VersineSearch::default()).unwrap();
+        let r = search_versine(
+            |_, _, _| Ok::<_, OutOfRange>(2.0),
+            &VersineSearch::default(),
+        )
+        .unwrap();
         assert_eq!(r.status, SearchStatus::Flat);
         assert_eq!(r.evaluations, 13);
         assert_eq!(r.value, 2.0);

@@ -111,6 +111,28 @@ impl Default for TestbedSettings {
     }
 }
 
+impl TestbedSettings {
+    /// Check the settings before any work (called by [`run_testbed`]): the settle time
+    /// within 0 to [`MAX_SETTLE_S`], Newmark's ½ ≤ γ ≤ 1 and γ/2 ≤ β ≤ ½ (unconditionally
+    /// stable), a Newton tolerance from 1e-16 to 1e-2 and 1 to 1000 Newton iterations. The error names the field, its value and the range.
+    pub fn validate(&self) -> Result<(), crate::io::OutOfRange> {
+        use crate::io::{check_range, OutOfRange};
+        check_range("settle_time", self.settle_time, 0.0, MAX_SETTLE_S, "s")?;
+        let nm = &self.newmark;
+        check_range("newmark.gamma", nm.gamma, 0.5, 1.0, "")?;
+        check_range("newmark.beta", nm.beta, 0.5 * nm.gamma, 0.5, "")?;
+        check_range("newmark.tolerance", nm.tolerance, 1e-16, 1e-2, "")?;
+        if nm.max_iterations == 0 || nm.max_iterations > 1000 {
+            return Err(OutOfRange::new(
+                "newmark.max_iterations",
+                nm.max_iterations as f64,
+                "1 to 1000 Newton iterations",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Errors of the testbed.
 #[derive(Debug, thiserror::Error)]
 pub enum TestbedError {
@@ -261,7 +283,7 @@ pub fn run_testbed(
     check_trajectory(trajectory)?;
     robot.sensors.validate()?;
     let rate = robot.sensors.sample_rate_hz;
-    crate::io::check_range("settle_time", settings.settle_time, 0.0, MAX_SETTLE_S, "s")?;
+    settings.validate()?;
     let dt = 1.0 / robot.sensors.sample_rate_hz;
     if let Strategy::C(c) = &strategy {
         check_coverage(c, trajectory, dt)?;
