@@ -208,3 +208,36 @@ fn an_unwritable_output_parent_is_reported_before_the_work() {
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("staging folder"), "{stderr}");
 }
+
+/// Ctrl-C during `optimize --out`: the solve stops at its next iteration, exit 130 with a
+/// message, nothing written (no folder, no temporary).
+#[cfg(unix)]
+#[test]
+fn ctrl_c_during_optimize_exits_130_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let child = Command::new(env!("CARGO_BIN_EXE_flexslew"))
+        .args(["optimize", "--out", out.to_str().unwrap()])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let start = Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "stderr: {stderr}");
+    assert!(
+        start.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(
+        stderr.contains("interrupted") && stderr.contains("nothing was written"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(names(dir.path()), Vec::<String>::new());
+}

@@ -1,7 +1,6 @@
 //! What every subcommand shares: loading the robot, printing JSON, checking output
 //! locations before the work, and stopping cleanly on Ctrl-C.
 
-use anyhow::Context;
 use flexslew::Robot;
 use std::path::Path;
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -11,8 +10,14 @@ pub fn load_robot(path: Option<&Path>) -> anyhow::Result<Robot> {
     match path {
         None => Ok(Robot::sandia()),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read robot file {}", p.display()))?;
+            // The bounded reader; its reason said once, under this file's name.
+            let text = flexslew::io::read_text(p).map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot read robot file {}: {}",
+                    p.display(),
+                    os_message(&e.error)
+                )
+            })?;
             Ok(Robot::from_toml_str(&text, &p.display().to_string())?)
         }
     }
@@ -75,6 +80,20 @@ pub fn interrupted() -> Option<i32> {
     match SIGNAL.load(Ordering::SeqCst) {
         0 => None,
         s => Some(s),
+    }
+}
+
+/// After a command's writes, made with [`catch_interrupts`] installed (so a Ctrl-C during
+/// them only sets the flag and the tmp+rename writers finish, leaving no temporary file):
+/// a signal caught meanwhile becomes [`Interrupted`], `outcome` saying what was written.
+pub fn check_interrupted(outcome: &str) -> anyhow::Result<()> {
+    match interrupted() {
+        Some(signal) => Err(Interrupted {
+            signal,
+            outcome: outcome.to_string(),
+        }
+        .into()),
+        None => Ok(()),
     }
 }
 

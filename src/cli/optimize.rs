@@ -217,8 +217,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ));
             b.tick();
         }
-        rqp::Action::Continue
+        // Ctrl-C: stop the solve at its next iteration (see `check_interrupted` below).
+        match super::common::interrupted() {
+            Some(_) => rqp::Action::Stop,
+            None => rqp::Action::Continue,
+        }
     };
+    super::common::catch_interrupts();
     let result = match &warm {
         Some(x0) => optimize_from(&robot, &settings, x0, &mut progress)?,
         None => optimize(&robot, &settings, &mut progress)?,
@@ -226,6 +231,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
+    super::common::check_interrupted("the optimization was stopped; nothing was written")?;
     let summary = result.summary_json();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
@@ -244,6 +250,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             flexslew::io::write_atomic(&path, text.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
         }
+        super::common::check_interrupted(&format!(
+            "the files in {} were completed first",
+            dir.display()
+        ))?;
     }
     if args.json {
         print_json(&summary)?;

@@ -149,9 +149,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let p = precompensate(&tr, &hub, &elbow, &settings)
         .with_context(|| format!("precompensating {}", args.trajectory.display()))?;
+    // Ctrl-C waits for the file to be complete (no temporary file left).
+    super::common::catch_interrupts();
     p.commands
         .write_csv(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
+    super::common::check_interrupted(&format!("{} was completed first", args.out.display()))?;
     let elbow_json = match elbow {
         ElbowMethod::Optimal => serde_json::json!({"method": "optimal"}),
         ElbowMethod::Versine(v) => {

@@ -129,10 +129,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     flexslew::io::check_rows("simulation", &columns, rows.iter().map(|r| &r[..]))
         .with_context(|| format!("simulating {}", args.torques.display()))?;
     if let Some(dir) = &args.out {
+        // Ctrl-C waits for the file to be complete (no temporary file left).
+        super::common::catch_interrupts();
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("simulation.csv");
         flexslew::io::write_numeric_csv(&path, &columns, rows.iter().map(|r| &r[..]))
             .with_context(|| format!("cannot write {}", path.display()))?;
+        super::common::check_interrupted(&format!("{} was completed first", path.display()))?;
     }
     if args.json {
         return print_json(&json!({

@@ -88,6 +88,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("testbed run of {}", args.trajectory.display()))?;
     let value = run.metrics_json();
     if let Some(dir) = &args.out {
+        // Ctrl-C waits for the files to be complete (no temporary file left).
+        super::common::catch_interrupts();
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create output folder {}", dir.display()))?;
         let log = dir.join(format!("testbed_{}.csv", run.strategy));
@@ -101,6 +103,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let js = dir.join(format!("testbed_{}.json", run.strategy));
         flexslew::io::write_atomic(&js, serde_json::to_string_pretty(&value)?.as_bytes())
             .with_context(|| format!("cannot write {}", js.display()))?;
+        super::common::check_interrupted(&format!(
+            "the files in {} were completed first",
+            dir.display()
+        ))?;
     }
     if args.json {
         return super::common::print_json(&value);
