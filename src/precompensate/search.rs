@@ -79,7 +79,7 @@ impl VersineSearch {
     /// its value and what is accepted.
     pub fn validate(&self) -> Result<(), OutOfRange> {
         let start = [self.start.k2, self.start.omega, self.start.t0];
-        for i in 0..3 {
+        for (i, &start) in start.iter().enumerate() {
             let (lo, hi) = (self.lower[i], self.upper[i]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(OutOfRange::new(
@@ -91,10 +91,10 @@ impl VersineSearch {
                     ),
                 ));
             }
-            if !(lo..=hi).contains(&start[i]) {
+            if !(lo..=hi).contains(&start) {
                 return Err(OutOfRange::new(
                     format!("start[{i}]"),
-                    start[i],
+                    start,
                     format!("{} to {}, inside the bounds", fmt_num(lo), fmt_num(hi)),
                 ));
             }
