@@ -234,29 +234,7 @@ fn commands(text: &str) -> Result<Vec<Vec<f64>>, String> {
 
 fn testbed_log(text: &str) -> Result<Vec<Vec<f64>>, String> {
     let log = flexslew::testbed::ServoLog::from_csv_str(text, ORIGIN).map_err(|e| e.to_string())?;
-    Ok(log
-        .rows
-        .iter()
-        .map(|r| {
-            vec![
-                r.t,
-                r.q1c,
-                r.q1cdot,
-                r.q2c,
-                r.q2cdot,
-                r.q1_enc,
-                r.q2_enc,
-                r.q1dot_tach,
-                r.q2dot_tach,
-                r.tau1,
-                r.tau2,
-                r.q1_true,
-                r.q2_true,
-                r.tip_x,
-                r.tip_y,
-            ]
-        })
-        .collect())
+    Ok(log.rows.iter().map(|r| r.values().to_vec()).collect())
 }
 
 fn identify_log(text: &str) -> Result<Vec<Vec<f64>>, String> {
