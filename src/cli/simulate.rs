@@ -2,10 +2,9 @@
 
 use super::common::{load_robot, print_json};
 use anyhow::Context;
-use flexslew::dynamics::{simulate, Newmark, NewmarkSettings, TorqueTable};
+use flexslew::dynamics::{simulate, NewmarkSettings, State, TorqueTable};
 use flexslew::fem::{inverse_kinematics, FeModel};
 use flexslew::io::{fmt_num, Quantity, MAX_DURATION_S, MAX_SAMPLES};
-use nalgebra::DVector;
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -96,14 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let model = FeModel::new(&robot);
     let settings = NewmarkSettings::default();
     let torque = |t: f64| table.at(t);
-    let mut nm = Newmark::new(&model, settings);
-    let start = nm.start(
-        &model,
-        0.0,
-        model.undeformed(q0),
-        DVector::zeros(model.n),
-        torque(0.0),
-    )?;
+    let start = State::at_rest(0.0, model.undeformed(q0));
     let h = simulate(&model, &start, &torque, args.dt, duration, settings)?;
     let rows: Vec<[f64; 13]> = (0..h.len())
         .map(|k| {

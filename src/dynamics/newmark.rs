@@ -62,6 +62,21 @@ pub struct State {
     pub accel: DVector<f64>,
 }
 
+impl State {
+    /// At rest at time `t` with nodal angles `theta`: zero rates and accelerations (the
+    /// accelerations are a placeholder: [`Newmark::start`] and [`super::simulate`] solve
+    /// Eq. (1) for the consistent ones).
+    pub fn at_rest(t: f64, theta: DVector<f64>) -> State {
+        let n = theta.len();
+        State {
+            t,
+            theta,
+            rate: DVector::zeros(n),
+            accel: DVector::zeros(n),
+        }
+    }
+}
+
 /// What one step cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepStats {

@@ -12,10 +12,9 @@
 //!    [`TESTBED_SPAN_S`] of a one-second straight-line quintic move along the maneuver.
 
 use super::Robot;
-use crate::dynamics::{modes, simulate, ElbowJoint, HubBoundary, Newmark, NewmarkSettings};
+use crate::dynamics::{modes, simulate, ElbowJoint, HubBoundary, NewmarkSettings, State};
 use crate::fem::{inverse_kinematics, FeModel};
 use crate::testbed::{reference::straight_line_quintic, run_testbed, Strategy, TestbedSettings};
-use nalgebra::DVector;
 
 /// Newmark step of the design-model check, s (the planner's is t_f divided by its number
 /// of steps).
@@ -78,19 +77,9 @@ impl Robot {
             let s = if t < 0.5 * DESIGN_SPAN_S { 1.0 } else { -1.0 };
             [s * limit[0], s * limit[1]]
         };
-        let mut nm = Newmark::new(&model, settings);
-        let start = nm
-            .start(
-                &model,
-                0.0,
-                model.undeformed(q0),
-                DVector::zeros(model.n),
-                torque(0.0),
-            )
-            .map_err(|e| fail(stage, e.to_string()))?;
         let h = simulate(
             &model,
-            &start,
+            &State::at_rest(0.0, model.undeformed(q0)),
             &torque,
             DESIGN_STEP_S,
             DESIGN_SPAN_S,
