@@ -64,7 +64,7 @@ pub struct State {
 
 impl State {
     /// At rest at time `t` with nodal angles `theta`: zero rates and accelerations (the
-    /// accelerations are a placeholder: [`Newmark::start`] and [`super::simulate`] solve
+    /// accelerations are a placeholder: [`Newmark::start`] and [`super::simulate()`] solve
     /// Eq. (1) for the consistent ones).
     pub fn at_rest(t: f64, theta: DVector<f64>) -> State {
         let n = theta.len();
