@@ -65,11 +65,13 @@ fn sandia_in_code() -> Robot {
                 torque_max: 7.0,
                 rotor_inertia: 0.003,
                 friction: 0.05,
+                planning_fraction: 0.9,
             },
             Motor {
                 torque_max: 2.25,
                 rotor_inertia: 0.0005,
                 friction: 0.02,
+                planning_fraction: 0.9,
             },
         ],
         servos: [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }],
@@ -85,6 +87,11 @@ fn sandia_in_code() -> Robot {
             elements_per_link: 8,
             damping: 0.002,
             substeps: 4,
+            coulomb_friction: [0.15, 0.02],
+            static_friction: [0.20, 0.03],
+            amplifier_saturation: true,
+            link_ei_factor: [0.97, 1.04],
+            tip_mass_factor: 1.1,
         },
         maneuver: Maneuver {
             start: [0.8, -0.5],
@@ -143,7 +150,12 @@ fn optional_sections_default_to_the_documented_values() {
                 .iter()
                 .any(|p| t.starts_with(p));
         }
-        let optional_key = ["design_damping", "rotor_inertia =", "friction ="]
+        let optional_key = [
+            "design_damping",
+            "rotor_inertia =",
+            "friction =",
+            "planning_fraction =",
+        ]
             .iter()
             .any(|k| t.starts_with(k));
         if !skipping && !optional_key {
@@ -822,5 +834,87 @@ fn every_default_value_names_its_source() {
         );
         checked += 1;
     }
-    assert_eq!(checked, 51, "numeric lines in the default file");
+    assert_eq!(checked, 57, "numeric lines in the default file");
+}
+
+/// The truth model's imperfections and the planning fraction: named errors with the
+/// accepted range, and the values that switch each imperfection off.
+#[test]
+fn truth_imperfections_and_planning_fraction() {
+    let fraction = ["accepted: a fraction in (0, 1]"];
+    let from = "planning_fraction = 0.9  # assumed: 10 %";
+    for bad in ["0.0", "-0.5", "1.5", "nan"] {
+        refused_mutation(
+            from,
+            &format!("planning_fraction = {bad} #"),
+            "motor.hub.planning_fraction",
+            &fraction,
+        );
+    }
+    let text = DEFAULT_ROBOT_TOML.replace("planning_fraction = 0.9 ", "planning_fraction = 1.0 ");
+    let r = Robot::from_toml_str(&text, "t.toml").unwrap();
+    assert_eq!(r.motors[1].planning_fraction, 1.0);
+    assert_eq!(r.motors[0].planning_torque(), 7.0);
+    assert!((Robot::sandia().motors[1].planning_torque() - 2.025).abs() < 1e-12);
+
+    let cf = "coulomb_friction = [0.15, 0.02]";
+    refused_mutation(
+        cf,
+        "coulomb_friction = [0.15]",
+        "truth.coulomb_friction",
+        &["got 1 values", "two numbers [hub, elbow]"],
+    );
+    refused_mutation(
+        cf,
+        "coulomb_friction = [-0.1, 0.02]",
+        "truth.coulomb_friction[0]",
+        &["got -0.1", "from 0 to 100000 N·m"],
+    );
+    refused_mutation(
+        cf,
+        "coulomb_friction = [0.15, nan]",
+        "truth.coulomb_friction[1]",
+        &["got NaN"],
+    );
+    refused_mutation(
+        "static_friction = [0.20, 0.03]",
+        "static_friction = [0.20, 0.01]",
+        "truth.static_friction[1]",
+        &["below the Coulomb friction 0.02 N·m of the elbow joint"],
+    );
+    refused_mutation(
+        "link_ei_factor = [0.97, 1.04]",
+        "link_ei_factor = [0.0, 1.04]",
+        "truth.link_ei_factor[0]",
+        &["from 0.1 to 10", "[inboard, outboard]"],
+    );
+    refused_mutation(
+        "tip_mass_factor = 1.1",
+        "tip_mass_factor = -1",
+        "truth.tip_mass_factor",
+        &["from 0 to 10"],
+    );
+    refused_mutation(
+        "amplifier_saturation = true",
+        "amplifier_saturation = 1",
+        "",
+        &["bool"],
+    );
+    // Every imperfection switched off by its neutral value gives the ideal truth model.
+    let off = DEFAULT_ROBOT_TOML
+        .replace(cf, "coulomb_friction = [0, 0]")
+        .replace("static_friction = [0.20, 0.03]", "static_friction = [0, 0]")
+        .replace("link_ei_factor = [0.97, 1.04]", "link_ei_factor = [1, 1]")
+        .replace("tip_mass_factor = 1.1", "tip_mass_factor = 1");
+    let r = Robot::from_toml_str(&off, "off.toml").unwrap();
+    assert_eq!(r.truth, TruthModel::ideal());
+    assert!(!r.truth.has_joint_friction() && Robot::sandia().truth.has_joint_friction());
+    // And both survive the round trip through a written file.
+    let mut odd = r.clone();
+    odd.truth.amplifier_saturation = false;
+    odd.motors[0].planning_fraction = 0.85;
+    assert_eq!(
+        Robot::from_toml_str(&odd.to_toml_string(), "w.toml").unwrap(),
+        odd
+    );
 }

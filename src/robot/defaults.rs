@@ -13,6 +13,10 @@ pub const ROTOR_INERTIA: [f64; 2] = [0.003, 0.0005];
 /// Motor viscous friction B_m of the hub and elbow motors, N·m·s/rad (assumed, not in the paper).
 pub const FRICTION: [f64; 2] = [0.05, 0.02];
 
+/// Share of τ_max the optimizer plans with (hub, elbow); the rest is the servos' headroom
+/// (chosen from whole-pipeline measurements, `docs/testbed.md`, "Torque headroom").
+pub const PLANNING_FRACTION: [f64; 2] = [0.9, 0.9];
+
 /// PD servo gains (Eq. 5) of the hub and elbow (assumed, not in the paper):
 /// hub K_p = 30 N·m/rad, K_D = 3 N·m·s/rad; elbow K_p = 4, K_D = 0.3.
 pub const SERVOS: [Servo; 2] = [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }];
@@ -36,12 +40,35 @@ impl Default for Sensors {
 }
 
 impl Default for TruthModel {
-    /// Assumed: 8 elements per flexible link, η = 0.002 s, 4 Newmark sub-steps per 1 ms.
+    /// Assumed: 8 elements per flexible link, η = 0.002 s, 4 Newmark sub-steps per 1 ms;
+    /// Coulomb friction 0.15 N·m (hub) and 0.02 N·m (elbow), static friction 0.20 N·m and
+    /// 0.03 N·m; amplifiers saturating at ±τ_max; link EI 0.97 (inboard) and 1.04
+    /// (outboard) of the design's; tip mass 1.1 of the design's (0.11 kg against 0.1 kg).
     fn default() -> Self {
         TruthModel {
             elements_per_link: 8,
             damping: 0.002,
             substeps: 4,
+            coulomb_friction: [0.15, 0.02],
+            static_friction: [0.20, 0.03],
+            amplifier_saturation: true,
+            link_ei_factor: [0.97, 1.04],
+            tip_mass_factor: 1.1,
+        }
+    }
+}
+
+impl TruthModel {
+    /// The truth model without imperfections: no joint friction, amplifiers saturating at
+    /// ±τ_max (a physical limit, kept), no parameter error; mesh, damping and sub-steps
+    /// as [`TruthModel::default`].
+    pub fn ideal() -> Self {
+        TruthModel {
+            coulomb_friction: [0.0; 2],
+            static_friction: [0.0; 2],
+            link_ei_factor: [1.0; 2],
+            tip_mass_factor: 1.0,
+            ..TruthModel::default()
         }
     }
 }

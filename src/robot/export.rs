@@ -90,6 +90,7 @@ impl Robot {
             writeln!(t, "\n[motor.{joint}]\ntorque_max = {}", float(m.torque_max))?;
             writeln!(t, "rotor_inertia = {}", float(m.rotor_inertia))?;
             writeln!(t, "friction = {}", float(m.friction))?;
+            writeln!(t, "planning_fraction = {}", float(m.planning_fraction))?;
         }
         for (joint, s) in ["hub", "elbow"].iter().zip(&self.servos) {
             let (kp, kd) = (float(s.kp), float(s.kd));
@@ -114,6 +115,12 @@ impl Robot {
             float(tr.damping),
             tr.substeps
         )?;
+        let pair = |p: [f64; 2]| format!("[{}, {}]", float(p[0]), float(p[1]));
+        writeln!(t, "coulomb_friction = {}", pair(tr.coulomb_friction))?;
+        writeln!(t, "static_friction = {}", pair(tr.static_friction))?;
+        writeln!(t, "amplifier_saturation = {}", tr.amplifier_saturation)?;
+        writeln!(t, "link_ei_factor = {}", pair(tr.link_ei_factor))?;
+        writeln!(t, "tip_mass_factor = {}", float(tr.tip_mass_factor))?;
         let m = &self.maneuver;
         let pt = |p: [f64; 2]| format!("[{}, {}]", float(p[0]), float(p[1]));
         writeln!(

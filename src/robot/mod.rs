@@ -78,6 +78,17 @@ pub struct Motor {
     pub rotor_inertia: f64,
     /// Viscous friction B_m, N·m·s/rad (truth model only).
     pub friction: f64,
+    /// The share of τ_max the optimizer plans with, in (0, 1] (Eq. 2 with
+    /// |τ_i| ≤ fraction × τ_max): the rest is the servos' headroom. The testbed's amplifiers
+    /// saturate at the full τ_max.
+    pub planning_fraction: f64,
+}
+
+impl Motor {
+    /// The torque limit the optimizer plans with, τ_max × `planning_fraction`, N·m.
+    pub fn planning_torque(&self) -> f64 {
+        self.torque_max * self.planning_fraction
+    }
 }
 
 /// PD servo gains of one joint (Eq. 5).
@@ -170,7 +181,9 @@ impl Sensors {
     }
 }
 
-/// The testbed's "hardware": a finer, damped model of the same arm.
+/// The testbed's "hardware": a finer, damped model of the same arm, with the imperfections
+/// of a real one (joint friction, amplifier saturation, parameter error against the design
+/// model). Each imperfection has a neutral value that switches it off.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthModel {
     /// Elements per flexible link in the truth model (brackets keep theirs).
@@ -179,6 +192,30 @@ pub struct TruthModel {
     pub damping: f64,
     /// Newmark sub-steps per control period.
     pub substeps: usize,
+    /// Coulomb (sliding) friction of the hub and elbow joints, N·m (0: none).
+    pub coulomb_friction: [f64; 2],
+    /// Static (breakaway) friction of the hub and elbow joints, N·m, at least the Coulomb
+    /// level: a joint at rest stays at rest while the torque needed to hold it is at most
+    /// this.
+    pub static_friction: [f64; 2],
+    /// The amplifiers saturate at ±τ_max (false: an amplifier without a limit, a diagnostic
+    /// to measure what saturation costs; the saturation time is still counted).
+    pub amplifier_saturation: bool,
+    /// Bending stiffness EI of the truth model's flexible links over the design model's:
+    /// [links inboard of the elbow, links outboard] (1: no error).
+    pub link_ei_factor: [f64; 2],
+    /// Point masses at the tip in the truth model over the design model's (1: no error).
+    pub tip_mass_factor: f64,
+}
+
+impl TruthModel {
+    /// Whether any joint has Coulomb or static friction.
+    pub fn has_joint_friction(&self) -> bool {
+        self.coulomb_friction
+            .iter()
+            .chain(&self.static_friction)
+            .any(|&f| f > 0.0)
+    }
 }
 
 /// Which inverse-kinematics branch the elbow takes.

@@ -66,6 +66,7 @@ pub struct RawMotor {
     pub torque_max: S<f64>,
     pub rotor_inertia: S<f64>,
     pub friction: S<f64>,
+    pub planning_fraction: S<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -92,6 +93,11 @@ pub struct RawTruth {
     pub elements_per_link: S<i64>,
     pub damping: S<f64>,
     pub substeps: S<i64>,
+    pub coulomb_friction: S<Vec<f64>>,
+    pub static_friction: S<Vec<f64>>,
+    pub amplifier_saturation: S<bool>,
+    pub link_ei_factor: S<Vec<f64>>,
+    pub tip_mass_factor: S<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -25,6 +25,8 @@ pub struct RobotSummary {
     pub total_mass: f64,
     /// Hub and elbow torque limits, N·m.
     pub torque_max: [f64; 2],
+    /// The torque limits the optimizer plans with, τ_max × planning_fraction, N·m.
+    pub planning_torque: [f64; 2],
 }
 
 impl Robot {
@@ -52,6 +54,10 @@ impl Robot {
             outboard_length: self.outboard_length(),
             total_mass: segment_mass + point_mass,
             torque_max: [self.motors[0].torque_max, self.motors[1].torque_max],
+            planning_torque: [
+                self.motors[0].planning_torque(),
+                self.motors[1].planning_torque(),
+            ],
         }
     }
 }

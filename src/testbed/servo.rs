@@ -9,7 +9,9 @@
 //! from a [`JointCommands`] history, interpolated linearly between its samples (before the
 //! first sample: the first angle, after the last: the last angle, both with zero rate).
 //! Under open-loop drive (strategy A) the torque is the trajectory's τ*, interpolated the
-//! same way, and zero outside its time span.
+//! same way, and zero outside its time span; it is clipped at ±τ_max like the servos'
+//! (`robot.truth.amplifier_saturation = false` removes the clip as a diagnostic, still
+//! counting the periods the demand exceeds τ_max).
 //!
 //! The plant is a trait ([`Plant`]), so the same loop runs the truth model of the arm and,
 //! in tests, a rigid load whose closed-loop response is Eq. (6).
@@ -37,6 +39,9 @@ pub struct EnergySample {
     pub bending_dissipated: f64,
     /// Energy dissipated by the motors' viscous friction B_m since the start.
     pub friction_dissipated: f64,
+    /// Energy dissipated by the joints' Coulomb and static friction since the start
+    /// (the work of the friction torques, −∫ τ_f·q̇ dt).
+    pub coulomb_dissipated: f64,
 }
 
 impl EnergySample {
@@ -47,6 +52,7 @@ impl EnergySample {
             - (self.strain - initial.strain)
             - self.bending_dissipated
             - self.friction_dissipated
+            - self.coulomb_dissipated
     }
 }
 
@@ -175,7 +181,8 @@ pub struct LoopOutput {
     pub energy: Vec<EnergySample>,
     /// Node positions every `settings.node_log_every` periods (empty if off or unavailable).
     pub nodes: NodeLog,
-    /// Control periods in which the commanded torque exceeded ±τ_max and was clipped.
+    /// Control periods in which the commanded torque exceeded ±τ_max (and was clipped, unless
+    /// the truth model's amplifiers do not saturate).
     pub saturated_periods: [usize; 2],
     /// The control period T, s.
     pub dt: f64,
@@ -259,6 +266,7 @@ pub fn run_servo_loop<P: Plant>(
         dt,
     )?;
     let limits = [robot.motors[0].torque_max, robot.motors[1].torque_max];
+    let clip = robot.truth.amplifier_saturation;
     let gains = robot.servos;
     let mut log = ServoLog {
         rows: Vec::with_capacity(periods + 1),
@@ -295,7 +303,11 @@ pub fn run_servo_loop<P: Plant>(
         };
         let mut tau = [0.0; 2];
         for j in 0..2 {
-            tau[j] = demand[j].clamp(-limits[j], limits[j]);
+            tau[j] = if clip {
+                demand[j].clamp(-limits[j], limits[j])
+            } else {
+                demand[j]
+            };
             if k < periods && demand[j].abs() > limits[j] {
                 saturated[j] += 1;
             }

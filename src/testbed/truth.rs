@@ -15,9 +15,27 @@
 //!
 //! η is applied by the FE model to every element, the stiff brackets included.
 //!
+//! Parameter error against the design model: the flexible links' EI scaled by
+//! `robot.truth.link_ei_factor` (inboard and outboard of the elbow) and the point masses at
+//! the tip by `robot.truth.tip_mass_factor`.
+//!
+//! Joint Coulomb friction with a static (breakaway) level (`robot.truth.coulomb_friction`,
+//! `static_friction`), by an event-resolving time-stepping of the set-valued friction law:
+//! over each sub-step the friction torque τ_f is constant, like the motor torque, and
+//! chosen so that at the sub-step's end either the joint is at rest and |τ_f| ≤ F_s (stick:
+//! τ_f is whatever holds it) or τ_f = −F_c sign(q̇) (slip). The end rates are affine in τ_f,
+//! q̇_end = q̇_free + W τ_f, with W (2 × 2) the sub-step's response to a joint torque,
+//! evaluated from the step's linearization once per control period; a projected
+//! Gauss–Seidel pass solves the law on that model, and the sub-step is integrated again with
+//! the new τ_f until the law holds at the end (at most [`FRICTION_ATTEMPTS`] times; a
+//! stuck joint's end rate within [`STICK_RATE_TOL`]). No regularization: a joint at rest
+//! stays at rest, without creep, while the torque needed to hold it is below F_s, and breaks
+//! away when it is above. Energy: the friction torque does work −τ_f·Δq per sub-step,
+//! booked as `coulomb_dissipated` (≥ 0 while the joint slips, 0 while it sticks).
+//!
 //! Energy bookkeeping, consistent with the trapezoid (Newmark) rule: per sub-step of length
 //! h, motor work τ·Δq (τ constant over the period), dissipation h·(η v̄ᵀK v̄ + Σ B_i q̄̇_i²)
-//! with v̄ the mean of the sub-step's end rates. For a linear system average acceleration
+//! with v̄ the mean of the sub-step's end rates, and −τ_f·Δq by joint friction. For a linear system average acceleration
 //! makes work = ΔT + ΔU + dissipation hold exactly; here to O(h²).
 
 use super::servo::{EnergySample, Plant};
@@ -26,7 +44,7 @@ use crate::dynamics::lu::DenseLu;
 use crate::dynamics::{Newmark, NewmarkSettings, State};
 use crate::fem::residual::Trig;
 use crate::fem::FeModel;
-use crate::robot::{Place, RotaryInertia};
+use crate::robot::{Place, RotaryInertia, SegmentKind};
 use crate::Robot;
 use nalgebra::{DMatrix, DVector};
 
@@ -45,6 +63,74 @@ pub struct TruthStats {
     pub mass_factorizations: usize,
     /// Nodes of the truth model.
     pub nodes: usize,
+    /// Sub-steps integrated again to resolve joint friction's stick or slip.
+    pub friction_resteps: usize,
+    /// Sub-steps that ended with the hub, the elbow stuck by static friction.
+    pub stuck_substeps: [usize; 2],
+    /// Sub-steps whose friction law still did not hold after [`FRICTION_ATTEMPTS`]
+    /// integrations (kept as integrated; expected 0).
+    pub friction_unresolved: usize,
+}
+
+/// The most integrations of one sub-step to resolve joint friction's stick or slip.
+pub const FRICTION_ATTEMPTS: usize = 8;
+
+/// A stuck joint's rate at the end of a sub-step may be at most this, rad/s (a residual
+/// the next sub-step's holding torque removes; 1e-7 rad/s over a 3 s run is 3e-7 rad,
+/// far below an encoder count).
+pub const STICK_RATE_TOL: f64 = 1e-7;
+
+/// Joint friction (Coulomb with a static level) and its workspace.
+struct JointFriction {
+    coulomb: [f64; 2],
+    stiction: [f64; 2],
+    /// The friction torques of the last sub-step, N·m.
+    torque: [f64; 2],
+    /// Sub-step response of the joint rates to joint torques, (rad/s)/(N·m).
+    w: [[f64; 2]; 2],
+    /// The step length `w` was evaluated for (NaN: none).
+    w_dt: f64,
+    /// The state at the start of the sub-step (to integrate it again).
+    saved: State,
+    saved_tau: [f64; 2],
+    jac_s: DMatrix<f64>,
+    jac_p: DMatrix<f64>,
+    lu_s: DenseLu,
+    cols: DMatrix<f64>,
+    cols_s: DMatrix<f64>,
+    tmp: DVector<f64>,
+}
+
+impl JointFriction {
+    /// τ_f for the end rates q̇_free + W τ_f by projected Gauss–Seidel on the 2 × 2 law, and
+    /// which joints it holds.
+    fn solve(&self, v_free: [f64; 2]) -> ([f64; 2], [bool; 2]) {
+        let w = &self.w;
+        let mut tf = [0.0; 2];
+        let mut stuck = [false; 2];
+        for _ in 0..50 {
+            let old = tf;
+            for j in 0..2 {
+                if self.stiction[j] == 0.0 || !(w[j][j] > 0.0) {
+                    continue;
+                }
+                let k = 1 - j;
+                let u = v_free[j] + w[j][k] * tf[k];
+                let hold = -u / w[j][j];
+                if hold.abs() <= self.stiction[j] {
+                    tf[j] = hold;
+                    stuck[j] = true;
+                } else {
+                    tf[j] = -self.coulomb[j] * u.signum();
+                    stuck[j] = false;
+                }
+            }
+            if (0..2).all(|j| (tf[j] - old[j]).abs() <= 1e-12 * self.stiction[j]) {
+                break;
+            }
+        }
+        (tf, stuck)
+    }
 }
 
 /// The truth model as a [`Plant`] for the servo loop.
@@ -68,13 +154,35 @@ pub struct TruthPlant {
     lu: DenseLu,
     mass_factored: bool,
     tolerance: f64,
+    /// Coulomb and static joint friction (None: none).
+    friction: Option<Box<JointFriction>>,
 }
 
 impl TruthPlant {
-    /// The truth model's robot: re-meshed, with the rotors as rotary inertias and the truth
-    /// damping (the joint friction is set on the [`FeModel`], see [`TruthPlant::model_of`]).
+    /// The truth model's robot: re-meshed, with the rotors as rotary inertias, the truth
+    /// damping and the parameter error (links' EI × `truth.link_ei_factor`, tip point masses
+    /// × `truth.tip_mass_factor`); the joint friction is set on the [`FeModel`] (viscous,
+    /// see [`TruthPlant::model_of`]) and by the plant (Coulomb and static).
     pub fn truth_robot(robot: &Robot) -> Robot {
         let mut r = robot.remeshed(robot.truth.elements_per_link);
+        let tr = &robot.truth;
+        for (i, s) in r.segments.iter_mut().enumerate() {
+            if s.kind == SegmentKind::Link {
+                s.ei *= tr.link_ei_factor[usize::from(i >= robot.elbow)];
+            }
+        }
+        let length = robot.length();
+        let at_tip = |p: &Place| match *p {
+            Place::Tip => true,
+            Place::ArcLength(s) => (s - length).abs() <= 1e-12 * length,
+            _ => false,
+        };
+        for p in &mut r.point_masses {
+            if at_tip(&p.at) {
+                p.mass *= tr.tip_mass_factor;
+            }
+        }
+        r.point_masses.retain(|p| p.mass > 0.0);
         r.rotary_inertias.push(RotaryInertia {
             at: Place::Hub,
             inertia: robot.motors[0].rotor_inertia,
@@ -119,7 +227,6 @@ impl TruthPlant {
             .map_err(|error| TestbedError::Dynamics { t: t0, error })?;
         let mut plant = TruthPlant {
             newmark,
-            state,
             substeps: robot.truth.substeps,
             tau: [0.0; 2],
             ledger: EnergySample::default(),
@@ -137,6 +244,24 @@ impl TruthPlant {
             lu: DenseLu::new(n),
             mass_factored: false,
             tolerance,
+            friction: robot.truth.has_joint_friction().then(|| {
+                Box::new(JointFriction {
+                    coulomb: robot.truth.coulomb_friction,
+                    stiction: robot.truth.static_friction,
+                    torque: [0.0; 2],
+                    w: [[0.0; 2]; 2],
+                    w_dt: f64::NAN,
+                    saved: state.clone(),
+                    saved_tau: [0.0; 2],
+                    jac_s: DMatrix::zeros(n, n),
+                    jac_p: DMatrix::zeros(n, n),
+                    lu_s: DenseLu::new(n),
+                    cols: DMatrix::zeros(n, 2),
+                    cols_s: DMatrix::zeros(n, 2),
+                    tmp: DVector::zeros(n),
+                })
+            }),
+            state,
             model,
         };
         plant.refresh_energy_terms();
@@ -236,6 +361,163 @@ impl TruthPlant {
         self.stats.torque_updates += 1;
         Ok(())
     }
+
+    /// Note the joint angles and nodal rates at the start of a sub-step (for the ledger).
+    fn begin_substep(&mut self) -> [f64; 2] {
+        self.rate_old.copy_from(&self.state.rate);
+        self.model.joint_angles(&self.state.theta)
+    }
+
+    /// One Newmark sub-step of length `h` under the total joint torques `tau` (motor plus
+    /// friction), the accelerations first re-solved if `tau` changed.
+    fn integrate(&mut self, tau: [f64; 2], h: f64) -> Result<(), TestbedError> {
+        if tau != self.tau {
+            self.set_torque(tau)?;
+        }
+        let t = self.state.t;
+        let st = self
+            .newmark
+            .step(&self.model, &mut self.state, h, tau)
+            .map_err(|error| TestbedError::Dynamics { t, error })?;
+        self.stats.substeps += 1;
+        self.stats.newton_iterations += st.iterations;
+        self.stats.factorizations += st.factorizations;
+        Ok(())
+    }
+
+    /// Book a finished sub-step: motor work, bending and viscous dissipation, and the work
+    /// of the friction torques `friction`.
+    fn book(&mut self, q_old: [f64; 2], motor: [f64; 2], friction: [f64; 2], h: f64) {
+        let q_new = self.model.joint_angles(&self.state.theta);
+        self.rate_mean.copy_from(&self.state.rate);
+        self.rate_mean += &self.rate_old;
+        self.rate_mean *= 0.5;
+        let e = &mut self.ledger;
+        for j in 0..2 {
+            let dq = q_new[j] - q_old[j];
+            e.motor_work[j] += motor[j] * dq;
+            e.coulomb_dissipated -= friction[j] * dq;
+        }
+        let total = self.model.dissipated_power(&self.rate_mean);
+        let qm = self.model.joint_rates(&self.rate_mean);
+        let [b1, b2] = self.model.joint_friction;
+        let viscous = b1 * qm[0] * qm[0] + b2 * qm[1] * qm[1];
+        e.friction_dissipated += h * viscous;
+        e.bending_dissipated += h * (total - viscous);
+    }
+
+    fn singular(&self) -> TestbedError {
+        TestbedError::Dynamics {
+            t: self.state.t,
+            error: crate::dynamics::DynamicsError::SingularMass,
+        }
+    }
+
+    /// The sub-step's response W of the joint rates at its end to joint torques held over
+    /// it, at the present state: with A₀ = M̃⁻¹B (the start accelerations' change) and
+    /// A₁ = S⁻¹(B − P A₀) (the end accelerations', S the step Jacobian
+    /// ∂r/∂θ̈ + γh ∂r/∂θ̇ + βh² ∂r/∂θ, P = (1−γ)h ∂r/∂θ̇ + (½−β)h² ∂r/∂θ the predictor's
+    /// dependence on the start accelerations), W = Bᵀ((1−γ)h A₀ + γh A₁); B maps the joint
+    /// torques to nodal moments. Also refreshes the factors of M̃ at the present angles.
+    fn friction_response(&mut self, f: &mut JointFriction, h: f64) -> Result<(), TestbedError> {
+        let (g, b) = (self.newmark.settings.gamma, self.newmark.settings.beta);
+        let s = &self.state;
+        self.trig.set(&s.theta);
+        let m = &self.model;
+        m.jacobian(&self.trig, &s.rate, &s.accel, [1.0, 0.0, 0.0], &mut self.mass);
+        self.mass_factored = self.lu.factor(&self.mass);
+        if !self.mass_factored {
+            return Err(self.singular());
+        }
+        self.stats.mass_factorizations += 1;
+        m.jacobian(&self.trig, &s.rate, &s.accel, [1.0, g * h, b * h * h], &mut f.jac_s);
+        if !f.lu_s.factor(&f.jac_s) {
+            return Err(self.singular());
+        }
+        let p = [0.0, (1.0 - g) * h, (0.5 - b) * h * h];
+        m.jacobian(&self.trig, &s.rate, &s.accel, p, &mut f.jac_p);
+        let j = m.elbow_node;
+        f.cols.fill(0.0);
+        f.cols[(0, 0)] = 1.0;
+        f.cols[(j, 1)] = -1.0;
+        f.cols[(j + 1, 1)] = 1.0;
+        f.cols_s.copy_from(&f.cols);
+        self.lu.solve_columns_in_place(&mut f.cols);
+        f.cols_s.gemm(-1.0, &f.jac_p, &f.cols, 1.0);
+        f.lu_s.solve_columns_in_place(&mut f.cols_s);
+        for k in 0..2 {
+            for i in 0..m.n {
+                f.tmp[i] = (1.0 - g) * h * f.cols[(i, k)] + g * h * f.cols_s[(i, k)];
+            }
+            let dq = m.joint_rates(&f.tmp);
+            f.w[0][k] = dq[0];
+            f.w[1][k] = dq[1];
+        }
+        f.w_dt = h;
+        Ok(())
+    }
+
+    /// The sub-steps of one control period under the motor torques `tau` with Coulomb and
+    /// static joint friction (module docs).
+    fn advance_with_friction(
+        &mut self,
+        f: &mut JointFriction,
+        tau: [f64; 2],
+        h: f64,
+    ) -> Result<(), TestbedError> {
+        self.friction_response(f, h)?;
+        for _ in 0..self.substeps {
+            let q_old = self.begin_substep();
+            f.saved.t = self.state.t;
+            f.saved.theta.copy_from(&self.state.theta);
+            f.saved.rate.copy_from(&self.state.rate);
+            f.saved.accel.copy_from(&self.state.accel);
+            f.saved_tau = self.tau;
+            let mut tf = f.torque;
+            let mut stuck = [false; 2];
+            let mut resolved = false;
+            for attempt in 0..FRICTION_ATTEMPTS {
+                if attempt > 0 {
+                    self.state.t = f.saved.t;
+                    self.state.theta.copy_from(&f.saved.theta);
+                    self.state.rate.copy_from(&f.saved.rate);
+                    self.state.accel.copy_from(&f.saved.accel);
+                    self.tau = f.saved_tau;
+                    self.stats.friction_resteps += 1;
+                }
+                self.integrate([tau[0] + tf[0], tau[1] + tf[1]], h)?;
+                let v = self.model.joint_rates(&self.state.rate);
+                let w = &f.w;
+                let v_free = [
+                    v[0] - w[0][0] * tf[0] - w[0][1] * tf[1],
+                    v[1] - w[1][0] * tf[0] - w[1][1] * tf[1],
+                ];
+                let (next, held) = f.solve(v_free);
+                stuck = held;
+                let holds = |j: usize| {
+                    if held[j] {
+                        v[j].abs() <= STICK_RATE_TOL
+                    } else {
+                        next[j] == tf[j] && tf[j] * v[j] <= 0.0
+                    }
+                };
+                if holds(0) && holds(1) {
+                    resolved = true;
+                    break;
+                }
+                tf = next;
+            }
+            if !resolved {
+                self.stats.friction_unresolved += 1;
+            }
+            for j in 0..2 {
+                self.stats.stuck_substeps[j] += usize::from(stuck[j]);
+            }
+            f.torque = tf;
+            self.book(q_old, tau, tf, h);
+        }
+        Ok(())
+    }
 }
 
 impl Plant for TruthPlant {
@@ -252,38 +534,20 @@ impl Plant for TruthPlant {
     }
 
     fn advance(&mut self, tau: [f64; 2], dt: f64) -> Result<(), TestbedError> {
-        if tau != self.tau {
-            self.set_torque(tau)?;
-        }
         let h = dt / self.substeps as f64;
-        for _ in 0..self.substeps {
-            let q_old = self.model.joint_angles(&self.state.theta);
-            self.rate_old.copy_from(&self.state.rate);
-            let t = self.state.t;
-            let st = self
-                .newmark
-                .step(&self.model, &mut self.state, h, tau)
-                .map_err(|error| TestbedError::Dynamics { t, error })?;
-            self.stats.substeps += 1;
-            self.stats.newton_iterations += st.iterations;
-            self.stats.factorizations += st.factorizations;
-            let q_new = self.model.joint_angles(&self.state.theta);
-            self.rate_mean.copy_from(&self.state.rate);
-            self.rate_mean += &self.rate_old;
-            self.rate_mean *= 0.5;
-            let e = &mut self.ledger;
-            for j in 0..2 {
-                e.motor_work[j] += tau[j] * (q_new[j] - q_old[j]);
+        let Some(mut friction) = self.friction.take() else {
+            for _ in 0..self.substeps {
+                let q_old = self.begin_substep();
+                self.integrate(tau, h)?;
+                self.book(q_old, tau, [0.0; 2], h);
             }
-            let total = self.model.dissipated_power(&self.rate_mean);
-            let qm = self.model.joint_rates(&self.rate_mean);
-            let [b1, b2] = self.model.joint_friction;
-            let friction = b1 * qm[0] * qm[0] + b2 * qm[1] * qm[1];
-            e.friction_dissipated += h * friction;
-            e.bending_dissipated += h * (total - friction);
-        }
+            self.refresh_energy_terms();
+            return Ok(());
+        };
+        let result = self.advance_with_friction(&mut friction, tau, h);
+        self.friction = Some(friction);
         self.refresh_energy_terms();
-        Ok(())
+        result
     }
 
     fn node_positions(&self) -> Option<Vec<[f64; 2]>> {

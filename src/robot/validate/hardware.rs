@@ -15,6 +15,7 @@ pub(super) fn motors(raw: &RawRobot, ctx: &Ctx) -> Result<[Motor; 2]> {
         torque_max: 0.0,
         rotor_inertia: 0.0,
         friction: 0.0,
+        planning_fraction: 1.0,
     }; 2];
     for (j, joint) in JOINTS.iter().enumerate() {
         let at = format!("motor.{joint}");
@@ -52,10 +53,76 @@ pub(super) fn motors(raw: &RawRobot, ctx: &Ctx) -> Result<[Motor; 2]> {
                 "N·m·s/rad",
                 defaults::FRICTION[j],
             )?,
+            planning_fraction: planning_fraction(ctx, &m.planning_fraction, &at, j)?,
         };
     }
     Ok(out)
 }
+
+/// `motor.*.planning_fraction`: in (0, 1].
+fn planning_fraction(ctx: &Ctx, v: &S<f64>, at: &str, j: usize) -> Result<f64> {
+    let Some(v) = v else {
+        return Ok(defaults::PLANNING_FRACTION[j]);
+    };
+    let x = *v.get_ref();
+    if x > 0.0 && x <= 1.0 {
+        Ok(x)
+    } else {
+        Err(ctx.err(
+            Some(v.span()),
+            format!("{at}.planning_fraction"),
+            format!(
+                "got {}; accepted: a fraction in (0, 1] of torque_max (the optimizer plans \
+                 at torque_max × planning_fraction; 1: no headroom)",
+                crate::io::fmt_num(x)
+            ),
+        ))
+    }
+}
+
+/// A pair of numbers (`names` says which: "[hub, elbow]"), each in [lo, hi].
+#[allow(clippy::too_many_arguments)]
+fn pair(
+    ctx: &Ctx,
+    v: &S<Vec<f64>>,
+    parent: Option<Range<usize>>,
+    field: &str,
+    names: &str,
+    (lo, hi): (f64, f64),
+    what: &str,
+    default: [f64; 2],
+) -> Result<[f64; 2]> {
+    let Some(v) = v else {
+        return Ok(default);
+    };
+    let span = Some(v.span()).or(parent);
+    let accepted = format!(
+        "two numbers {names}, each from {} to {} {what}",
+        crate::io::fmt_num(lo),
+        crate::io::fmt_num(hi)
+    );
+    let x = v.get_ref();
+    if x.len() != 2 {
+        return Err(ctx.err(
+            span,
+            field,
+            format!("got {} values; accepted: {accepted}", x.len()),
+        ));
+    }
+    for (i, &xi) in x.iter().enumerate() {
+        if !(xi >= lo && xi <= hi) {
+            return Err(ctx.err(
+                span,
+                format!("{field}[{i}]"),
+                format!("got {}; accepted: {accepted}", crate::io::fmt_num(xi)),
+            ));
+        }
+    }
+    Ok([x[0], x[1]])
+}
+
+/// The accepted range of the truth model's parameter-error factors (EI, tip mass).
+pub const FACTOR_RANGE: (f64, f64) = (0.1, 10.0);
 
 pub(super) fn servos(raw: &RawRobot, ctx: &Ctx) -> Result<[Servo; 2]> {
     let mut out = defaults::SERVOS;
@@ -189,7 +256,88 @@ pub(super) fn truth(raw: &RawRobot, ctx: &Ctx, segments: &[Segment]) -> Result<T
             ),
         ));
     }
+    let here = Some(section.span());
+    let n_m = plausible_max("N·m");
+    let coulomb_friction = pair(
+        ctx,
+        &t.coulomb_friction,
+        here.clone(),
+        "truth.coulomb_friction",
+        "[hub, elbow]",
+        (0.0, n_m),
+        "N·m (0: none)",
+        d.coulomb_friction,
+    )?;
+    let static_friction = pair(
+        ctx,
+        &t.static_friction,
+        here.clone(),
+        "truth.static_friction",
+        "[hub, elbow]",
+        (0.0, n_m),
+        "N·m, at least truth.coulomb_friction",
+        d.static_friction,
+    )?;
+    for j in 0..2 {
+        if static_friction[j] < coulomb_friction[j] {
+            let span = t
+                .static_friction
+                .as_ref()
+                .or(t.coulomb_friction.as_ref())
+                .map(|v| v.span());
+            return Err(ctx.err(
+                span.or(here),
+                format!("truth.static_friction[{j}]"),
+                format!(
+                    "got {} N·m below the Coulomb friction {} N·m of the {} joint; accepted: \
+                     static (breakaway) friction at least the Coulomb (sliding) level",
+                    crate::io::fmt_num(static_friction[j]),
+                    crate::io::fmt_num(coulomb_friction[j]),
+                    JOINTS[j]
+                ),
+            ));
+        }
+    }
+    let link_ei_factor = pair(
+        ctx,
+        &t.link_ei_factor,
+        here.clone(),
+        "truth.link_ei_factor",
+        "[inboard, outboard]",
+        FACTOR_RANGE,
+        "(truth EI / design EI of the links inboard and outboard of the elbow; 1: no error)",
+        d.link_ei_factor,
+    )?;
+    let tip_mass_factor = match &t.tip_mass_factor {
+        None => d.tip_mass_factor,
+        Some(v) => {
+            let x = *v.get_ref();
+            let (lo, hi) = (0.0, FACTOR_RANGE.1);
+            if !(x >= lo && x <= hi) {
+                return Err(ctx.err(
+                    Some(v.span()),
+                    "truth.tip_mass_factor",
+                    format!(
+                        "got {}; accepted: a factor from {} to {} (truth tip mass / design tip \
+                         mass; 1: no error)",
+                        crate::io::fmt_num(x),
+                        crate::io::fmt_num(lo),
+                        crate::io::fmt_num(hi)
+                    ),
+                ));
+            }
+            x
+        }
+    };
     Ok(TruthModel {
+        coulomb_friction,
+        static_friction,
+        amplifier_saturation: t
+            .amplifier_saturation
+            .as_ref()
+            .map_or(d.amplifier_saturation, |v| *v.get_ref()),
+        link_ei_factor,
+        tip_mass_factor,
         elements_per_link,
         damping: ctx.optional_number(
             &t.damping,
