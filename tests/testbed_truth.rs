@@ -68,9 +68,11 @@ fn reference_trajectory_is_consistent() {
     );
 }
 
-/// Strategy B with ideal sensors at 1, 2, 4, 8 sub-steps against 32: the tip history's
-/// error falls as h² (second-order Newmark, accelerations re-solved at each torque change),
-/// so each halving divides it by about 4; asserted > 3.
+/// Strategy B with ideal sensors at 1, 2, 4, 8 sub-steps against 32, on the truth model
+/// without friction or parameter error: the tip history's error falls as h² (second-order
+/// Newmark, accelerations re-solved at each torque change), so each halving divides it by
+/// about 4; asserted > 3. (Joint friction's stick and slip start and end on sub-step
+/// boundaries, an O(h) error: see `friction_substeps_converge`.)
 #[test]
 fn substeps_converge() {
     let base = Robot::sandia();
@@ -81,7 +83,10 @@ fn substeps_converge() {
     };
     let run = |substeps: usize| {
         let mut robot = base.clone();
-        robot.truth.substeps = substeps;
+        robot.truth = flexslew::robot::TruthModel {
+            substeps,
+            ..flexslew::robot::TruthModel::ideal()
+        };
         run_testbed(&robot, &tr, Strategy::B, &settings).unwrap()
     };
     let fine = run(32);
@@ -101,7 +106,8 @@ fn substeps_converge() {
     assert!(errors[2] < 1e-4, "default 4 sub-steps: {} m", errors[2]);
 }
 
-/// Work of the motor torques = ΔT + ΔU + dissipated (η bending damping and B_m friction),
+/// Work of the motor torques = ΔT + ΔU + dissipated (η bending damping, B_m friction and
+/// the joints' Coulomb and static friction),
 /// all along a strategy-B run without sensor noise, within 0.1% of the largest energy in
 /// play (max over the run of T + U and of the dissipated energy).
 #[test]
@@ -136,7 +142,41 @@ fn energy_bookkeeping_closes() {
         last.kinetic + last.strain
     );
     assert!(last.bending_dissipated > 0.0 && last.friction_dissipated > 0.0);
+    assert!(last.coulomb_dissipated > 0.0, "the default truth's joint friction dissipates");
     assert!(worst < 1e-3 * scale, "{worst} J of {scale} J");
+}
+
+/// The same with the default truth model (joint friction on): the tip history still
+/// converges with the sub-steps, at first order at worst (stick–slip events fall on
+/// sub-step boundaries), and the default 4 sub-steps are within 0.1 mm of 32.
+#[test]
+fn friction_substeps_converge() {
+    let base = Robot::sandia();
+    let tr = reference(&base);
+    let settings = TestbedSettings {
+        settle_time: 0.2,
+        ..quiet()
+    };
+    let run = |substeps: usize| {
+        let mut robot = base.clone();
+        robot.truth.substeps = substeps;
+        run_testbed(&robot, &tr, Strategy::B, &settings).unwrap()
+    };
+    let fine = run(32);
+    let err = |r: &TestbedRun| {
+        r.log
+            .rows
+            .iter()
+            .zip(&fine.log.rows)
+            .map(|(a, b)| (a.tip_x - b.tip_x).hypot(a.tip_y - b.tip_y))
+            .fold(0.0, f64::max)
+    };
+    let errors: Vec<f64> = [1, 4, 16].iter().map(|&n| err(&run(n))).collect();
+    println!("with friction, tip errors vs 32 sub-steps (1, 4, 16): {errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[0] / w[1] > 2.0, "{errors:?}");
+    }
+    assert!(errors[1] < 1e-4, "default 4 sub-steps: {} m", errors[1]);
 }
 
 #[test]
@@ -252,4 +292,313 @@ fn bad_input_is_named() {
     tr.samples.truncate(1);
     let e = run_testbed(&robot, &tr, Strategy::B, &TestbedSettings::default()).unwrap_err();
     assert!(e.to_string().contains("at least 2"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------
+// The truth model's imperfections: joint friction, parameter error, amplifier saturation.
+// ---------------------------------------------------------------------------------------
+
+use flexslew::dynamics::{modes, ElbowJoint, HubBoundary, NewmarkSettings};
+use flexslew::robot::TruthModel;
+use flexslew::testbed::{Plant, TruthPlant, STICK_RATE_TOL};
+
+/// The default arm with only the truth model's joint friction (Coulomb and static), no
+/// viscous motor friction (so that friction torques are the friction law's alone).
+fn friction_only() -> Robot {
+    let mut r = Robot::sandia();
+    r.truth = TruthModel {
+        coulomb_friction: [0.15, 0.02],
+        static_friction: [0.20, 0.03],
+        ..TruthModel::ideal()
+    };
+    r.motors[0].friction = 0.0;
+    r.motors[1].friction = 0.0;
+    r
+}
+
+/// The angular momentum of the whole arm about the hub axis, p = Σ_m ∂T/∂θ̇_m =
+/// Σ_mn M_mn cos(θ_m − θ_n) θ̇_n: a rigid rotation of every nodal angle leaves T and U
+/// unchanged, so only the hub's external torques change it, ṗ = τ_1 + τ_f1 (the elbow's
+/// torques, strain and bending damping are internal).
+fn hub_momentum(p: &TruthPlant) -> f64 {
+    let (m, s) = (&p.model().mass, p.state());
+    let n = p.model().n;
+    let mut sum = 0.0;
+    for a in 0..n {
+        for b in 0..n {
+            sum += m[(a, b)] * (s.theta[a] - s.theta[b]).cos() * s.rate[b];
+        }
+    }
+    sum
+}
+
+fn plant(robot: &Robot) -> TruthPlant {
+    let q0 = [-1.0212, 0.9918];
+    TruthPlant::new(robot, q0, 0.0, NewmarkSettings::default()).unwrap()
+}
+
+/// A joint at rest stays at rest while the torque on it is below its static friction, with
+/// no creep beyond [`STICK_RATE_TOL`] × time, and the other joint holds the reaction; above
+/// breakaway it moves, and the hub's angular momentum grows at exactly τ_1 − F_c1.
+#[test]
+fn static_friction_holds_a_joint_below_breakaway() {
+    let robot = friction_only();
+    let (fs, fc) = (robot.truth.static_friction, robot.truth.coulomb_friction);
+    let periods = 300;
+    let duration = periods as f64 * 1e-3;
+    let creep = STICK_RATE_TOL * duration;
+    for tau in [[0.9 * fs[0], 0.0], [0.0, 0.9 * fs[1]], [-0.9 * fs[0], 0.9 * fs[1]]] {
+        let mut p = plant(&robot);
+        let q0 = p.joint_angles();
+        for _ in 0..periods {
+            p.advance(tau, 1e-3).unwrap();
+        }
+        let q = p.joint_angles();
+        let moved = [(q[0] - q0[0]).abs(), (q[1] - q0[1]).abs()];
+        println!("torque {tau:?} N·m: joints moved {moved:?} rad; {:?}", p.stats());
+        assert!(moved[0] <= creep && moved[1] <= creep, "{moved:?}");
+        assert!(p.state().rate.amax() < 1e-6, "nodal rates {}", p.state().rate.amax());
+        assert!(p.stats().stuck_substeps == [4 * periods; 2]);
+        assert_eq!(p.stats().friction_unresolved, 0);
+    }
+    // Above the hub's breakaway level it moves. The link's bending moment on the hub
+    // swings as the arm winds up, so the hub slides, stops, sticks and slides again; by the
+    // hub's angular momentum law ṗ = τ_1 + τ_f1, a period the hub slides through changes p
+    // by (τ_1 − F_c) T (it slides forward), and one it sticks through keeps the hub angle
+    // with a holding torque |τ_f1| ≤ F_s, so |Δp/T − τ_1| ≤ F_s (periods in which it comes
+    // to rest are neither). The elbow, whose load is far below its static level, stays
+    // locked.
+    let tau1 = 1.1 * fs[0];
+    let dt = 1e-3;
+    let mut p = plant(&robot);
+    let q0 = p.joint_angles();
+    let (mut sliding, mut sticking) = (0, 0);
+    let mut worst: f64 = 0.0;
+    for _ in 0..periods {
+        let (p0, stuck0, qa) = (hub_momentum(&p), p.stats().stuck_substeps[0], p.joint_angles());
+        let at_rest = p.joint_rates()[0].abs() <= STICK_RATE_TOL;
+        p.advance([tau1, 0.0], dt).unwrap();
+        let (dp, q) = (hub_momentum(&p) - p0, p.joint_angles());
+        match p.stats().stuck_substeps[0] - stuck0 {
+            4 if !at_rest => {}
+            0 => {
+                sliding += 1;
+                assert!(q[0] > qa[0], "the hub slides forward");
+                worst = worst.max((dp - (tau1 - fc[0]) * dt).abs() / ((tau1 - fc[0]) * dt));
+            }
+            4 => {
+                sticking += 1;
+                assert!((q[0] - qa[0]).abs() <= STICK_RATE_TOL * dt);
+                assert!((dp / dt - tau1).abs() <= fs[0] * (1.0 + 1e-6), "{}", dp / dt);
+            }
+            _ => {}
+        }
+    }
+    let q = p.joint_angles();
+    println!(
+        "hub at 1.1 F_s: moved {:.3e} rad; {sliding} periods sliding (momentum law within \
+         {worst:.2e}), {sticking} stuck; {:?}",
+        q[0] - q0[0],
+        p.stats()
+    );
+    assert!(q[0] - q0[0] > 1e-3, "{}", q[0] - q0[0]);
+    assert!(sliding > 30 && sticking > 10, "{sliding} sliding, {sticking} stuck");
+    assert!(worst < 1e-4, "angular momentum off by {worst} of (τ − F_c) T");
+    assert!((q[1] - q0[1]).abs() <= creep, "elbow moved {}", q[1] - q0[1]);
+    assert_eq!(p.stats().friction_unresolved, 0);
+    // Above the elbow's breakaway level: it moves (the hub holds the reaction).
+    let mut p = plant(&robot);
+    for _ in 0..periods {
+        p.advance([0.0, 1.1 * fs[1]], 1e-3).unwrap();
+    }
+    let q = p.joint_angles();
+    assert!(q[1] - q0[1] > 1e-3, "elbow moved {}", q[1] - q0[1]);
+    assert!((q[0] - q0[0]).abs() <= creep, "hub moved {}", q[0] - q0[0]);
+    // With friction switched off the same small hub torque turns the arm.
+    let mut free = Robot::sandia();
+    free.truth = TruthModel::ideal();
+    let mut p = plant(&free);
+    for _ in 0..periods {
+        p.advance([0.9 * fs[0], 0.0], 1e-3).unwrap();
+    }
+    assert!(p.joint_angles()[0] - q0[0] > 1e-3);
+}
+
+/// Work in = ΔT + ΔU + dissipated, with the joints' Coulomb and static friction
+/// dissipating, on torques that reverse (so the joints stop, stick and break away again):
+/// the imbalance is within 0.1 % of the energy in play, and the friction's dissipation is
+/// F_c times the distance slid, within 2 % (sub-steps that end in a stick may hold with up
+/// to F_s).
+#[test]
+fn friction_dissipation_closes_the_energy_balance() {
+    let robot = friction_only();
+    let fc = robot.truth.coulomb_friction;
+    let mut p = plant(&robot);
+    let e0 = p.energy().unwrap();
+    let (mut scale, mut worst) = (0.0f64, 0.0f64);
+    let mut slid = [0.0; 2];
+    let mut q_prev = p.joint_angles();
+    for k in 0..1500 {
+        let t = k as f64 * 1e-3;
+        let w = 2.0 * std::f64::consts::PI * 1.5;
+        let tau = [1.5 * (w * t).sin(), 0.12 * (1.3 * w * t).cos()];
+        for _ in 0..4 {
+            // The millisecond in four calls, to measure the distance slid every 0.25 ms.
+            p.advance(tau, 0.25e-3).unwrap();
+            let q = p.joint_angles();
+            for j in 0..2 {
+                slid[j] += (q[j] - q_prev[j]).abs();
+            }
+            q_prev = q;
+        }
+        let e = p.energy().unwrap();
+        scale = scale.max(e.kinetic + e.strain).max(e.coulomb_dissipated);
+        worst = worst.max(e.imbalance(&e0).abs());
+    }
+    let e = p.energy().unwrap();
+    let expected = fc[0] * slid[0] + fc[1] * slid[1];
+    println!(
+        "friction: dissipated {:.5} J, F_c × distance slid {expected:.5} J; worst imbalance \
+         {worst:.3e} J of {scale:.4} J; {:?}",
+        e.coulomb_dissipated,
+        p.stats()
+    );
+    assert!(p.stats().stuck_substeps[0] > 0 && p.stats().stuck_substeps[1] > 0);
+    assert!(p.stats().stuck_substeps[0] < p.stats().substeps / 2);
+    assert_eq!(p.stats().friction_unresolved, 0);
+    assert!(worst < 1e-3 * scale, "{worst} J of {scale} J");
+    assert!(
+        (e.coulomb_dissipated - expected).abs() < 0.02 * expected,
+        "{} J vs {expected} J",
+        e.coulomb_dissipated
+    );
+    assert!(p.state().rate.iter().all(|v| v.is_finite()));
+}
+
+/// A uniform cantilever (link 1's section, 0.489 m) cut at mid-length by a locked "elbow",
+/// 8 elements on each side (16 elements: the first two modes within 0.2 % and 1 % of the
+/// continuous beam's), no point masses, rotors or motor inertia.
+fn cantilever() -> Robot {
+    let mut r = Robot::sandia();
+    let half = flexslew::robot::Segment {
+        kind: flexslew::robot::SegmentKind::Link,
+        name: "half".into(),
+        length: 0.489 / 2.0,
+        ei: r.segments[1].ei,
+        mass_per_length: 1.96,
+        elements: 8,
+    };
+    r.segments = vec![half.clone(), half];
+    r.elbow = 1;
+    r.point_masses.clear();
+    r.rotary_inertias.clear();
+    r.motors[0].rotor_inertia = 0.0;
+    r.motors[1].rotor_inertia = 0.0;
+    r.truth = TruthModel::ideal();
+    r
+}
+
+fn clamped_locked(robot: &Robot) -> Vec<f64> {
+    let m = TruthPlant::model_of(robot);
+    modes(&m, 0.0, HubBoundary::Clamped, ElbowJoint::Locked)
+        .unwrap()
+        .frequencies_hz
+}
+
+/// The truth model's EI error: on a uniform cantilever with both links' EI × f the
+/// frequencies are the Euler–Bernoulli ones × √f (ω = (βL)² √(EI/ρAL⁴)); on the default arm
+/// with different factors inboard and outboard the shift of ω² is the first-order
+/// (Rayleigh) one, Σ_e (f_e − 1) k_e (φ_b − φ_a)² over the design modes φ (mass-normalized),
+/// to second order in the factors' error.
+#[test]
+fn ei_error_shifts_the_frequencies() {
+    let (l, ei, rho_a): (f64, f64, f64) = (0.489, Robot::sandia().segments[1].ei, 1.96);
+    let exact = |beta_l: f64| {
+        beta_l * beta_l * (ei / (rho_a * l.powi(4))).sqrt() / (2.0 * std::f64::consts::PI)
+    };
+    let design = cantilever();
+    let f = 0.97;
+    let mut truth = design.clone();
+    truth.truth.link_ei_factor = [f, f];
+    let (fd, ft) = (clamped_locked(&design), clamped_locked(&truth));
+    for (k, beta_l) in [(0, 1.875_104_068_7), (1, 4.694_091_132_9)] {
+        let closed = exact(beta_l) * f64::sqrt(f);
+        println!(
+            "cantilever mode {}: truth {:.4} Hz, design {:.4} Hz, Euler–Bernoulli × √0.97 {closed:.4} Hz",
+            k + 1,
+            ft[k],
+            fd[k]
+        );
+        assert!(((ft[k] / fd[k]) - f.sqrt()).abs() < 1e-9);
+        assert!((ft[k] - closed).abs() < [2e-3, 1e-2][k] * closed);
+    }
+
+    // The default arm, truth mesh and rotors, EI factors 0.97 inboard and 1.04 outboard.
+    let mut base = Robot::sandia();
+    base.truth = TruthModel::ideal();
+    let mut truth = base.clone();
+    truth.truth.link_ei_factor = [0.97, 1.04];
+    let model = TruthPlant::model_of(&base);
+    let factors = truth.truth.link_ei_factor;
+    // Each element's segment: a flexible link or not, inboard (0) or outboard (1).
+    let tr = TruthPlant::truth_robot(&base);
+    let kinds: Vec<(bool, usize)> = tr
+        .segments
+        .iter()
+        .enumerate()
+        .flat_map(|(i, s)| {
+            let link = s.kind == flexslew::robot::SegmentKind::Link;
+            std::iter::repeat_n((link, usize::from(i >= tr.elbow)), s.elements)
+        })
+        .collect();
+    assert_eq!(kinds.len(), model.elements.len());
+    for elbow in [ElbowJoint::Locked, ElbowJoint::Free] {
+        let d = modes(&model, 0.5, HubBoundary::Clamped, elbow).unwrap();
+        let t = modes(&TruthPlant::model_of(&truth), 0.5, HubBoundary::Clamped, elbow).unwrap();
+        let first = d.eigenvalues.iter().position(|&w2| w2 > 1.0).unwrap();
+        for k in first..first + 3 {
+            let phi = d.shapes.column(k);
+            let mut shift = 0.0;
+            for (el, &(link, side)) in model.elements.iter().zip(&kinds) {
+                if link {
+                    let dphi = phi[el.b] - phi[el.a];
+                    shift += (factors[side] - 1.0) * el.ei / el.length * dphi * dphi;
+                }
+            }
+            let (w2d, w2t) = (d.eigenvalues[k], t.eigenvalues[k]);
+            let predicted = w2d + shift;
+            println!(
+                "default arm, elbow {elbow:?}, mode {k}: design {:.3} Hz, truth {:.3} Hz, \
+                 Rayleigh {:.3} Hz",
+                w2d.sqrt() / std::f64::consts::TAU,
+                w2t.sqrt() / std::f64::consts::TAU,
+                predicted.sqrt() / std::f64::consts::TAU
+            );
+            assert!((w2t - w2d).abs() > 0.005 * w2d, "no shift in mode {k}");
+            assert!(
+                (w2t - predicted).abs() < 0.1 * (w2t - w2d).abs() + 1e-3 * w2d,
+                "mode {k}: ω² {w2t} against first order {predicted}"
+            );
+        }
+    }
+}
+
+/// The truth model's tip mass error: its inertia about the hub, straight arm turning
+/// rigidly, exceeds the design model's by the rotors and (factor − 1) × m_tip × L².
+#[test]
+fn tip_mass_error_is_in_the_truth_model() {
+    let robot = Robot::sandia();
+    let hub_inertia = |m: &FeModel| {
+        let th = m.undeformed([0.3, 0.0]);
+        2.0 * m.kinetic_energy(&th, &nalgebra::DVector::from_element(m.n, 1.0))
+    };
+    let design = hub_inertia(&FeModel::new(&robot));
+    let truth = hub_inertia(&TruthPlant::model_of(&robot));
+    let rotors = robot.motors[0].rotor_inertia + robot.motors[1].rotor_inertia;
+    let extra = (robot.truth.tip_mass_factor - 1.0) * 0.1 * robot.length().powi(2);
+    assert!((robot.truth.tip_mass_factor - 1.1).abs() < 1e-15);
+    assert!(
+        (truth - design - rotors - extra).abs() < 1e-12,
+        "{truth} vs {design} + {rotors} + {extra}"
+    );
 }

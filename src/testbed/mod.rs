@@ -39,7 +39,7 @@ pub mod truth;
 pub use log::{NodeLog, ServoLog, ServoLogError, ServoLogRow};
 pub use metrics::{compute_metrics, JointAngleSource, TestbedMetrics};
 pub use servo::{run_servo_loop, Drive, EnergySample, LoopOutput, Plant};
-pub use truth::{TruthPlant, TruthStats};
+pub use truth::{TruthPlant, TruthStats, FRICTION_ATTEMPTS, STICK_RATE_TOL};
 
 use crate::commands::JointCommands;
 use crate::dynamics::NewmarkSettings;
