@@ -602,3 +602,91 @@ fn tip_mass_error_is_in_the_truth_model() {
         "{truth} vs {design} + {rotors} + {extra}"
     );
 }
+
+/// The amplifiers clip at ±τ_max, the open-loop torques of strategy A as well as the
+/// servos': on the quintic over 0.9 s (it needs about 11.6 N·m at the hub, beyond 7 N·m) the
+/// logged hub torque is τ* clipped at ±7 N·m, and the saturation time is the time |τ*|
+/// exceeds 7 N·m. With the truth's saturation switched off (a diagnostic) the log holds τ*
+/// itself and the same saturation time is reported.
+#[test]
+fn amplifiers_saturate_at_the_torque_limit() {
+    let mut robot = Robot::sandia();
+    let tr = straight_line_quintic(&robot, 0.9, 1000.0).unwrap();
+    let settings = TestbedSettings {
+        settle_time: 0.1,
+        ..quiet()
+    };
+    let limit = robot.motors[0].torque_max;
+    let over = tr.samples[..tr.samples.len() - 1]
+        .iter()
+        .filter(|s| s.tau1.abs() > limit)
+        .count() as f64
+        * 1e-3;
+    let peak = tr.samples.iter().map(|s| s.tau1.abs()).fold(0.0, f64::max);
+    assert!(peak > 11.0 && over > 0.1, "peak {peak} N·m, {over} s over");
+    let a = run_testbed(&robot, &tr, Strategy::A, &settings).unwrap();
+    for (row, s) in a.log.rows.iter().zip(&tr.samples) {
+        assert!((row.tau1 - s.tau1.clamp(-limit, limit)).abs() < 1e-12);
+    }
+    assert!((a.metrics.saturation_s[0] - over).abs() < 1e-9, "{:?}", a.metrics);
+    let b = run_testbed(&robot, &tr, Strategy::B, &settings).unwrap();
+    let b_peak = b.log.rows.iter().map(|r| r.tau1.abs()).fold(0.0, f64::max);
+    assert!(b_peak == limit && b.metrics.saturation_s[0] > 0.0);
+    robot.truth.amplifier_saturation = false;
+    let ideal = run_testbed(&robot, &tr, Strategy::A, &settings).unwrap();
+    let logged = ideal.log.rows.iter().map(|r| r.tau1.abs()).fold(0.0, f64::max);
+    assert!((logged - peak).abs() < 1e-12, "{logged} vs {peak}");
+    assert_eq!(ideal.metrics.saturation_s, a.metrics.saturation_s);
+    println!(
+        "quintic over 0.9 s: peak τ1 {peak:.2} N·m, {over:.3} s beyond 7 N·m; A's maximum \
+         tip deviation {:.1} mm clipped, {:.1} mm without the limit",
+        1e3 * a.metrics.max_tip_deviation_m,
+        1e3 * ideal.metrics.max_tip_deviation_m
+    );
+}
+
+/// The optimizer plans at τ_max × planning_fraction (Eq. 2), the testbed saturates at the
+/// full τ_max: the optimal torques stay within the planning limits, so open loop never
+/// saturates, and the rigid-arm bound is the one at the planning limits. For a rigid arm
+/// torque limits scaled by c scale the minimum time by 1/√c (time scaling of
+/// τ = M(q) q̈ + c(q, q̇)), so the bound at fraction 0.9 is the one at 1 over √0.9.
+#[test]
+fn the_optimizer_plans_at_the_planning_fraction() {
+    use flexslew::plan::{time_optimal, RigidArm};
+    let robot = Robot::sandia();
+    let fraction = robot.motors.map(|m| m.planning_fraction);
+    assert_eq!(fraction, [0.9, 0.9]);
+    let man = robot.maneuver;
+    let settings = flexslew::plan::OptimizeSettings::default();
+    let bound = |c: f64| {
+        let tau = robot.motors.map(|m| c * m.torque_max);
+        let arm = RigidArm::new(&robot);
+        time_optimal(&arm, tau, man.start, man.end, man.elbow, settings.rigid_grid)
+            .unwrap()
+            .t_f
+    };
+    let (full, planned) = (bound(1.0), bound(0.9));
+    assert!(
+        (planned * 0.9f64.sqrt() / full - 1.0).abs() < 1e-6,
+        "{planned} vs {full}"
+    );
+    let r = flexslew::plan::optimize(&robot, &settings, &mut |_| rqp::Action::Continue).unwrap();
+    assert!(r.status.feasible(), "{:?}", r.status);
+    assert_eq!(r.rigid_bound_t_f, planned);
+    let planning = robot.motors.map(|m| m.planning_torque());
+    let peak = |f: fn(&flexslew::trajectory::TrajectorySample) -> f64| {
+        r.trajectory.samples.iter().map(|s| f(s).abs()).fold(0.0, f64::max)
+    };
+    let peaks = [peak(|s| s.tau1), peak(|s| s.tau2)];
+    println!(
+        "planned at {planning:?} N·m: t_f {:.4} s (rigid bound {planned:.4} s, {full:.4} s at \
+         the full limits); peak torques {peaks:?} N·m",
+        r.t_f
+    );
+    for j in 0..2 {
+        assert!(peaks[j] <= planning[j] * (1.0 + 1e-9), "{peaks:?}");
+        assert!(peaks[j] > 0.99 * planning[j], "a minimum-time plan uses its limit");
+    }
+    let a = run_testbed(&robot, &r.trajectory, Strategy::A, &quiet()).unwrap();
+    assert_eq!(a.metrics.saturation_s, [0.0, 0.0]);
+}
