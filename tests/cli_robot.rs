@@ -56,6 +56,8 @@ fn check_the_exported_default() {
         "3.6659 kg",
         "hub 7 N·m",
         "elbow 2.25 N·m",
+        "planning at   hub",
+        "Coulomb [0.15, 0.02] / static [0.2, 0.03] N·m",
     ] {
         assert!(out.contains(says), "`{out}` does not say `{says}`");
     }
@@ -73,6 +75,16 @@ fn check_the_exported_default() {
     assert!((v["length"].as_f64().unwrap() - 1.072).abs() < 1e-12);
     assert!((v["total_mass"].as_f64().unwrap() - 3.66592).abs() < 1e-12);
     assert_eq!(v["torque_max"], serde_json::json!([7.0, 2.25]));
+    let planning = v["planning_torque"].as_array().unwrap();
+    assert!((planning[0].as_f64().unwrap() - 6.3).abs() < 1e-12);
+    assert!((planning[1].as_f64().unwrap() - 2.025).abs() < 1e-12);
+    assert_eq!(v["motors"][1]["planning_fraction"], 0.9);
+    let truth = &v["truth"];
+    assert_eq!(truth["coulomb_friction"], serde_json::json!([0.15, 0.02]));
+    assert_eq!(truth["static_friction"], serde_json::json!([0.2, 0.03]));
+    assert_eq!(truth["link_ei_factor"], serde_json::json!([0.97, 1.04]));
+    assert_eq!(truth["tip_mass_factor"], 1.1);
+    assert_eq!(truth["amplifier_saturation"], true);
 }
 
 #[test]

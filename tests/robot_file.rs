@@ -156,8 +156,8 @@ fn optional_sections_default_to_the_documented_values() {
             "friction =",
             "planning_fraction =",
         ]
-            .iter()
-            .any(|k| t.starts_with(k));
+        .iter()
+        .any(|k| t.starts_with(k));
         if !skipping && !optional_key {
             text.push_str(line);
             text.push('\n');

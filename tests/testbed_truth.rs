@@ -142,7 +142,10 @@ fn energy_bookkeeping_closes() {
         last.kinetic + last.strain
     );
     assert!(last.bending_dissipated > 0.0 && last.friction_dissipated > 0.0);
-    assert!(last.coulomb_dissipated > 0.0, "the default truth's joint friction dissipates");
+    assert!(
+        last.coulomb_dissipated > 0.0,
+        "the default truth's joint friction dissipates"
+    );
     assert!(worst < 1e-3 * scale, "{worst} J of {scale} J");
 }
 
@@ -347,7 +350,11 @@ fn static_friction_holds_a_joint_below_breakaway() {
     let periods = 300;
     let duration = periods as f64 * 1e-3;
     let creep = STICK_RATE_TOL * duration;
-    for tau in [[0.9 * fs[0], 0.0], [0.0, 0.9 * fs[1]], [-0.9 * fs[0], 0.9 * fs[1]]] {
+    for tau in [
+        [0.9 * fs[0], 0.0],
+        [0.0, 0.9 * fs[1]],
+        [-0.9 * fs[0], 0.9 * fs[1]],
+    ] {
         let mut p = plant(&robot);
         let q0 = p.joint_angles();
         for _ in 0..periods {
@@ -355,9 +362,16 @@ fn static_friction_holds_a_joint_below_breakaway() {
         }
         let q = p.joint_angles();
         let moved = [(q[0] - q0[0]).abs(), (q[1] - q0[1]).abs()];
-        println!("torque {tau:?} N·m: joints moved {moved:?} rad; {:?}", p.stats());
+        println!(
+            "torque {tau:?} N·m: joints moved {moved:?} rad; {:?}",
+            p.stats()
+        );
         assert!(moved[0] <= creep && moved[1] <= creep, "{moved:?}");
-        assert!(p.state().rate.amax() < 1e-6, "nodal rates {}", p.state().rate.amax());
+        assert!(
+            p.state().rate.amax() < 1e-6,
+            "nodal rates {}",
+            p.state().rate.amax()
+        );
         assert!(p.stats().stuck_substeps == [4 * periods; 2]);
         assert_eq!(p.stats().friction_unresolved, 0);
     }
@@ -375,7 +389,11 @@ fn static_friction_holds_a_joint_below_breakaway() {
     let (mut sliding, mut sticking) = (0, 0);
     let mut worst: f64 = 0.0;
     for _ in 0..periods {
-        let (p0, stuck0, qa) = (hub_momentum(&p), p.stats().stuck_substeps[0], p.joint_angles());
+        let (p0, stuck0, qa) = (
+            hub_momentum(&p),
+            p.stats().stuck_substeps[0],
+            p.joint_angles(),
+        );
         let at_rest = p.joint_rates()[0].abs() <= STICK_RATE_TOL;
         p.advance([tau1, 0.0], dt).unwrap();
         let (dp, q) = (hub_momentum(&p) - p0, p.joint_angles());
@@ -389,7 +407,11 @@ fn static_friction_holds_a_joint_below_breakaway() {
             4 => {
                 sticking += 1;
                 assert!((q[0] - qa[0]).abs() <= STICK_RATE_TOL * dt);
-                assert!((dp / dt - tau1).abs() <= fs[0] * (1.0 + 1e-6), "{}", dp / dt);
+                assert!(
+                    (dp / dt - tau1).abs() <= fs[0] * (1.0 + 1e-6),
+                    "{}",
+                    dp / dt
+                );
             }
             _ => {}
         }
@@ -402,9 +424,19 @@ fn static_friction_holds_a_joint_below_breakaway() {
         p.stats()
     );
     assert!(q[0] - q0[0] > 1e-3, "{}", q[0] - q0[0]);
-    assert!(sliding > 30 && sticking > 10, "{sliding} sliding, {sticking} stuck");
-    assert!(worst < 1e-4, "angular momentum off by {worst} of (τ − F_c) T");
-    assert!((q[1] - q0[1]).abs() <= creep, "elbow moved {}", q[1] - q0[1]);
+    assert!(
+        sliding > 30 && sticking > 10,
+        "{sliding} sliding, {sticking} stuck"
+    );
+    assert!(
+        worst < 1e-4,
+        "angular momentum off by {worst} of (τ − F_c) T"
+    );
+    assert!(
+        (q[1] - q0[1]).abs() <= creep,
+        "elbow moved {}",
+        q[1] - q0[1]
+    );
     assert_eq!(p.stats().friction_unresolved, 0);
     // Above the elbow's breakaway level: it moves (the hub holds the reaction).
     let mut p = plant(&robot);
@@ -554,7 +586,13 @@ fn ei_error_shifts_the_frequencies() {
     assert_eq!(kinds.len(), model.elements.len());
     for elbow in [ElbowJoint::Locked, ElbowJoint::Free] {
         let d = modes(&model, 0.5, HubBoundary::Clamped, elbow).unwrap();
-        let t = modes(&TruthPlant::model_of(&truth), 0.5, HubBoundary::Clamped, elbow).unwrap();
+        let t = modes(
+            &TruthPlant::model_of(&truth),
+            0.5,
+            HubBoundary::Clamped,
+            elbow,
+        )
+        .unwrap();
         let first = d.eigenvalues.iter().position(|&w2| w2 > 1.0).unwrap();
         for k in first..first + 3 {
             let phi = d.shapes.column(k);
@@ -628,13 +666,22 @@ fn amplifiers_saturate_at_the_torque_limit() {
     for (row, s) in a.log.rows.iter().zip(&tr.samples) {
         assert!((row.tau1 - s.tau1.clamp(-limit, limit)).abs() < 1e-12);
     }
-    assert!((a.metrics.saturation_s[0] - over).abs() < 1e-9, "{:?}", a.metrics);
+    assert!(
+        (a.metrics.saturation_s[0] - over).abs() < 1e-9,
+        "{:?}",
+        a.metrics
+    );
     let b = run_testbed(&robot, &tr, Strategy::B, &settings).unwrap();
     let b_peak = b.log.rows.iter().map(|r| r.tau1.abs()).fold(0.0, f64::max);
     assert!(b_peak == limit && b.metrics.saturation_s[0] > 0.0);
     robot.truth.amplifier_saturation = false;
     let ideal = run_testbed(&robot, &tr, Strategy::A, &settings).unwrap();
-    let logged = ideal.log.rows.iter().map(|r| r.tau1.abs()).fold(0.0, f64::max);
+    let logged = ideal
+        .log
+        .rows
+        .iter()
+        .map(|r| r.tau1.abs())
+        .fold(0.0, f64::max);
     assert!((logged - peak).abs() < 1e-12, "{logged} vs {peak}");
     assert_eq!(ideal.metrics.saturation_s, a.metrics.saturation_s);
     println!(
@@ -661,9 +708,16 @@ fn the_optimizer_plans_at_the_planning_fraction() {
     let bound = |c: f64| {
         let tau = robot.motors.map(|m| c * m.torque_max);
         let arm = RigidArm::new(&robot);
-        time_optimal(&arm, tau, man.start, man.end, man.elbow, settings.rigid_grid)
-            .unwrap()
-            .t_f
+        time_optimal(
+            &arm,
+            tau,
+            man.start,
+            man.end,
+            man.elbow,
+            settings.rigid_grid,
+        )
+        .unwrap()
+        .t_f
     };
     let (full, planned) = (bound(1.0), bound(0.9));
     assert!(
@@ -675,7 +729,11 @@ fn the_optimizer_plans_at_the_planning_fraction() {
     assert_eq!(r.rigid_bound_t_f, planned);
     let planning = robot.motors.map(|m| m.planning_torque());
     let peak = |f: fn(&flexslew::trajectory::TrajectorySample) -> f64| {
-        r.trajectory.samples.iter().map(|s| f(s).abs()).fold(0.0, f64::max)
+        r.trajectory
+            .samples
+            .iter()
+            .map(|s| f(s).abs())
+            .fold(0.0, f64::max)
     };
     let peaks = [peak(|s| s.tau1), peak(|s| s.tau2)];
     println!(
@@ -685,7 +743,10 @@ fn the_optimizer_plans_at_the_planning_fraction() {
     );
     for j in 0..2 {
         assert!(peaks[j] <= planning[j] * (1.0 + 1e-9), "{peaks:?}");
-        assert!(peaks[j] > 0.99 * planning[j], "a minimum-time plan uses its limit");
+        assert!(
+            peaks[j] > 0.99 * planning[j],
+            "a minimum-time plan uses its limit"
+        );
     }
     let a = run_testbed(&robot, &r.trajectory, Strategy::A, &quiet()).unwrap();
     assert_eq!(a.metrics.saturation_s, [0.0, 0.0]);

@@ -61,8 +61,20 @@ fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
             "torque_max": m.torque_max,
             "rotor_inertia": m.rotor_inertia,
             "friction": m.friction,
+            "planning_fraction": m.planning_fraction,
         })
     };
+    let tr = &robot.truth;
+    let truth = json!({
+        "elements_per_link": tr.elements_per_link,
+        "damping": tr.damping,
+        "substeps": tr.substeps,
+        "coulomb_friction": tr.coulomb_friction,
+        "static_friction": tr.static_friction,
+        "amplifier_saturation": tr.amplifier_saturation,
+        "link_ei_factor": tr.link_ei_factor,
+        "tip_mass_factor": tr.tip_mass_factor,
+    });
     if json {
         let m = &robot.maneuver;
         return print_json(&json!({
@@ -81,7 +93,9 @@ fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
             "outboard_length": s.outboard_length,
             "total_mass": s.total_mass,
             "torque_max": s.torque_max,
+            "planning_torque": s.planning_torque,
             "motors": [motor(0), motor(1)],
+            "truth": truth,
             "maneuver": {
                 "start": m.start,
                 "end": m.end,
@@ -112,6 +126,23 @@ fn check(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
     println!(
         "  torque limits hub {} N·m, elbow {} N·m",
         s.torque_max[0], s.torque_max[1]
+    );
+    println!(
+        "  planning at   hub {} N·m, elbow {} N·m (torque_max × planning_fraction)",
+        s.planning_torque[0], s.planning_torque[1]
+    );
+    println!(
+        "  truth model   friction Coulomb {:?} / static {:?} N·m; EI × {:?}; tip mass × {}; \
+         amplifiers {}",
+        tr.coulomb_friction,
+        tr.static_friction,
+        tr.link_ei_factor,
+        tr.tip_mass_factor,
+        if tr.amplifier_saturation {
+            "saturate at ±torque_max"
+        } else {
+            "without limit (diagnostic)"
+        }
     );
     let m = &robot.maneuver;
     println!(

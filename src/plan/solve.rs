@@ -85,7 +85,10 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
     let (q_end, q_start) = (q[0], q[1]);
     // Eq. (2) at the planning limits τ_max × planning_fraction (the rest is the servos'
     // headroom); the rigid bound below is the one at these limits.
-    let tau_max = [robot.motors[0].planning_torque(), robot.motors[1].planning_torque()];
+    let tau_max = [
+        robot.motors[0].planning_torque(),
+        robot.motors[1].planning_torque(),
+    ];
     let rigid = time_optimal(
         &arm,
         tau_max,

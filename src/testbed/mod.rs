@@ -3,16 +3,19 @@
 //!
 //! - Actuators, Eq. (4): J_m θ̈_m + B_m θ̇_m = K_i i_a − τ_L. The amplifier is ideal (the
 //!   current follows its command), so the motor torque is K_i i_a, clipped at ±τ_max
-//!   (counted). The rotor inertia J_m turns with the joint (direct drive): in the truth model
-//!   it is a rotary inertia on the hub node (hub motor) and on the outboard elbow node (elbow
-//!   motor), and B_m is a viscous joint friction on the joint rate.
+//!   (counted; open-loop torques too). The rotor inertia J_m turns with the joint (direct
+//!   drive): in the truth model it is a rotary inertia on the hub node (hub motor) and on the
+//!   outboard elbow node (elbow motor), and B_m is a viscous joint friction on the joint rate.
 //! - Digital PD servo, Eq. (5), K_i i_a = K_p (θ_c − θ_m) + K_D (θ̇_c − θ̇_m), at the sensors'
 //!   sample rate (1 kHz) with zero-order hold ([`servo`]); with a rigid load it gives the
 //!   closed loop of Eq. (6), J θ̈ + (B_m + K_D) θ̇ + K_p θ = K_D θ̇_c + K_p θ_c − τ_L.
 //! - Sensors ([`sensors`]): quantized encoders, tachometers through an A/D with seeded
 //!   Gaussian noise and the 100 Hz Euler low-pass.
 //! - Truth model ([`truth`]): the robot re-meshed finer, with link damping η and the motors,
-//!   integrated by Newmark-β with sub-steps inside each control period.
+//!   integrated by Newmark-β with sub-steps inside each control period, and the
+//!   imperfections of a real arm (`robot.truth`): joint Coulomb friction with a static
+//!   level (stick–slip resolved per sub-step), amplifier saturation, link EI and tip mass
+//!   error against the design model.
 //! - Strategies (the paper's Fig. 7): A, the optimal torques τ* as current commands (zero
 //!   current after t_f); B, PD servos commanded with q*, q̇*; C, PD servos with any
 //!   [`JointCommands`] (the precompensator's output).

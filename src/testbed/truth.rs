@@ -424,13 +424,25 @@ impl TruthPlant {
         let s = &self.state;
         self.trig.set(&s.theta);
         let m = &self.model;
-        m.jacobian(&self.trig, &s.rate, &s.accel, [1.0, 0.0, 0.0], &mut self.mass);
+        m.jacobian(
+            &self.trig,
+            &s.rate,
+            &s.accel,
+            [1.0, 0.0, 0.0],
+            &mut self.mass,
+        );
         self.mass_factored = self.lu.factor(&self.mass);
         if !self.mass_factored {
             return Err(self.singular());
         }
         self.stats.mass_factorizations += 1;
-        m.jacobian(&self.trig, &s.rate, &s.accel, [1.0, g * h, b * h * h], &mut f.jac_s);
+        m.jacobian(
+            &self.trig,
+            &s.rate,
+            &s.accel,
+            [1.0, g * h, b * h * h],
+            &mut f.jac_s,
+        );
         if !f.lu_s.factor(&f.jac_s) {
             return Err(self.singular());
         }
