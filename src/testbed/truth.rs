@@ -111,7 +111,7 @@ impl JointFriction {
         for _ in 0..50 {
             let old = tf;
             for j in 0..2 {
-                if self.stiction[j] == 0.0 || !(w[j][j] > 0.0) {
+                if self.stiction[j] == 0.0 || w[j][j].is_nan() || w[j][j] <= 0.0 {
                     continue;
                 }
                 let k = 1 - j;
@@ -517,13 +517,15 @@ impl TruthPlant {
                     resolved = true;
                     break;
                 }
-                tf = next;
+                if attempt + 1 < FRICTION_ATTEMPTS {
+                    tf = next; // integrated on the next attempt
+                }
             }
             if !resolved {
                 self.stats.friction_unresolved += 1;
             }
-            for j in 0..2 {
-                self.stats.stuck_substeps[j] += usize::from(stuck[j]);
+            for (count, &held) in self.stats.stuck_substeps.iter_mut().zip(&stuck) {
+                *count += usize::from(held);
             }
             f.torque = tf;
             self.book(q_old, tau, tf, h);
