@@ -4,7 +4,9 @@
 //! `elbow` (index of the first outboard segment, as `Robot::elbow`), `elements`, `nodes`
 //! (1 + Σ elements + 1), `elbow_nodes` ([j, j+1]), `length`, `inboard_length`,
 //! `outboard_length` (m), `total_mass` (kg, segments and point masses), `torque_max`
-//! ([hub, elbow], N·m), `motors`, `maneuver`, `dynamic_check` (`frequencies_hz`,
+//! ([hub, elbow], N·m), `planning_torque` (τ_max × planning_fraction, N·m), `motors` (each
+//! `torque_max`, `rotor_inertia`, `friction`, `planning_fraction`), `truth` (the `[truth]`
+//! fields), `maneuver`, `dynamic_check` (`frequencies_hz`,
 //! `design_steps`, `testbed_periods`: see `flexslew::robot::sanity`). On an invalid file,
 //! or one that fails the dynamic check, it prints `{"ok": false, "error": "..."}` and exits
 //! non-zero.
