@@ -28,7 +28,7 @@ use crate::io::{check_range, fmt_num, OutOfRange};
 use nalgebra::{Complex, DMatrix, DVector, Matrix2, SVector, Vector2};
 
 /// Settings of [`identify`]; defaults documented per field.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifySettings {
     /// Fitting window [T_0, T_1], s (inclusive). Default `None`: the whole log.
     pub window: Option<(f64, f64)>,
@@ -36,6 +36,29 @@ pub struct IdentifySettings {
     pub start: Option<TransferFunction>,
     /// The Levenberg–Marquardt settings ([`LmSettings::default`]).
     pub lm: LmSettings,
+    /// A fit with a coefficient whose relative standard error exceeds this is
+    /// [`FitStatus::Degenerate`]. Default 1.0 (100 %).
+    pub max_relative_std: f64,
+    /// A fit whose Jacobian (in the logarithms of the coefficients) has a condition number
+    /// above this is [`FitStatus::IllConditioned`]: some combination of the coefficients
+    /// moves the fit's output less than 1/`max_condition` of what the best-determined
+    /// one does. Default 1e4.
+    pub max_condition: f64,
+    /// A fit with R² below this is [`FitStatus::PoorFit`]. Default 0.99.
+    pub min_r2: f64,
+}
+
+impl Default for IdentifySettings {
+    fn default() -> Self {
+        IdentifySettings {
+            window: None,
+            start: None,
+            lm: LmSettings::default(),
+            max_relative_std: 1.0,
+            max_condition: 1e4,
+            min_r2: 0.99,
+        }
+    }
 }
 
 impl IdentifySettings {
@@ -84,6 +107,9 @@ impl IdentifySettings {
         check_range("lm.ftol", lm.ftol, 0.0, 1.0, "")?;
         check_range("lm.fd_step", lm.fd_step, 1e-12, 1.0, "")?;
         check_range("lm.initial_lambda", lm.initial_lambda, 1e-12, 1e12, "")?;
+        check_range("max_relative_std", self.max_relative_std, 1e-6, 1e6, "")?;
+        check_range("max_condition", self.max_condition, 1.0, 1e16, "")?;
+        check_range("min_r2", self.min_r2, -1e6, 1.0, "")?;
         Ok(())
     }
 }
@@ -98,6 +124,66 @@ pub enum StartKind {
     Grid,
     /// Given in [`IdentifySettings::start`].
     Given,
+}
+
+/// Whether an identified operator can be used (inverted) as it stands.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "status", content = "reason")]
+pub enum FitStatus {
+    /// Converged, every coefficient determined (relative standard errors within
+    /// [`IdentifySettings::max_relative_std`], condition within
+    /// [`IdentifySettings::max_condition`]) and R² ≥ [`IdentifySettings::min_r2`].
+    Ok,
+    /// A coefficient at a bound of the search box, or not determined by the data (a
+    /// singular Gauss–Newton matrix, or a relative standard error above the limit); the
+    /// reason names it.
+    Degenerate(String),
+    /// Every coefficient within its limits, but the Jacobian's condition number is above
+    /// [`IdentifySettings::max_condition`]: a combination of coefficients is poorly
+    /// determined (e.g. a near-cancelling pole and zero).
+    IllConditioned(String),
+    /// Determined, but the operator explains too little of the measured angle.
+    PoorFit(String),
+    /// The solver stopped at a budget (the best point is reported).
+    NotConverged(String),
+}
+
+impl FitStatus {
+    /// `ok`, `degenerate`, `ill_conditioned`, `poor_fit` or `not_converged`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FitStatus::Ok => "ok",
+            FitStatus::Degenerate(_) => "degenerate",
+            FitStatus::IllConditioned(_) => "ill_conditioned",
+            FitStatus::PoorFit(_) => "poor_fit",
+            FitStatus::NotConverged(_) => "not_converged",
+        }
+    }
+
+    /// The reason (empty for [`FitStatus::Ok`]).
+    pub fn reason(&self) -> &str {
+        match self {
+            FitStatus::Ok => "",
+            FitStatus::Degenerate(r)
+            | FitStatus::IllConditioned(r)
+            | FitStatus::PoorFit(r)
+            | FitStatus::NotConverged(r) => r,
+        }
+    }
+
+    /// Whether the operator may be inverted as it stands (only [`FitStatus::Ok`]).
+    pub fn is_ok(&self) -> bool {
+        *self == FitStatus::Ok
+    }
+}
+
+impl std::fmt::Display for FitStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FitStatus::Ok => write!(f, "ok"),
+            other => write!(f, "{}: {}", other.name(), other.reason()),
+        }
+    }
 }
 
 /// An identified operator and how well it fits.
@@ -120,15 +206,30 @@ pub struct Fit {
     /// Correlation matrix of (K, n_0, d_1, d_0) from the Gauss–Newton Hessian at the
     /// optimum; `None` if that is singular (parameters not identifiable from the data).
     pub correlation: Option<[[f64; 4]; 4]>,
-    /// Relative standard errors of (K, n_0, d_1, d_0), assuming white measurement noise.
+    /// Relative standard errors of (K, n_0, d_1, d_0), assuming white measurement noise
+    /// (the residual variance times the inverse Gauss–Newton matrix at the optimum, in the
+    /// logarithms of the coefficients, whose standard errors are the relative ones).
     pub relative_std: Option<[f64; 4]>,
+    /// Standard errors of (K, n_0, d_1, d_0), in their units.
+    pub std_error: Option<[f64; 4]>,
+    /// Condition number of the Jacobian in the logarithms of the coefficients,
+    /// √(λ_max/λ_min) of JᵀJ (∞ if singular).
+    pub condition_number: f64,
+    /// Whether the operator can be inverted as it stands, and if not why.
+    pub fit_status: FitStatus,
+    /// The search box of (K, n_0, d_1, d_0), from the sampling and the log's length (see
+    /// the module documentation).
+    pub bounds: [(f64, f64); 4],
+    /// Samples of the window left out of the error integral ([`ServoLog::excluded`]).
+    pub excluded: usize,
     /// The window used, s.
     pub window: (f64, f64),
-    /// Samples in the window.
+    /// Samples in the window whose error is integrated (excluded ones not counted).
     pub samples: usize,
     pub iterations: usize,
     /// Simulations of Eq. (8) run (start and Jacobians included).
     pub evaluations: usize,
+    /// Why the Levenberg–Marquardt iteration stopped.
     pub status: LmStatus,
     /// θ̃_m over the whole log (for plots such as the paper's Fig. 8).
     pub simulated: Vec<f64>,
@@ -178,8 +279,13 @@ impl Fit {
             "parameters": ["K", "n0", "d1", "d0"],
             "correlation": self.correlation,
             "relative_std": self.relative_std,
+            "std_error": self.std_error,
+            "condition_number": self.condition_number.is_finite().then_some(self.condition_number),
+            "fit_status": self.fit_status,
+            "bounds": self.bounds.iter().map(|b| [b.0, b.1]).collect::<Vec<_>>(),
             "window_s": [self.window.0, self.window.1],
             "samples": self.samples,
+            "excluded_samples": self.excluded,
             "iterations": self.iterations,
             "evaluations": self.evaluations,
             "status": self.status,
@@ -192,10 +298,15 @@ impl Fit {
 struct Problem<'a> {
     u: &'a [f64],
     y: &'a [f64],
+    /// Per sample: excluded from the integral (empty: none).
+    excluded: &'a [bool],
     lo: usize,
     hi: usize,
     h: f64,
     sim: Vec<f64>,
+    /// The box in the logarithms of (K, n_0, d_1, d_0).
+    lower: SVector<f64, 4>,
+    upper: SVector<f64, 4>,
 }
 
 fn from_logs(x: &SVector<f64, 4>) -> TransferFunction {
@@ -231,10 +342,38 @@ impl Residuals<4> for Problem<'_> {
         }
         let w = self.h.sqrt();
         for (i, ri) in r.iter_mut().enumerate() {
-            *ri = w * (self.sim[self.lo + i] - self.y[self.lo + i]);
+            let k = self.lo + i;
+            *ri = if self.excluded.get(k).copied().unwrap_or(false) {
+                0.0
+            } else {
+                w * (self.sim[k] - self.y[k])
+            };
         }
         true
     }
+    fn project(&self, x: &mut SVector<f64, 4>) {
+        for j in 0..4 {
+            x[j] = x[j].clamp(self.lower[j], self.upper[j]);
+        }
+    }
+}
+
+/// Names of the coefficients, in the order of the parameter vector.
+const NAMES: [&str; 4] = ["K", "n0", "d1", "d0"];
+
+/// The search box of (K, n_0, d_1, d_0) for a sampling step `h` and a span `span` (s):
+/// with ω_hi = π/h (the Nyquist rate) and ω_lo = 2π/(10 span) (a tenth of the slowest
+/// rate the span shows), n_0 ∈ [ω_lo, ω_hi], d_1 ∈ [ω_lo/100, 2 ω_hi],
+/// d_0 ∈ [ω_lo², ω_hi²], K ∈ [ω_lo/1000, 1000 ω_hi].
+pub fn search_box(h: f64, span: f64) -> [(f64, f64); 4] {
+    let hi = std::f64::consts::PI / h;
+    let lo = (2.0 * std::f64::consts::PI / (10.0 * span.max(h))).min(hi / 10.0);
+    [
+        (lo / 1e3, 1e3 * hi),
+        (lo, hi),
+        (lo / 100.0, 2.0 * hi),
+        (lo * lo, hi * hi),
+    ]
 }
 
 /// Identify Eq. (7) from a log (see the module doc for the method).
@@ -253,39 +392,67 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
     if ptp(&u[..hi]) == 0.0 {
         return Err(IdentifyError::Constant("command"));
     }
-    let range = ptp(&y[lo..hi]);
+    let used: Vec<usize> = (lo..hi).filter(|&i| !log.is_excluded(i)).collect();
+    if used.len() < MIN_SAMPLES {
+        return Err(IdentifyError::TooFew(used.len()));
+    }
+    let yw: Vec<f64> = used.iter().map(|&i| y[i]).collect();
+    let range = ptp(&yw);
     if range == 0.0 {
         return Err(IdentifyError::Constant("measured angle"));
     }
-    if (lo..hi).all(|i| (y[i] - u[i]).abs() <= 1e-12 * range) {
+    if used.iter().all(|&i| (y[i] - u[i]).abs() <= 1e-12 * range) {
         return Err(IdentifyError::NoDynamics);
     }
+    let bounds = search_box(log.dt, log.t[hi - 1] - log.t[0]);
     let mut p = Problem {
         u,
         y,
+        excluded: &log.excluded,
         lo,
         hi,
         h: log.dt,
         sim: vec![0.0; log.len()],
+        lower: SVector::<f64, 4>::from_fn(|j, _| bounds[j].0.ln()),
+        upper: SVector::<f64, 4>::from_fn(|j, _| bounds[j].1.ln()),
     };
     let (start, start_kind, start_evals) = match s.start {
         Some(tf) => (tf, StartKind::Given, 0),
         None => automatic_start(&mut p).ok_or(IdentifyError::NoStart)?,
     };
-    let res = lm::minimize(&mut p, to_logs(&start), &s.lm).ok_or(IdentifyError::NoStart)?;
+    let mut x0 = to_logs(&start);
+    p.project(&mut x0);
+    let res = lm::minimize(&mut p, x0, &s.lm).ok_or(IdentifyError::NoStart)?;
     let tf = from_logs(&res.x);
     p.simulate(&tf);
-    let m = hi - lo;
-    let sse: f64 = (lo..hi).map(|i| (p.sim[i] - y[i]).powi(2)).sum();
-    let mean = y[lo..hi].iter().sum::<f64>() / m as f64;
-    let sst: f64 = y[lo..hi].iter().map(|v| (v - mean).powi(2)).sum();
+    let m = used.len();
+    let sse: f64 = used.iter().map(|&i| (p.sim[i] - y[i]).powi(2)).sum();
+    let mean = yw.iter().sum::<f64>() / m as f64;
+    let sst: f64 = yw.iter().map(|v| (v - mean).powi(2)).sum();
     let rms_error = (sse / m as f64).sqrt();
-    let (correlation, relative_std) = match res.jtj.try_inverse() {
+    // JᵀJ symmetrized (the inverse of a symmetric matrix by LU is symmetric only to
+    // round-off), its eigenvalues for the condition number.
+    let jtj = 0.5 * (res.jtj + res.jtj.transpose());
+    let eig = jtj.symmetric_eigenvalues();
+    let (emin, emax) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+    let condition_number = if emin > 0.0 && emax > 0.0 {
+        (emax / emin).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let (correlation, relative_std) = match jtj.try_inverse() {
         Some(c) if (0..4).all(|i| c[(i, i)] > 0.0) => {
+            let c = 0.5 * (c + c.transpose());
             let mut corr = [[0.0; 4]; 4];
             for (i, row) in corr.iter_mut().enumerate() {
                 for (j, v) in row.iter_mut().enumerate() {
-                    *v = c[(i, j)] / (c[(i, i)] * c[(j, j)]).sqrt();
+                    *v = if i == j {
+                        1.0
+                    } else {
+                        c[(i, j)] / (c[(i, i)] * c[(j, j)]).sqrt()
+                    };
                 }
             }
             let s2 = 2.0 * res.cost / (m.saturating_sub(4).max(1)) as f64;
@@ -294,6 +461,20 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         }
         _ => (None, None),
     };
+    let coefs = [tf.k, tf.n0, tf.d1, tf.d0];
+    let std_error = relative_std.map(|r| std::array::from_fn(|i| r[i] * coefs[i]));
+    let r2 = 1.0 - sse / sst;
+    let fit_status = classify(
+        s,
+        res.status,
+        &res.x,
+        &p.lower,
+        &p.upper,
+        &coefs,
+        relative_std.as_ref(),
+        condition_number,
+        r2,
+    );
     crate::io::check_named(
         "result",
         &[
@@ -315,9 +496,14 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         dc_gain: tf.dc_gain(),
         rms_error,
         nrmse: rms_error / range,
-        r2: 1.0 - sse / sst,
+        r2,
         correlation,
         relative_std,
+        std_error,
+        condition_number,
+        fit_status,
+        bounds,
+        excluded: (hi - lo) - m,
         window: (log.t[lo], log.t[hi - 1]),
         samples: m,
         iterations: res.iterations,
@@ -325,6 +511,71 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         status: res.status,
         simulated: p.sim,
     })
+}
+
+/// The status of a fit (see [`FitStatus`]), the first that applies of: not converged,
+/// degenerate (at a bound, singular, a relative standard error above the limit),
+/// ill-conditioned, poor fit, ok.
+#[allow(clippy::too_many_arguments)]
+fn classify(
+    s: &IdentifySettings,
+    lm_status: LmStatus,
+    x: &SVector<f64, 4>,
+    lower: &SVector<f64, 4>,
+    upper: &SVector<f64, 4>,
+    coefs: &[f64; 4],
+    relative_std: Option<&[f64; 4]>,
+    condition: f64,
+    r2: f64,
+) -> FitStatus {
+    if !lm_status.converged() {
+        return FitStatus::NotConverged(format!(
+            "the solver stopped at its budget ({lm_status:?})"
+        ));
+    }
+    // "At a bound": within 1e-6 of it in the logarithm (the box projects trial points,
+    // so a coefficient pushed beyond sits on the bound itself).
+    for j in 0..4 {
+        for (b, side) in [(lower[j], "lower"), (upper[j], "upper")] {
+            if (x[j] - b).abs() <= 1e-6 {
+                return FitStatus::Degenerate(format!(
+                    "{} = {} at the {side} bound {} of the search box (the data do not hold it inside the range the sampling can show)",
+                    NAMES[j],
+                    fmt_num(coefs[j]),
+                    fmt_num(b.exp())
+                ));
+            }
+        }
+    }
+    let Some(rel) = relative_std else {
+        return FitStatus::Degenerate(
+            "the Gauss–Newton matrix is singular: the coefficients are not identifiable from the data".into(),
+        );
+    };
+    if let Some(j) = (0..4).find(|&j| !(rel[j] <= s.max_relative_std)) {
+        return FitStatus::Degenerate(format!(
+            "{} = {} has a relative standard error of {} % (above {} %)",
+            NAMES[j],
+            fmt_num(coefs[j]),
+            fmt_num(100.0 * rel[j]),
+            fmt_num(100.0 * s.max_relative_std)
+        ));
+    }
+    if !(condition <= s.max_condition) {
+        return FitStatus::IllConditioned(format!(
+            "condition number {} of the Jacobian in log-coefficients (above {})",
+            fmt_num(condition),
+            fmt_num(s.max_condition)
+        ));
+    }
+    if !(r2 >= s.min_r2) {
+        return FitStatus::PoorFit(format!(
+            "R² = {} (below {})",
+            fmt_num(r2),
+            fmt_num(s.min_r2)
+        ));
+    }
+    FitStatus::Ok
 }
 
 /// Sample range [lo, hi) of the window.
@@ -401,6 +652,9 @@ fn arx_denominator(p: &Problem) -> Option<(f64, f64)> {
     let mut a = DMatrix::<f64>::zeros(m, 4);
     let mut b = DVector::<f64>::zeros(m);
     for (row, k) in (lo..hi).enumerate() {
+        if p.excluded.get(k).copied().unwrap_or(false) {
+            continue; // a zero row
+        }
         a[(row, 0)] = -p.y[k - 1];
         a[(row, 1)] = -p.y[k - 2];
         a[(row, 2)] = p.u[k - 1];
@@ -453,6 +707,9 @@ fn numerator_fit(
     let mut n = Matrix2::zeros();
     let mut rhs = Vector2::zeros();
     for i in p.lo..p.hi {
+        if p.excluded.get(i).copied().unwrap_or(false) {
+            continue;
+        }
         let v = Vector2::new(x1[i], x2[i]);
         n += v * v.transpose();
         rhs += v * p.y[i];

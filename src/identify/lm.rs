@@ -11,7 +11,7 @@
 //! boundary, for a 4-parameter problem that needs ~100 lines. Writing it here keeps one
 //! nalgebra, gives the JᵀJ at the optimum for the parameter correlations, and lets a
 //! residual evaluation report "outside the model's domain" (unstable denominator) as a
-//! failed step. The crate (MINPACK's algorithm) is the oracle in `tests/identify_oracle.rs`:
+//! failed step, and a box projects trial points ([`Residuals::project`]). The crate (MINPACK's algorithm) is the oracle in `tests/identify_oracle.rs`:
 //! from the same start both reach the same minimum of a noisy fit of Eq. (8).
 
 use nalgebra::{DMatrix, SMatrix, SVector};
@@ -81,6 +81,9 @@ pub trait Residuals<const P: usize> {
     /// Fill `r` (length [`Residuals::count`]) at `x`; return false if `x` is outside the
     /// model's domain (the step is then rejected).
     fn eval(&mut self, x: &SVector<f64, P>, r: &mut [f64]) -> bool;
+    /// Project a trial point onto the feasible set (a box, say) before it is evaluated.
+    /// Default: no constraint.
+    fn project(&self, _x: &mut SVector<f64, P>) {}
 }
 
 /// The minimizer and what it cost.
@@ -171,10 +174,12 @@ pub fn minimize<const P: usize, R: Residuals<P>>(
             }
             continue;
         };
+        let mut x_try = x + delta;
+        problem.project(&mut x_try);
+        let delta = x_try - x;
         if (0..P).all(|j| delta[j].abs() <= s.xtol * (x[j].abs() + s.xtol)) {
             return finish(x, cost, jtj, iterations, evaluations, LmStatus::SmallStep);
         }
-        let x_try = x + delta;
         evaluations += 1;
         let ok = problem.eval(&x_try, &mut r_try);
         let cost_try = if ok {

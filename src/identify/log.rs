@@ -53,6 +53,10 @@ pub struct ServoLog {
     pub measured: Vec<f64>,
     /// The time step (mean of the steps), s.
     pub dt: f64,
+    /// Samples left out of the fit's error integral (empty: none), e.g. where the
+    /// amplifier was saturated and Eq. (7) does not describe the joint
+    /// ([`ServoLog::exclude_saturated`]). The simulation of Eq. (8) still runs through them.
+    pub excluded: Vec<bool>,
 }
 
 /// A log that cannot be used, with the file, line and column.
@@ -146,6 +150,7 @@ impl ServoLog {
             command,
             measured,
             dt,
+            excluded: Vec::new(),
         })
     }
 
@@ -228,7 +233,40 @@ impl ServoLog {
             command,
             measured,
             dt,
+            excluded: Vec::new(),
         })
+    }
+
+    /// Leave out of the fit every sample where |`torque`| ≥ `torque_max` (the amplifier
+    /// clipped the servo's torque), and the samples of the `recovery_s` seconds after each
+    /// such episode (the joint is still settling from a motion that Eq. 7 did not drive).
+    /// `torque` has one value per sample; a length mismatch leaves nothing excluded and is
+    /// reported as the number of samples excluded being 0 (see [`ServoLog::excluded_count`]).
+    pub fn exclude_saturated(&mut self, torque: &[f64], torque_max: f64, recovery_s: f64) {
+        if torque.len() != self.len() || !(torque_max > 0.0) {
+            self.excluded.clear();
+            return;
+        }
+        let recovery = (recovery_s.max(0.0) / self.dt).round() as usize;
+        let mut mask = vec![false; self.len()];
+        let mut until = 0usize;
+        for (i, &tau) in torque.iter().enumerate() {
+            if tau.abs() >= torque_max {
+                until = i + recovery + 1;
+            }
+            mask[i] = i < until;
+        }
+        self.excluded = mask;
+    }
+
+    /// Number of samples excluded from the fit.
+    pub fn excluded_count(&self) -> usize {
+        self.excluded.iter().filter(|&&e| e).count()
+    }
+
+    /// Whether sample `i` is excluded from the fit.
+    pub fn is_excluded(&self, i: usize) -> bool {
+        self.excluded.get(i).copied().unwrap_or(false)
     }
 
     /// Number of samples.

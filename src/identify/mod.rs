@@ -21,7 +21,7 @@ pub mod lm;
 pub mod log;
 pub mod tf;
 
-pub use fit::{identify, Fit, IdentifyError, IdentifySettings, StartKind};
+pub use fit::{identify, search_box, Fit, FitStatus, IdentifyError, IdentifySettings, StartKind};
 pub use lm::{LmSettings, LmStatus};
 pub use log::{LogColumns, LogError, ServoLog};
 pub use tf::{Discrete, TfError, TransferFunction, PAPER_HUB_TF};

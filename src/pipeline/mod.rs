@@ -67,6 +67,12 @@ pub struct PipelineSettings {
     /// Write the HTML report and figures. Default true with the `plot` feature (which the
     /// report needs), false without.
     pub report: bool,
+    /// Leave out of each fit the samples where that joint's amplifier was saturated
+    /// (|τ| ≥ τ_max), and `saturation_recovery_s` after each episode: Eq. (7) is a linear
+    /// operator and does not describe a clipped servo. Default true.
+    pub exclude_saturated: bool,
+    /// See `exclude_saturated`, s (0 to 1). Default 0.05.
+    pub saturation_recovery_s: f64,
     /// Run the later stages on the optimizer's best point when it violates a constraint
     /// (the summary says so). Default false: stop with the optimizer's report. A feasible
     /// point that did not pass the optimality test always goes on (`optimize.converged` is
@@ -87,6 +93,8 @@ impl Default for PipelineSettings {
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
             report: cfg!(feature = "plot"),
+            exclude_saturated: true,
+            saturation_recovery_s: 0.05,
             continue_infeasible: false,
         }
     }
@@ -113,6 +121,13 @@ impl PipelineSettings {
             if !(0.0..=0.5).contains(&v) {
                 return bad(field, v, smoothing);
             }
+        }
+        if !(0.0..=1.0).contains(&self.saturation_recovery_s) {
+            return bad(
+                "saturation_recovery_s",
+                self.saturation_recovery_s,
+                "a time from 0 to 1 s",
+            );
         }
         if !(1e-3..=1.0).contains(&self.frame_interval) {
             return bad(
@@ -235,6 +250,10 @@ pub struct ElbowCandidate {
     pub elbow: ElbowMethod,
     /// Maximum elbow tracking error of the testbed run with it, degrees.
     pub elbow_error_deg: f64,
+    /// RMS elbow tracking error on [0, t_f] of that run, degrees.
+    pub elbow_rms_error_deg: f64,
+    /// The objective the candidates are compared by: RMS plus maximum elbow error, degrees.
+    pub objective: f64,
     /// Maximum tip deviation of that run, m.
     pub max_tip_deviation_m: f64,
 }
@@ -259,9 +278,19 @@ pub struct PipelineResult {
     /// C with the servo-model inverse on both joints.
     pub c_servo_model: TestbedRun,
     pub hub_fit: Fit,
+    /// Whether the hub command of C (identified) is the inverse of `hub_fit`; when the fit's
+    /// status is not ok it is not inverted and the hub is commanded with q_1* (strategy B's
+    /// command), as this says.
+    pub hub_inverted: bool,
     /// The elbow operator identified on the hub-precompensated run (if the fit succeeded).
     pub elbow_fit: Option<Fit>,
+    /// Why strategy C is the run it is, in words.
+    pub c_reason: String,
+    /// Notes on fallbacks taken (a fit not inverted, a candidate dropped), in words.
+    pub notes: Vec<String>,
     pub versine: SearchResult,
+    /// The box of the search, lower and upper (K_2, Ω, t_0), t_0 within the maneuver.
+    pub versine_bounds: ([f64; 3], [f64; 3]),
     pub elbow_candidates: Vec<ElbowCandidate>,
     /// Index in `elbow_candidates` of the one used for strategy C.
     pub elbow_choice: usize,
@@ -463,13 +492,23 @@ pub fn run_pipeline(
     let t_f = optimum.t_f;
     let mut hub_settings = settings.identify;
     hub_settings.window.get_or_insert((0.0, t_f));
-    let hub_fit = identify::identify(&joint_log(&b, 1)?, &hub_settings).map_err(|error| {
-        PipelineError::Identify {
+    let mut notes = Vec::new();
+    let hub_fit = identify::identify(&fit_log(robot, settings, &b, 1)?, &hub_settings).map_err(
+        |error| PipelineError::Identify {
             joint: "hub",
             error,
-        }
-    })?;
-    let hub = HubMethod::Inverse(hub_fit.tf);
+        },
+    )?;
+    let hub_inverted = hub_fit.fit_status.is_ok();
+    let hub = if hub_inverted {
+        HubMethod::Inverse(hub_fit.tf)
+    } else {
+        notes.push(format!(
+            "hub operator not inverted ({}); the hub is commanded with q1* instead",
+            hub_fit.fit_status
+        ));
+        HubMethod::Optimal
+    };
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
         smoothing_s: settings.identified_smoothing_s,
         ..PrecompSettings::for_robot(robot)
@@ -501,6 +540,7 @@ pub fn run_pipeline(
     emit(progress, Event::Started(Stage::ElbowVersine))?;
     let t0 = Instant::now();
     let mut evals = 0;
+    let versine_settings = settings.versine_search.within_maneuver(t_f);
     let versine = search_versine(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
@@ -511,11 +551,10 @@ pub fn run_pipeline(
                 &ElbowMethod::Versine(Versine { k2, omega, t0 }),
                 &precomp,
             )?;
-            Ok(testbed("elbow search", Strategy::C(cmd.commands), &short)?
-                .metrics
-                .max_joint_error_deg[1])
+            let run = testbed("elbow search", Strategy::C(cmd.commands), &short)?;
+            Ok(elbow_objective(&run, tr))
         },
-        &settings.versine_search,
+        &versine_settings,
     )?;
     timed(Stage::ElbowVersine, progress, t0)?;
 
@@ -537,27 +576,41 @@ pub fn run_pipeline(
         let mut es = settings.identify;
         es.window = Some(w);
         // The elbow fit may fail where the elbow barely moves: then only Eq. (9) is offered.
-        if let Ok(fit) = identify::identify(&joint_log(&hub_only, 2)?, &es) {
-            let cand = evaluate_elbow(
-                robot,
-                tr,
-                &hub,
-                "window_inverse",
-                ElbowMethod::WindowInverse(fit.tf),
-                &precomp,
-                &short,
-            );
-            if let Ok(c) = cand {
-                candidates.push(c);
+        match identify::identify(&fit_log(robot, settings, &hub_only, 2)?, &es) {
+            Ok(fit) if fit.fit_status.is_ok() => {
+                match evaluate_elbow(
+                    robot,
+                    tr,
+                    &hub,
+                    "window_inverse",
+                    ElbowMethod::WindowInverse(fit.tf),
+                    &precomp,
+                    &short,
+                ) {
+                    Ok(c) => candidates.push(c),
+                    Err(e) => notes.push(format!("elbow windowed inverse not run: {e}")),
+                }
+                elbow_fit = Some(fit);
             }
-            elbow_fit = Some(fit);
+            Ok(fit) => {
+                notes.push(format!(
+                    "elbow operator not inverted ({}); only Eq. (9) is offered",
+                    fit.fit_status
+                ));
+                elbow_fit = Some(fit);
+            }
+            Err(e) => notes.push(format!(
+                "elbow operator not identified ({e}); only Eq. (9) is offered"
+            )),
         }
+    } else {
+        notes.push("no elbow active window: the elbow is commanded with q2*".into());
     }
     let elbow_choice = (0..candidates.len())
         .min_by(|&i, &j| {
             candidates[i]
-                .elbow_error_deg
-                .total_cmp(&candidates[j].elbow_error_deg)
+                .objective
+                .total_cmp(&candidates[j].objective)
         })
         .unwrap_or(0);
     timed(Stage::ElbowInverse, progress, t0)?;
@@ -585,15 +638,28 @@ pub fn run_pipeline(
         &settings.testbed,
     )?;
     timed(Stage::ServoModel, progress, t0)?;
-    let c_method = match settings.strategy_c {
-        CChoice::Best
-            if c_servo_model.metrics.max_tip_deviation_m
-                < c_identified.metrics.max_tip_deviation_m =>
-        {
-            CChoice::ServoModel
-        }
-        CChoice::Best => CChoice::Identified,
-        other => other,
+    let (di, ds) = (
+        c_identified.metrics.max_tip_deviation_m,
+        c_servo_model.metrics.max_tip_deviation_m,
+    );
+    let (c_method, c_reason) = match settings.strategy_c {
+        CChoice::Best if ds < di => (
+            CChoice::ServoModel,
+            format!(
+                "best of the two: the servo-model inverse's maximum tip deviation on [0, t_f] ({:.2} cm) is below the identified operators' ({:.2} cm)",
+                100.0 * ds,
+                100.0 * di
+            ),
+        ),
+        CChoice::Best => (
+            CChoice::Identified,
+            format!(
+                "best of the two: the identified operators' maximum tip deviation on [0, t_f] ({:.2} cm) is at most the servo-model inverse's ({:.2} cm)",
+                100.0 * di,
+                100.0 * ds
+            ),
+        ),
+        other => (other, format!("chosen by the setting strategy_c = {}", other.name())),
     };
 
     let mut result = PipelineResult {
@@ -608,8 +674,12 @@ pub fn run_pipeline(
         c_identified,
         c_servo_model,
         hub_fit,
+        hub_inverted,
         elbow_fit,
+        c_reason,
+        notes,
         versine,
+        versine_bounds: (versine_settings.lower, versine_settings.upper),
         elbow_candidates: candidates,
         elbow_choice,
         elbow_window: window,
@@ -666,6 +736,52 @@ impl PipelineResult {
     }
 }
 
+/// Joint `j`'s log for a fit: [`joint_log`] with the samples where its amplifier was
+/// saturated left out (if `exclude_saturated`).
+fn fit_log(
+    robot: &Robot,
+    settings: &PipelineSettings,
+    run: &TestbedRun,
+    j: u8,
+) -> Result<identify::ServoLog, PipelineError> {
+    let mut log = joint_log(run, j)?;
+    if settings.exclude_saturated {
+        let tau: Vec<f64> = run
+            .log
+            .rows
+            .iter()
+            .map(|r| if j == 1 { r.tau1 } else { r.tau2 })
+            .collect();
+        let tau_max = robot.motors[usize::from(j - 1)].torque_max;
+        log.exclude_saturated(&tau, tau_max * (1.0 - 1e-9), settings.saturation_recovery_s);
+    }
+    Ok(log)
+}
+
+/// (maximum, RMS) of the elbow's encoder tracking error |q_2 − q_2*| on [0, t_f], degrees.
+pub fn elbow_error_deg(run: &TestbedRun, tr: &Trajectory) -> (f64, f64) {
+    let s = &tr.samples;
+    let h = if s.len() > 1 { s[1].t - s[0].t } else { 1.0 };
+    let t_f = s.last().map_or(0.0, |x| x.t);
+    let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
+    for r in run.log.rows.iter().take_while(|r| r.t <= t_f + 1e-9 * h) {
+        let i = ((r.t - s[0].t) / h).round().clamp(0.0, (s.len() - 1) as f64) as usize;
+        let e = (r.q2_enc - s[i].q2).abs().to_degrees();
+        max = max.max(e);
+        sum += e * e;
+        n += 1;
+    }
+    (max, (sum / n.max(1) as f64).sqrt())
+}
+
+/// The elbow search's objective: RMS plus maximum elbow tracking error on [0, t_f],
+/// degrees. The maximum alone is flat wherever one instant decides it; the RMS moves with
+/// every sample.
+fn elbow_objective(run: &TestbedRun, tr: &Trajectory) -> f64 {
+    let (max, rms) = elbow_error_deg(run, tr);
+    max + rms
+}
+
 /// Joint `j`'s command and encoder angle from a testbed log, for identification.
 fn joint_log(run: &TestbedRun, j: u8) -> Result<identify::ServoLog, PipelineError> {
     let rows = &run.log.rows;
@@ -702,10 +818,13 @@ fn evaluate_elbow(
             error,
         }
     })?;
+    let (max, rms) = elbow_error_deg(&run, tr);
     Ok(ElbowCandidate {
         method,
         elbow,
         elbow_error_deg: run.metrics.max_joint_error_deg[1],
+        elbow_rms_error_deg: rms,
+        objective: max + rms,
         max_tip_deviation_m: run.metrics.max_tip_deviation_m,
     })
 }

@@ -166,8 +166,17 @@ fn fit_json(f: &Fit) -> Value {
         "r2": f.r2,
         "rms_error_rad": f.rms_error,
         "correlation": f.correlation,
+        "relative_std": f.relative_std,
+        "std_error": f.std_error,
+        "condition_number": f.condition_number.is_finite().then_some(f.condition_number),
+        "status": f.fit_status.name(),
+        "status_reason": f.fit_status.reason(),
+        "solver_status": f.status,
         "window_s": [f.window.0, f.window.1],
+        "samples": f.samples,
+        "excluded_samples": f.excluded,
         "iterations": f.iterations,
+        "evaluations": f.evaluations,
     })
 }
 
@@ -179,6 +188,19 @@ fn metrics(run: &TestbedRun) -> Value {
 pub fn summary_json(r: &PipelineResult) -> Value {
     let chosen = &r.elbow_candidates[r.elbow_choice];
     let v = r.versine.best;
+    let t_f = r.optimum.t_f;
+    let end = r.b.log.rows.last().map_or(t_f, |x| x.t);
+    let box_ = r.versine_bounds;
+    let at_bound: Vec<&str> = ["K2", "Omega", "t0"]
+        .iter()
+        .zip([v.k2, v.omega, v.t0])
+        .enumerate()
+        .filter(|(i, (_, x))| {
+            let tol = 1e-9 * (box_.1[*i] - box_.0[*i]);
+            (x - box_.0[*i]).abs() <= tol || (x - box_.1[*i]).abs() <= tol
+        })
+        .map(|(_, (n, _))| *n)
+        .collect();
     json!({
         "robot": r.robot.name,
         "t_f": r.optimum.t_f,
@@ -199,6 +221,22 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "C_servo_model": metrics(&r.c_servo_model),
         },
         "C_method": r.c_method.name(),
+        "C_reason": r.c_reason,
+        "metric_windows_s": {
+            "max_tip_deviation_m": [0.0, t_f],
+            "rms_tip_deviation_m": [0.0, t_f],
+            "final_tip_error_m": [t_f, t_f],
+            "residual_vibration_m": [t_f, end],
+            "max_joint_error_deg": [0.0, t_f],
+            "saturation_s": [0.0, end],
+            "note": "each strategy's log runs to t_f plus the settling time; C's tail of commands after t_f is inside it",
+        },
+        "hub_inverse": {
+            "used": r.hub_inverted,
+            "fit_status": r.hub_fit.fit_status.name(),
+            "command": if r.hub_inverted { "inverse of the identified hub operator (Eq. 7)" } else { "q1* (the identified operator was not inverted; see notes)" },
+        },
+        "notes": r.notes,
         "paper": {
             "max_tip_deviation_m": { "A": "> 0.11", "B": 0.13, "C": "< 0.025" },
             "max_joint_error_deg": 1.0,
@@ -211,14 +249,22 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "K2": v.k2, "Omega": v.omega, "t0": v.t0,
             "search": {
                 "evaluations": r.versine.evaluations,
-                "start_error_deg": r.versine.start_value,
-                "best_error_deg": r.versine.value,
-                "status": format!("{:?}", r.versine.status),
+                "objective": "RMS plus maximum elbow encoder error on [0, t_f], degrees",
+                "start_objective_deg": r.versine.start_value,
+                "best_objective_deg": r.versine.value,
+                "status": r.versine.status,
+                "bounds": {
+                    "lower": box_.0,
+                    "upper": box_.1,
+                },
+                "at_bound": at_bound,
             },
             "identified_tf": r.elbow_fit.as_ref().map(fit_json),
             "candidates": r.elbow_candidates.iter().map(|c| json!({
                 "method": c.method,
                 "max_elbow_error_deg": c.elbow_error_deg,
+                "rms_elbow_error_deg": c.elbow_rms_error_deg,
+                "objective_deg": c.objective,
                 "max_tip_deviation_m": c.max_tip_deviation_m,
             })).collect::<Vec<_>>(),
             "method": chosen.method,

@@ -73,6 +73,20 @@ pub struct SearchResult {
 }
 
 impl VersineSearch {
+    /// These settings with t_0 kept inside the maneuver: its bounds intersected with
+    /// [0, t_f] ([0, t_f] itself if the intersection is empty), the start's t_0 clamped into
+    /// them. A t_0 after the end would shape a versine the window never sees.
+    pub fn within_maneuver(&self, t_f: f64) -> VersineSearch {
+        let mut s = *self;
+        if !(t_f.is_finite() && t_f > 0.0) {
+            return s;
+        }
+        let (lo, hi) = (s.lower[2].max(0.0), s.upper[2].min(t_f));
+        (s.lower[2], s.upper[2]) = if lo < hi { (lo, hi) } else { (0.0, t_f) };
+        s.start.t0 = s.start.t0.clamp(s.lower[2], s.upper[2]);
+        s
+    }
+
     /// The one check of the settings, made by [`search_versine`] before any evaluation:
     /// finite bounds with lower < upper, the start inside them, finite initial steps > 0,
     /// tolerances ≥ 0. The error names the field (with the coordinate: 0 K_2, 1 Ω, 2 t_0),
