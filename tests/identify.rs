@@ -229,7 +229,8 @@ fn exact_tracking_is_reported_as_no_dynamics() {
 
 /// Near-exact tracking (measured = command plus a 1e-7 rad ripple) pushes the fit towards
 /// coefficients too fast for the sampling; the fit still ends within its budgets, with a
-/// status, an operator close to the identity in DC gain, and finite numbers.
+/// degenerate status (a coefficient on the search box), an operator close to the identity
+/// in DC gain, and finite numbers.
 #[test]
 fn near_exact_tracking_ends_within_the_budgets() {
     let (t, u) = slew(-1.0212, 0.35, 0.9);
@@ -248,7 +249,14 @@ fn near_exact_tracking_ends_within_the_budgets() {
     );
     assert!(fit.iterations <= s.lm.max_iterations);
     assert!((fit.dc_gain - 1.0).abs() < 1e-3, "DC gain {}", fit.dc_gain);
-    assert!(fit.rms_error < 1e-6, "{}", fit.rms_error);
+    // The search box stops the coefficients at the sampling's limits (measured RMS error
+    // 1.5e-6 rad): the fit is reported degenerate, not ok.
+    assert!(fit.rms_error < 5e-6, "{}", fit.rms_error);
+    assert!(
+        matches!(fit.fit_status, flexslew::identify::FitStatus::Degenerate(_)),
+        "{}",
+        fit.fit_status
+    );
 }
 
 /// A window of a few samples at the start of the slew (command barely moving) ends with a

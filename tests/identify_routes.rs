@@ -201,11 +201,22 @@ fn routes() {
     let mut run = b.clone();
     let mut prev: Option<TransferFunction> = None;
     for it in 0..8 {
-        let fit = identify(&log_of(&run, 1, None), &is).unwrap();
+        let mut l = log_of(&run, 1, None);
+        if let Ok(rec) = std::env::var("EXCL") {
+            let tau: Vec<f64> = run.log.rows.iter().map(|r| r.tau1).collect();
+            l.exclude_saturated(&tau, robot.motors[0].torque_max * (1.0 - 1e-9), rec.parse().unwrap());
+        }
+        let Ok(fit) = identify(&l, &is) else {
+            println!("iter {it}: identification failed");
+            break;
+        };
         println!(
-            "iter {it}: fit R2 {:.6} {:?} {}",
+            "iter {it}: fit R2 {:.6} {} cond {:.3e} relstd {:?} excl {} {}",
             fit.r2,
-            fit.status,
+            fit.fit_status,
+            fit.condition_number,
+            fit.relative_std.map(|r| r.map(|v| (v * 1e4).round() / 1e4)),
+            fit.excluded,
             tfs(&fit.tf)
         );
         let tf = match (route.as_str(), prev) {

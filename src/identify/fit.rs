@@ -513,8 +513,8 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
     })
 }
 
-/// The status of a fit (see [`FitStatus`]), the first that applies of: not converged,
-/// degenerate (at a bound, singular, a relative standard error above the limit),
+/// The status of a fit (see [`FitStatus`]), the first that applies of: degenerate at a
+/// bound, not converged, degenerate (singular, a relative standard error above the limit),
 /// ill-conditioned, poor fit, ok.
 #[allow(clippy::too_many_arguments)]
 fn classify(
@@ -528,11 +528,6 @@ fn classify(
     condition: f64,
     r2: f64,
 ) -> FitStatus {
-    if !lm_status.converged() {
-        return FitStatus::NotConverged(format!(
-            "the solver stopped at its budget ({lm_status:?})"
-        ));
-    }
     // "At a bound": within 1e-6 of it in the logarithm (the box projects trial points,
     // so a coefficient pushed beyond sits on the bound itself).
     for j in 0..4 {
@@ -546,6 +541,11 @@ fn classify(
                 ));
             }
         }
+    }
+    if !lm_status.converged() {
+        return FitStatus::NotConverged(format!(
+            "the solver stopped at its budget ({lm_status:?})"
+        ));
     }
     let Some(rel) = relative_std else {
         return FitStatus::Degenerate(

@@ -176,6 +176,27 @@ pub fn minimize<const P: usize, R: Residuals<P>>(
         };
         let mut x_try = x + delta;
         problem.project(&mut x_try);
+        // Coordinates the projection held (on a bound, the step pushing out) are fixed and
+        // the step re-solved for the others, so the free ones still take a full step.
+        let held: Vec<usize> = (0..P)
+            .filter(|&j| x_try[j] == x[j] && delta[j] != 0.0)
+            .collect();
+        if !held.is_empty() && held.len() < P {
+            let mut a2 = a;
+            let mut g2 = g;
+            for &j in &held {
+                for i in 0..P {
+                    a2[(i, j)] = 0.0;
+                    a2[(j, i)] = 0.0;
+                }
+                a2[(j, j)] = 1.0;
+                g2[j] = 0.0;
+            }
+            if let Some(d2) = a2.cholesky().map(|c| c.solve(&(-g2))) {
+                x_try = x + d2;
+                problem.project(&mut x_try);
+            }
+        }
         let delta = x_try - x;
         if (0..P).all(|j| delta[j].abs() <= s.xtol * (x[j].abs() + s.xtol)) {
             return finish(x, cost, jtj, iterations, evaluations, LmStatus::SmallStep);
