@@ -204,7 +204,11 @@ fn routes() {
         let mut l = log_of(&run, 1, None);
         if let Ok(rec) = std::env::var("EXCL") {
             let tau: Vec<f64> = run.log.rows.iter().map(|r| r.tau1).collect();
-            l.exclude_saturated(&tau, robot.motors[0].torque_max * (1.0 - 1e-9), rec.parse().unwrap());
+            l.exclude_saturated(
+                &tau,
+                robot.motors[0].torque_max * (1.0 - 1e-9),
+                rec.parse().unwrap(),
+            );
         }
         let Ok(fit) = identify(&l, &is) else {
             println!("iter {it}: identification failed");
@@ -228,9 +232,14 @@ fn routes() {
             },
             _ => fit.tf,
         };
-        let mut cmd = precompensate(&tr, &HubMethod::Inverse(tf), &ElbowMethod::Optimal, &precomp)
-            .unwrap()
-            .commands;
+        let mut cmd = precompensate(
+            &tr,
+            &HubMethod::Inverse(tf),
+            &ElbowMethod::Optimal,
+            &precomp,
+        )
+        .unwrap()
+        .commands;
         if route == "torque" {
             let log = log_of(&run, 1, None);
             let tau = torque_at(&tr, &log.t, 1);
@@ -254,8 +263,16 @@ fn routes() {
         }
         run = run_testbed(&robot, &tr, Strategy::C(cmd), &ts).unwrap();
         if std::env::var("DUMP").is_ok() && it == 0 {
-            let tq = torque_at(&tr, &run.log.rows.iter().map(|r| r.t).collect::<Vec<_>>(), 1);
-            let qd = |t: f64| tr.samples.get((t / 1e-3).round() as usize).map_or(tr.samples.last().unwrap().q1, |s| s.q1);
+            let tq = torque_at(
+                &tr,
+                &run.log.rows.iter().map(|r| r.t).collect::<Vec<_>>(),
+                1,
+            );
+            let qd = |t: f64| {
+                tr.samples
+                    .get((t / 1e-3).round() as usize)
+                    .map_or(tr.samples.last().unwrap().q1, |s| s.q1)
+            };
             for (i, r) in run.log.rows.iter().enumerate().step_by(25) {
                 println!("t {:.3} q1* {:.4} q1c {:.4} q1c' {:.3} enc {:.4} tau1 {:.3} tau* {:.3} q2c {:.4} q2enc {:.4}", r.t, qd(r.t), r.q1c, r.q1cdot, r.q1_enc, r.tau1, tq[i], r.q2c, r.q2_enc);
             }

@@ -47,7 +47,11 @@ impl Joint {
 fn command(t: f64) -> (f64, f64) {
     let quintic = |t: f64, t0: f64, tm: f64, a: f64| {
         let s = ((t - t0) / tm).clamp(0.0, 1.0);
-        let ds = if (0.0..1.0).contains(&s) { 1.0 / tm } else { 0.0 };
+        let ds = if (0.0..1.0).contains(&s) {
+            1.0 / tm
+        } else {
+            0.0
+        };
         (
             a * s * s * s * (10.0 - 15.0 * s + 6.0 * s * s),
             a * 30.0 * s * s * (1.0 - s) * (1.0 - s) * ds,
@@ -145,8 +149,16 @@ fn a_servo_joint_with_quantization_and_noise_is_recovered_and_ok() {
     let (log, _) = joint_log(HUB, Some(4096.0), 5e-4, 7);
     let fit = identify(&log, &IdentifySettings::default()).unwrap();
     let w = worst(&fit.tf, &truth);
-    assert!(w < 0.02, "worst coefficient error {w}: {:?} vs {truth:?}", fit.tf);
-    assert!(rel(fit.dc_gain, truth.dc_gain()) < 2e-3, "DC {}", fit.dc_gain);
+    assert!(
+        w < 0.02,
+        "worst coefficient error {w}: {:?} vs {truth:?}",
+        fit.tf
+    );
+    assert!(
+        rel(fit.dc_gain, truth.dc_gain()) < 2e-3,
+        "DC {}",
+        fit.dc_gain
+    );
     assert_eq!(fit.fit_status, FitStatus::Ok, "{}", fit.fit_status);
     assert!(fit.condition_number.is_finite() && fit.condition_number > 1.0);
     let se = fit.std_error.unwrap();
@@ -170,7 +182,11 @@ fn coulomb_friction_biases_the_fit_boundedly() {
     let (log, _) = joint_log(joint, Some(4096.0), 0.0, 1);
     let fit = identify(&log, &IdentifySettings::default()).unwrap();
     let w = worst(&fit.tf, &truth);
-    assert!(w < 0.10, "worst coefficient error {w}: {:?} vs {truth:?}", fit.tf);
+    assert!(
+        w < 0.10,
+        "worst coefficient error {w}: {:?} vs {truth:?}",
+        fit.tf
+    );
     assert!(fit.r2 > 0.999, "R² {}", fit.r2);
     assert!(fit.fit_status.is_ok(), "{}", fit.fit_status);
 }

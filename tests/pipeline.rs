@@ -76,6 +76,61 @@ fn run_writes_the_whole_output_folder() {
         assert!(v["elbow"][key].as_f64().unwrap().is_finite(), "elbow.{key}");
     }
     assert_eq!(v["elbow"]["window_s"].as_array().unwrap().len(), 2);
+    // Each fit's status and quality; a fit that is not ok is not inverted, and says so.
+    let statuses = [
+        "ok",
+        "degenerate",
+        "ill_conditioned",
+        "poor_fit",
+        "not_converged",
+    ];
+    let hub_status = v["hub_tf"]["status"].as_str().unwrap();
+    assert!(statuses.contains(&hub_status), "{hub_status}");
+    assert!(v["hub_tf"]["r2"].as_f64().unwrap().is_finite());
+    assert_eq!(
+        v["hub_tf"]["std_error"].as_array().map(|a| a.len()),
+        Some(4)
+    );
+    let used = v["hub_inverse"]["used"].as_bool().unwrap();
+    assert_eq!(used, hub_status == "ok");
+    let notes: Vec<&str> = v["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    if !used {
+        assert!(
+            notes
+                .iter()
+                .any(|n| n.contains("hub operator not inverted")),
+            "{notes:?}"
+        );
+        assert!(!v["hub_tf"]["status_reason"].as_str().unwrap().is_empty());
+    }
+    if let Some(e) = v["elbow"]["identified_tf"].as_object() {
+        assert!(statuses.contains(&e["status"].as_str().unwrap()));
+    }
+    // Every metric's window, and why C is C.
+    let w = &v["metric_windows_s"];
+    assert_eq!(w["max_tip_deviation_m"][0].as_f64(), Some(0.0));
+    assert_eq!(w["max_tip_deviation_m"][1].as_f64(), Some(t_f));
+    assert_eq!(w["max_joint_error_deg"][1].as_f64(), Some(t_f));
+    assert!(w["residual_vibration_m"][1].as_f64().unwrap() > t_f);
+    assert!(v["C_reason"]
+        .as_str()
+        .unwrap()
+        .starts_with("best of the two"));
+    // The Eq. (9) search: its status as a name, t0 inside the maneuver, the objective named.
+    let search = &v["elbow"]["search"];
+    let st = search["status"].as_str().unwrap();
+    assert!(
+        ["converged", "max_evaluations", "flat"].contains(&st),
+        "{st}"
+    );
+    let t0 = v["elbow"]["t0"].as_f64().unwrap();
+    assert!((0.0..=t_f).contains(&t0), "t0 {t0} outside [0, {t_f}]");
+    assert!(search["objective"].as_str().unwrap().contains("RMS"));
     for f in [
         "summary.json",
         "trajectory.csv",

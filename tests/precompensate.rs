@@ -256,3 +256,42 @@ fn bad_inputs_are_errors() {
     .to_string();
     assert!(e.contains("row 500") && e.contains("uniform"), "{e}");
 }
+
+/// The Eq. (9) search kept inside the maneuver: t_0's bounds become [0, t_f] intersected
+/// with the given ones, the start clamped into them; every trial t_0 lies in [0, t_f], and
+/// an objective with its minimum after t_f ends on the bound t_f, which the result shows.
+#[test]
+fn the_versine_search_keeps_t0_inside_the_maneuver() {
+    use flexslew::precompensate::{search_versine, VersineSearch};
+    let t_f = 0.887;
+    let s = VersineSearch::default().within_maneuver(t_f);
+    assert_eq!((s.lower[2], s.upper[2]), (0.0, t_f));
+    assert!((0.0..=t_f).contains(&s.start.t0));
+    let late = VersineSearch {
+        start: flexslew::precompensate::Versine {
+            t0: 1.5,
+            ..flexslew::precompensate::PAPER_VERSINE
+        },
+        ..VersineSearch::default()
+    }
+    .within_maneuver(t_f);
+    assert_eq!(late.start.t0, t_f);
+    let mut seen = Vec::new();
+    let r = search_versine(
+        |k, w, t0| {
+            seen.push(t0);
+            Ok::<_, flexslew::io::OutOfRange>(
+                ((k - 0.01) / 0.01).powi(2) + ((w - 6.0) / 2.0).powi(2) + (t0 - 1.6).powi(2),
+            )
+        },
+        &s,
+    )
+    .unwrap();
+    assert!(seen.iter().all(|t| (0.0..=t_f).contains(t)), "{seen:?}");
+    assert!((r.best.t0 - t_f).abs() < 1e-9, "{:?}", r.best);
+    // A maneuver length that is not a time leaves the settings as they were.
+    assert_eq!(
+        VersineSearch::default().within_maneuver(f64::NAN),
+        VersineSearch::default()
+    );
+}

@@ -19,7 +19,18 @@
 //!   (ω_n, ζ); for each denominator the numerator is itself a linear least-squares
 //!   problem, because θ̃_m = K n_0 x_1 + K x_2 is linear in (K n_0, K) for given states.
 //! - Fit quality: RMS error, normalized RMS error (RMS error / peak-to-peak of θ_m in the
-//!   window), R² = 1 − SSE/SST (SST about the window mean of θ_m).
+//!   window), R² = 1 − SSE/SST (SST about the window mean of θ_m), standard errors and the
+//!   condition number of the Jacobian (in the logarithms) at the optimum.
+//! - Well posed: the logarithms are bounded by a box set by the sampling ([`search_box`]:
+//!   rates between a tenth of the log's slowest and the Nyquist rate π/Δt), trial points are
+//!   projected into it, and the fit gets a [`FitStatus`]: a coefficient on the box, a
+//!   singular Gauss–Newton matrix or a relative standard error above
+//!   [`IdentifySettings::max_relative_std`] is degenerate; a condition number above
+//!   [`IdentifySettings::max_condition`] ill-conditioned; R² below
+//!   [`IdentifySettings::min_r2`] a poor fit. Only an ok fit should be inverted.
+//! - Samples flagged in [`ServoLog::excluded`] (e.g. where the amplifier saturated,
+//!   [`ServoLog::exclude_saturated`]) are left out of the integral, and out of the start's
+//!   regressions.
 
 use super::lm::{self, LmSettings, LmStatus, Residuals};
 use super::log::{ServoLog, MIN_SAMPLES};

@@ -1,6 +1,8 @@
 //! The whole pipeline, in the paper's order:
 //! modes → minimum-time trajectory (Eq. 2, 3) → testbed strategies A and B → identify the
-//! hub operator on B's log (Eq. 7, 8) → precompensate the hub (inverse of Eq. 7) and re-run
+//! hub operator on B's log (Eq. 7, 8; samples where the hub amplifier saturated left out)
+//! → precompensate the hub (inverse of Eq. 7, only if the fit's status is ok; otherwise the
+//! hub keeps q_1* and the summary says why) and re-run
 //! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
 //! and the windowed inverse of an Eq. 7 operator identified on the elbow; the better is
 //! kept) → strategy C with the identified operators; then strategy C with the inverse of
@@ -493,12 +495,13 @@ pub fn run_pipeline(
     let mut hub_settings = settings.identify;
     hub_settings.window.get_or_insert((0.0, t_f));
     let mut notes = Vec::new();
-    let hub_fit = identify::identify(&fit_log(robot, settings, &b, 1)?, &hub_settings).map_err(
-        |error| PipelineError::Identify {
-            joint: "hub",
-            error,
-        },
-    )?;
+    let hub_fit =
+        identify::identify(&fit_log(robot, settings, &b, 1)?, &hub_settings).map_err(|error| {
+            PipelineError::Identify {
+                joint: "hub",
+                error,
+            }
+        })?;
     let hub_inverted = hub_fit.fit_status.is_ok();
     let hub = if hub_inverted {
         HubMethod::Inverse(hub_fit.tf)
@@ -607,11 +610,7 @@ pub fn run_pipeline(
         notes.push("no elbow active window: the elbow is commanded with q2*".into());
     }
     let elbow_choice = (0..candidates.len())
-        .min_by(|&i, &j| {
-            candidates[i]
-                .objective
-                .total_cmp(&candidates[j].objective)
-        })
+        .min_by(|&i, &j| candidates[i].objective.total_cmp(&candidates[j].objective))
         .unwrap_or(0);
     timed(Stage::ElbowInverse, progress, t0)?;
 
@@ -765,7 +764,9 @@ pub fn elbow_error_deg(run: &TestbedRun, tr: &Trajectory) -> (f64, f64) {
     let t_f = s.last().map_or(0.0, |x| x.t);
     let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
     for r in run.log.rows.iter().take_while(|r| r.t <= t_f + 1e-9 * h) {
-        let i = ((r.t - s[0].t) / h).round().clamp(0.0, (s.len() - 1) as f64) as usize;
+        let i = ((r.t - s[0].t) / h)
+            .round()
+            .clamp(0.0, (s.len() - 1) as f64) as usize;
         let e = (r.q2_enc - s[i].q2).abs().to_degrees();
         max = max.max(e);
         sum += e * e;

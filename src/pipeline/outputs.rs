@@ -252,6 +252,7 @@ pub fn summary_json(r: &PipelineResult) -> Value {
                 "objective": "RMS plus maximum elbow encoder error on [0, t_f], degrees",
                 "start_objective_deg": r.versine.start_value,
                 "best_objective_deg": r.versine.value,
+                "best_error_deg": r.elbow_candidates.iter().find(|c| c.method == "versine").map(|c| c.elbow_error_deg),
                 "status": r.versine.status,
                 "bounds": {
                     "lower": box_.0,
