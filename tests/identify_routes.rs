@@ -1,8 +1,15 @@
-//! Exploration harness (ignored): routes to the hub inverse on the default line.
+//! Routes to "C by the identified operators" on the default arm and line, measured (ignored:
+//! about 300 testbed runs; `cargo test --release --test identify_routes -- --ignored
+//! --nocapture`). Each route identifies the hub operator its own way, inverts it if the fit
+//! is ok (q_1* otherwise), then the elbow is set by the pipeline's Eq. (9) search (RMS plus
+//! maximum elbow error, t_0 inside the maneuver) and strategy C is run. Printed, not
+//! asserted: the figures are the record in `docs/identification.md`.
 use flexslew::commands::JointCommands;
 use flexslew::identify::lm::{minimize, LmSettings, Residuals};
 use flexslew::identify::{identify, IdentifySettings, ServoLog, TransferFunction};
-use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings};
+use flexslew::precompensate::{
+    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, Versine, VersineSearch,
+};
 use flexslew::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
 use flexslew::trajectory::Trajectory;
 use flexslew::Robot;
@@ -63,6 +70,7 @@ struct TwoInput<'a> {
     u: &'a [f64],
     tau: &'a [f64],
     y: &'a [f64],
+    excluded: &'a [bool],
     lo: usize,
     hi: usize,
     h: f64,
@@ -81,8 +89,8 @@ impl TwoInput<'_> {
         };
         let mut s = nalgebra::Vector2::new(self.u[0] / tf.d0, 0.0);
         let mut z = nalgebra::Vector2::new(self.tau[0] / tf.d0, 0.0);
-        for k in 0..self.hi {
-            out[k] = d.c.dot(&s) - g * z[0];
+        for (k, o) in out[..self.hi].iter_mut().enumerate() {
+            *o = d.c.dot(&s) - g * z[0];
             s = d.ad * s + d.bd * self.u[k];
             z = d.ad * z + d.bd * self.tau[k];
         }
@@ -99,7 +107,11 @@ impl Residuals<5> for TwoInput<'_> {
             return false;
         }
         for i in self.lo..self.hi {
-            r[i - self.lo] = out[i] - self.y[i];
+            r[i - self.lo] = if self.excluded.get(i).copied().unwrap_or(false) {
+                0.0
+            } else {
+                out[i] - self.y[i]
+            };
         }
         true
     }
@@ -122,6 +134,7 @@ fn fit_two(log: &ServoLog, tau: &[f64], start: &TransferFunction, hi: usize) -> 
         u: &log.command,
         tau,
         y: &log.measured,
+        excluded: &log.excluded,
         lo: 0,
         hi,
         h: log.dt,
@@ -175,109 +188,200 @@ fn add_torque_term(cmd: &mut JointCommands, tr: &Trajectory, p: &[f64; 5], j: u8
     }
 }
 
+/// Everything a route needs.
+struct Bench {
+    robot: Robot,
+    tr: Trajectory,
+    ts: TestbedSettings,
+    precomp: PrecompSettings,
+    t_f: f64,
+}
+
+impl Bench {
+    fn run(&self, cmd: JointCommands, settle: bool) -> TestbedRun {
+        let ts = if settle {
+            self.ts.clone()
+        } else {
+            TestbedSettings {
+                settle_time: 0.0,
+                ..self.ts.clone()
+            }
+        };
+        run_testbed(&self.robot, &self.tr, Strategy::C(cmd), &ts).unwrap()
+    }
+
+    /// The hub log of a run for a fit: saturated samples (and 50 ms after) left out.
+    fn hub_log(&self, run: &TestbedRun) -> ServoLog {
+        let mut l = log_of(run, 1, None);
+        let tau: Vec<f64> = run.log.rows.iter().map(|r| r.tau1).collect();
+        l.exclude_saturated(&tau, self.robot.motors[0].torque_max * (1.0 - 1e-9), 0.05);
+        l
+    }
+
+    fn hub_commands(&self, hub: &HubMethod, elbow: &ElbowMethod) -> JointCommands {
+        precompensate(&self.tr, hub, elbow, &self.precomp)
+            .unwrap()
+            .commands
+    }
+
+    /// The elbow step of the pipeline on top of `hub` (plus an optional extra hub term),
+    /// then C over [0, t_f + settle].
+    fn c_with(&self, hub: &HubMethod, extra: &dyn Fn(&mut JointCommands)) -> (TestbedRun, usize) {
+        let vs = VersineSearch::default().within_maneuver(self.t_f);
+        let mut evals = 0;
+        let r = search_versine(
+            |k2, omega, t0| {
+                evals += 1;
+                let mut cmd =
+                    self.hub_commands(hub, &ElbowMethod::Versine(Versine { k2, omega, t0 }));
+                extra(&mut cmd);
+                let (max, rms) =
+                    flexslew::pipeline::elbow_error_deg(&self.run(cmd, false), &self.tr);
+                Ok::<_, flexslew::io::OutOfRange>(max + rms)
+            },
+            &vs,
+        )
+        .unwrap();
+        let mut cmd = self.hub_commands(hub, &ElbowMethod::Versine(r.best));
+        extra(&mut cmd);
+        (self.run(cmd, true), evals + 1)
+    }
+}
+
+fn hub_of(fit: &flexslew::identify::Fit) -> HubMethod {
+    if fit.fit_status.is_ok() {
+        HubMethod::Inverse(fit.tf)
+    } else {
+        HubMethod::Optimal
+    }
+}
+
 #[test]
 #[ignore]
 fn routes() {
     let robot = Robot::sandia();
-    let path = std::env::var("FLEXSLEW_TRAJ").expect("FLEXSLEW_TRAJ");
-    let tr = Trajectory::read_csv(std::path::Path::new(&path)).unwrap();
+    let tr = match std::env::var("FLEXSLEW_TRAJ") {
+        Ok(p) => Trajectory::read_csv(std::path::Path::new(&p)).unwrap(),
+        Err(_) => {
+            flexslew::plan::optimize(
+                &robot,
+                &flexslew::plan::OptimizeSettings::default(),
+                &mut |_| flexslew::rqp::Action::Continue,
+            )
+            .unwrap()
+            .trajectory
+        }
+    };
     let t_f = tr.duration();
-    let ts = TestbedSettings {
-        node_log_every: 0,
-        ..TestbedSettings::default()
+    let bench = Bench {
+        precomp: PrecompSettings {
+            smoothing_s: 0.03,
+            ..PrecompSettings::for_robot(&robot)
+        },
+        ts: TestbedSettings {
+            node_log_every: 0,
+            ..TestbedSettings::default()
+        },
+        robot,
+        tr,
+        t_f,
     };
-    let precomp = PrecompSettings {
-        smoothing_s: std::env::var("SMOOTH").map_or(0.03, |v| v.parse().unwrap()),
-        ..PrecompSettings::for_robot(&robot)
-    };
-    let b = run_testbed(&robot, &tr, Strategy::B, &ts).unwrap();
+    let b = run_testbed(&bench.robot, &bench.tr, Strategy::B, &bench.ts).unwrap();
     show("B", &b);
-    let route = std::env::var("ROUTE").unwrap_or_default();
-    let win_end: f64 = std::env::var("WIN").map_or(t_f, |v| v.parse().unwrap());
-    let is = IdentifySettings {
-        window: Some((0.0, win_end)),
+    let on = |w: f64| IdentifySettings {
+        window: Some((0.0, w)),
         ..IdentifySettings::default()
     };
-    let mut run = b.clone();
-    let mut prev: Option<TransferFunction> = None;
-    for it in 0..8 {
-        let mut l = log_of(&run, 1, None);
-        if let Ok(rec) = std::env::var("EXCL") {
-            let tau: Vec<f64> = run.log.rows.iter().map(|r| r.tau1).collect();
-            l.exclude_saturated(
-                &tau,
-                robot.motors[0].torque_max * (1.0 - 1e-9),
-                rec.parse().unwrap(),
-            );
-        }
-        let Ok(fit) = identify(&l, &is) else {
-            println!("iter {it}: identification failed");
-            break;
-        };
+    let end = b.log.rows.last().unwrap().t;
+    let report = |label: &str, fit: &flexslew::identify::Fit| {
         println!(
-            "iter {it}: fit R2 {:.6} {} cond {:.3e} relstd {:?} excl {} {}",
-            fit.r2,
+            "{label}: {} | R² {:.6}, cond {:.3e}, {} excluded | {}",
             fit.fit_status,
+            fit.r2,
             fit.condition_number,
-            fit.relative_std.map(|r| r.map(|v| (v * 1e4).round() / 1e4)),
             fit.excluded,
             tfs(&fit.tf)
         );
-        let tf = match (route.as_str(), prev) {
-            ("damped", Some(p)) => TransferFunction {
-                k: (p.k * fit.tf.k).sqrt(),
-                n0: (p.n0 * fit.tf.n0).sqrt(),
-                d1: (p.d1 * fit.tf.d1).sqrt(),
-                d0: (p.d0 * fit.tf.d0).sqrt(),
-            },
-            _ => fit.tf,
+    };
+    let mut runs = 0;
+
+    // 1. The pipeline's rule: B's log over [0, t_f], saturated samples left out.
+    let fit = identify(&bench.hub_log(&b), &on(t_f)).unwrap();
+    report("route 1, [0, t_f] without saturation", &fit);
+    let (c, n) = bench.c_with(&hub_of(&fit), &|_| {});
+    runs += n;
+    show("  C", &c);
+
+    // 2. The paper's single step as before: every sample of [0, t_f], inverted whatever
+    //    its status (for the record).
+    let fit = identify(&log_of(&b, 1, None), &on(t_f)).unwrap();
+    report("route 2, [0, t_f] all samples", &fit);
+    let (c, n) = bench.c_with(&HubMethod::Inverse(fit.tf), &|_| {});
+    runs += n;
+    show("  C (inverted regardless)", &c);
+
+    // 3. A window matching how the inverse is used: the whole log (the commands run on
+    //    through the tail and the settling), saturated samples left out.
+    let fit = identify(&bench.hub_log(&b), &on(end)).unwrap();
+    report("route 3, whole log without saturation", &fit);
+    let (c, n) = bench.c_with(&hub_of(&fit), &|_| {});
+    runs += n;
+    show("  C", &c);
+
+    // 4. The paper's step iterated: identify on the hub-precompensated run, invert again,
+    //    until the operator stops changing (1 %) or its fit is not ok; windows as route 3.
+    let mut run = b.clone();
+    let mut prev: Option<TransferFunction> = None;
+    let mut hub = HubMethod::Optimal;
+    for it in 0..6 {
+        let Ok(fit) = identify(&bench.hub_log(&run), &on(end)) else {
+            println!("route 4, iteration {it}: identification failed");
+            break;
         };
-        let mut cmd = precompensate(
-            &tr,
-            &HubMethod::Inverse(tf),
-            &ElbowMethod::Optimal,
-            &precomp,
-        )
-        .unwrap()
-        .commands;
-        if route == "torque" {
-            let log = log_of(&run, 1, None);
-            let tau = torque_at(&tr, &log.t, 1);
-            let hi = log.t.partition_point(|&t| t <= win_end + 1e-9);
-            let (p, cost) = fit_two(&log, &tau, &fit.tf, hi);
-            println!("  two-input fit {p:?} cost {cost:.3e}");
-            cmd = precompensate(
-                &tr,
-                &HubMethod::Inverse(TransferFunction {
-                    k: p[0],
-                    n0: p[1],
-                    d1: p[2],
-                    d0: p[3],
-                }),
-                &ElbowMethod::Optimal,
-                &precomp,
-            )
-            .unwrap()
-            .commands;
-            add_torque_term(&mut cmd, &tr, &p, 1);
+        report(&format!("route 4, iteration {it}"), &fit);
+        if !fit.fit_status.is_ok() {
+            break;
         }
-        run = run_testbed(&robot, &tr, Strategy::C(cmd), &ts).unwrap();
-        if std::env::var("DUMP").is_ok() && it == 0 {
-            let tq = torque_at(
-                &tr,
-                &run.log.rows.iter().map(|r| r.t).collect::<Vec<_>>(),
-                1,
-            );
-            let qd = |t: f64| {
-                tr.samples
-                    .get((t / 1e-3).round() as usize)
-                    .map_or(tr.samples.last().unwrap().q1, |s| s.q1)
-            };
-            for (i, r) in run.log.rows.iter().enumerate().step_by(25) {
-                println!("t {:.3} q1* {:.4} q1c {:.4} q1c' {:.3} enc {:.4} tau1 {:.3} tau* {:.3} q2c {:.4} q2enc {:.4}", r.t, qd(r.t), r.q1c, r.q1cdot, r.q1_enc, r.tau1, tq[i], r.q2c, r.q2_enc);
-            }
+        let change = prev.map_or(f64::INFINITY, |p| {
+            [
+                (p.k, fit.tf.k),
+                (p.n0, fit.tf.n0),
+                (p.d1, fit.tf.d1),
+                (p.d0, fit.tf.d0),
+            ]
+            .iter()
+            .map(|(a, b)| (a - b).abs() / b)
+            .fold(0.0, f64::max)
+        });
+        hub = HubMethod::Inverse(fit.tf);
+        run = bench.run(bench.hub_commands(&hub, &ElbowMethod::Optimal), true);
+        runs += 1;
+        show("  hub-precompensated run", &run);
+        prev = Some(fit.tf);
+        if change < 0.01 {
+            break;
         }
-        show(&format!("  hub-precompensated run {it}"), &run);
-        prev = Some(tf);
     }
+    let (c, n) = bench.c_with(&hub, &|_| {});
+    runs += n;
+    show("  C with the last ok operator", &c);
+
+    // 5. The planned torque as a second, measured input:
+    //    θ_m = [K(s + n0) θ_c − g τ*]/(s² + d1 s + d0), inverted as G⁻¹q* + (g/K) τ*/(s + n0).
+    let log = bench.hub_log(&b);
+    let tau = torque_at(&bench.tr, &log.t, 1);
+    let start = identify(&log, &on(end)).unwrap().tf;
+    let (p, cost) = fit_two(&log, &tau, &start, log.len());
+    println!("route 5, two inputs (K, n0, d1, d0, g) = {p:?}, cost {cost:.3e}");
+    let hub5 = HubMethod::Inverse(TransferFunction {
+        k: p[0],
+        n0: p[1],
+        d1: p[2],
+        d0: p[3],
+    });
+    let tr = bench.tr.clone();
+    let (c, n) = bench.c_with(&hub5, &|cmd| add_torque_term(cmd, &tr, &p, 1));
+    runs += n;
+    show("  C", &c);
+    println!("testbed runs: {runs}");
 }

@@ -274,11 +274,11 @@ fn the_correlation_matrix_is_symmetric() {
     let (log, _) = joint_log(HUB, None, 1e-4, 2);
     let fit = identify(&log, &IdentifySettings::default()).unwrap();
     let c = fit.correlation.unwrap();
-    for i in 0..4 {
-        assert_eq!(c[i][i], 1.0);
-        for j in 0..4 {
-            assert_eq!(c[i][j], c[j][i]);
-            assert!(c[i][j].abs() <= 1.0 + 1e-12);
+    for (i, row) in c.iter().enumerate() {
+        assert_eq!(row[i], 1.0);
+        for (j, v) in row.iter().enumerate() {
+            assert_eq!(*v, c[j][i]);
+            assert!(v.abs() <= 1.0 + 1e-12);
         }
     }
 }

@@ -563,7 +563,7 @@ fn classify(
             "the Gauss–Newton matrix is singular: the coefficients are not identifiable from the data".into(),
         );
     };
-    if let Some(j) = (0..4).find(|&j| !(rel[j] <= s.max_relative_std)) {
+    if let Some(j) = (0..4).find(|&j| rel[j].is_nan() || rel[j] > s.max_relative_std) {
         return FitStatus::Degenerate(format!(
             "{} = {} has a relative standard error of {} % (above {} %)",
             NAMES[j],
@@ -572,14 +572,14 @@ fn classify(
             fmt_num(100.0 * s.max_relative_std)
         ));
     }
-    if !(condition <= s.max_condition) {
+    if condition.is_nan() || condition > s.max_condition {
         return FitStatus::IllConditioned(format!(
             "condition number {} of the Jacobian in log-coefficients (above {})",
             fmt_num(condition),
             fmt_num(s.max_condition)
         ));
     }
-    if !(r2 >= s.min_r2) {
+    if r2.is_nan() || r2 < s.min_r2 {
         return FitStatus::PoorFit(format!(
             "R² = {} (below {})",
             fmt_num(r2),

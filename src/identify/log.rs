@@ -243,7 +243,7 @@ impl ServoLog {
     /// `torque` has one value per sample; a length mismatch leaves nothing excluded and is
     /// reported as the number of samples excluded being 0 (see [`ServoLog::excluded_count`]).
     pub fn exclude_saturated(&mut self, torque: &[f64], torque_max: f64, recovery_s: f64) {
-        if torque.len() != self.len() || !(torque_max > 0.0) {
+        if torque.len() != self.len() || torque_max.is_nan() || torque_max <= 0.0 {
             self.excluded.clear();
             return;
         }
