@@ -75,6 +75,14 @@ pub struct PipelineSettings {
     pub exclude_saturated: bool,
     /// See `exclude_saturated`, s (0 to 1). Default 0.05.
     pub saturation_recovery_s: f64,
+    /// Iterations of the paper's hub step after the first (0 to 20): identify the hub on the
+    /// hub-precompensated run and invert again. They stop when the coefficients change by
+    /// less than `hub_iteration_tolerance` or a fit is not ok (the last ok operator is
+    /// kept). Default 4 (measured on the default line: C by the identified operators
+    /// 8.4 cm with none, 6.5 cm with them; `docs/identification.md`).
+    pub hub_iterations: usize,
+    /// See `hub_iterations`: relative change of the coefficients. Default 0.01.
+    pub hub_iteration_tolerance: f64,
     /// Run the later stages on the optimizer's best point when it violates a constraint
     /// (the summary says so). Default false: stop with the optimizer's report. A feasible
     /// point that did not pass the optimality test always goes on (`optimize.converged` is
@@ -97,6 +105,8 @@ impl Default for PipelineSettings {
             report: cfg!(feature = "plot"),
             exclude_saturated: true,
             saturation_recovery_s: 0.05,
+            hub_iterations: 4,
+            hub_iteration_tolerance: 0.01,
             continue_infeasible: false,
         }
     }
@@ -123,6 +133,20 @@ impl PipelineSettings {
             if !(0.0..=0.5).contains(&v) {
                 return bad(field, v, smoothing);
             }
+        }
+        if self.hub_iterations > 20 {
+            return bad(
+                "hub_iterations",
+                self.hub_iterations as f64,
+                "0 to 20 iterations",
+            );
+        }
+        if !(1e-9..=1.0).contains(&self.hub_iteration_tolerance) {
+            return bad(
+                "hub_iteration_tolerance",
+                self.hub_iteration_tolerance,
+                "a relative change from 1e-9 to 1",
+            );
         }
         if !(0.0..=1.0).contains(&self.saturation_recovery_s) {
             return bad(
@@ -244,6 +268,19 @@ pub enum Event {
     Finished(Stage, f64),
 }
 
+/// One iteration of the hub's identify–invert step (after the first, on B's log).
+#[derive(Debug, Clone)]
+pub struct HubIteration {
+    /// 1, 2, …
+    pub iteration: usize,
+    /// The operator identified on the previous hub-precompensated run.
+    pub fit: Fit,
+    /// Largest relative change of its coefficients from the previous operator.
+    pub change: f64,
+    /// The metrics of the run it was identified on.
+    pub prior_run: crate::testbed::TestbedMetrics,
+}
+
 /// One of the two elbow precompensations tried.
 #[derive(Debug, Clone)]
 pub struct ElbowCandidate {
@@ -280,6 +317,9 @@ pub struct PipelineResult {
     /// C with the servo-model inverse on both joints.
     pub c_servo_model: TestbedRun,
     pub hub_fit: Fit,
+    /// The iterations of the hub's identify–invert step after the first
+    /// ([`PipelineSettings::hub_iterations`]); `hub_fit` is the last ok one.
+    pub hub_iterations: Vec<HubIteration>,
     /// Whether the hub command of C (identified) is the inverse of `hub_fit`; when the fit's
     /// status is not ok it is not inverted and the hub is commanded with q_1* (strategy B's
     /// command), as this says.
@@ -488,12 +528,13 @@ pub fn run_pipeline(
     let b = testbed("B", Strategy::B, &settings.testbed)?;
     timed(Stage::TestbedB, progress, t0)?;
 
-    // Hub: identify on B's encoder log over the maneuver, invert, re-run.
+    // Hub: identify on B's encoder log, invert, re-run; then iterate the step.
     emit(progress, Event::Started(Stage::IdentifyHub))?;
     let t0 = Instant::now();
     let t_f = optimum.t_f;
-    let mut hub_settings = settings.identify;
-    hub_settings.window.get_or_insert((0.0, t_f));
+    // The hub fit's window: the whole log unless one is given (the inverse's commands run
+    // on through the tail and the settling, where the hub servo is still active).
+    let hub_settings = settings.identify;
     let mut notes = Vec::new();
     let hub_fit =
         identify::identify(&fit_log(robot, settings, &b, 1)?, &hub_settings).map_err(|error| {
@@ -520,11 +561,58 @@ pub fn run_pipeline(
     timed(Stage::IdentifyHub, progress, t0)?;
     emit(progress, Event::Started(Stage::TestbedHub))?;
     let t0 = Instant::now();
-    let hub_only = testbed(
+    let mut hub_only = testbed(
         "hub precompensated",
         Strategy::C(hub_cmd.commands.clone()),
         &settings.testbed,
     )?;
+    // The paper's step iterated: identify on the hub-precompensated run, invert again, until
+    // the operator stops changing or a fit is not ok (the last ok operator is kept).
+    let (mut hub_fit, mut hub, mut hub_history) = (hub_fit, hub, Vec::new());
+    for it in 1..=if hub_inverted {
+        settings.hub_iterations
+    } else {
+        0
+    } {
+        let next = match identify::identify(&fit_log(robot, settings, &hub_only, 1)?, &hub_settings)
+        {
+            Ok(f) => f,
+            Err(e) => {
+                notes.push(format!(
+                    "hub iteration {it}: identification failed ({e}); the previous operator is kept"
+                ));
+                break;
+            }
+        };
+        let change = relative_change(&hub_fit.tf, &next.tf);
+        let ok = next.fit_status.is_ok();
+        hub_history.push(HubIteration {
+            iteration: it,
+            fit: next.clone(),
+            change,
+            prior_run: hub_only.metrics,
+        });
+        if !ok {
+            notes.push(format!(
+                "hub iteration {it}: fit not ok ({}); the operator of iteration {} is kept",
+                next.fit_status,
+                it - 1
+            ));
+            break;
+        }
+        hub_fit = next;
+        hub = HubMethod::Inverse(hub_fit.tf);
+        let cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
+        hub_only = testbed(
+            "hub precompensated",
+            Strategy::C(cmd.commands),
+            &settings.testbed,
+        )?;
+        emit(progress, Event::Tick(Stage::TestbedHub, it))?;
+        if change < settings.hub_iteration_tolerance {
+            break;
+        }
+    }
     timed(Stage::TestbedHub, progress, t0)?;
 
     // Elbow, on data with the hub precompensated: Eq. (9) by a bounded search over short
@@ -673,6 +761,7 @@ pub fn run_pipeline(
         c_identified,
         c_servo_model,
         hub_fit,
+        hub_iterations: hub_history,
         hub_inverted,
         elbow_fit,
         c_reason,
@@ -733,6 +822,14 @@ impl PipelineResult {
             _ => &self.commands_c_identified,
         }
     }
+}
+
+/// Largest relative change of the four coefficients from `a` to `b`.
+fn relative_change(a: &identify::TransferFunction, b: &identify::TransferFunction) -> f64 {
+    [(a.k, b.k), (a.n0, b.n0), (a.d1, b.d1), (a.d0, b.d0)]
+        .iter()
+        .map(|(x, y)| (x - y).abs() / y.abs())
+        .fold(0.0, f64::max)
 }
 
 /// Joint `j`'s log for a fit: [`joint_log`] with the samples where its amplifier was

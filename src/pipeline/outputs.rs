@@ -180,6 +180,10 @@ fn fit_json(f: &Fit) -> Value {
     })
 }
 
+fn metrics_of(m: &crate::testbed::TestbedMetrics) -> Value {
+    serde_json::to_value(m).expect("metrics serialize")
+}
+
 fn metrics(run: &TestbedRun) -> Value {
     serde_json::to_value(run.metrics).expect("metrics serialize")
 }
@@ -237,6 +241,12 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "command": if r.hub_inverted { "inverse of the identified hub operator (Eq. 7)" } else { "q1* (the identified operator was not inverted; see notes)" },
         },
         "notes": r.notes,
+        "hub_iterations": r.hub_iterations.iter().map(|h| json!({
+            "iteration": h.iteration,
+            "fit": fit_json(&h.fit),
+            "relative_change": h.change,
+            "identified_on": metrics_of(&h.prior_run),
+        })).collect::<Vec<_>>(),
         "paper": {
             "max_tip_deviation_m": { "A": "> 0.11", "B": 0.13, "C": "< 0.025" },
             "max_joint_error_deg": 1.0,
