@@ -111,6 +111,23 @@ fn run_writes_the_whole_output_folder() {
     if let Some(e) = v["elbow"]["identified_tf"].as_object() {
         assert!(statuses.contains(&e["status"].as_str().unwrap()));
     }
+    // C by the identified operators (the hub operator fitted on the whole log without the
+    // saturated samples, the identify–invert step iterated, the elbow by Eq. 9), measured on
+    // the default line: 6.52 cm, joints 6.87° / 12.88° (the single step: 8.36 cm; the
+    // paper's 2.5 cm and 1.0° are not reached, see docs/identification.md). Margins ~20 %.
+    let ci = &v["strategies"]["C_identified"];
+    let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
+    let ci_j = |j: usize| ci["max_joint_error_deg"][j].as_f64().unwrap();
+    assert!(
+        ci_dev < 0.08 && ci_dev < 0.5 * dev("B"),
+        "C identified {ci_dev}"
+    );
+    assert!(ci_j(0) < 8.5 && ci_j(1) < 15.5, "{ci}");
+    let iters = v["hub_iterations"].as_array().unwrap();
+    assert!(
+        !iters.is_empty() && iters[0]["fit"]["status"] == "ok",
+        "{iters:?}"
+    );
     // Every metric's window, and why C is C.
     let w = &v["metric_windows_s"];
     assert_eq!(w["max_tip_deviation_m"][0].as_f64(), Some(0.0));
