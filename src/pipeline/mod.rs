@@ -984,8 +984,13 @@ mod tests {
     fn validate_names_the_bad_field_before_any_work() {
         assert!(PipelineSettings::default().validate().is_ok());
         type Spoil = fn(&mut PipelineSettings);
-        let cases: [(&str, Spoil); 9] = [
+        let cases: [(&str, Spoil); 12] = [
             ("frame_interval", |s| s.frame_interval = 0.0),
+            ("hub_iterations", |s| s.hub_iterations = 21),
+            ("hub_iteration_tolerance", |s| {
+                s.hub_iteration_tolerance = 0.0
+            }),
+            ("saturation_recovery_s", |s| s.saturation_recovery_s = -1.0),
             ("identified_smoothing_s", |s| {
                 s.identified_smoothing_s = f64::NAN
             }),
