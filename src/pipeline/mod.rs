@@ -42,8 +42,10 @@ pub struct PipelineSettings {
     pub optimize: OptimizeSettings,
     /// The testbed runs. Default [`TestbedSettings::default`].
     pub testbed: TestbedSettings,
-    /// Identification of the hub and elbow operators. Default: the whole maneuver [0, t_f]
-    /// for the hub, the elbow's active window for the elbow.
+    /// Identification of the hub and elbow operators. Default: no window, i.e. the whole
+    /// log for the hub (maneuver and settling; a window given here is used instead), the
+    /// elbow's active window for the elbow; saturated samples left out of both
+    /// (`exclude_saturated`).
     pub identify: IdentifySettings,
     /// Precompensation with the identified operators. Default (`None`):
     /// [`PrecompSettings::for_robot`] with `smoothing_s` =
