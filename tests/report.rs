@@ -8,7 +8,7 @@ mod report_support;
 use flexslew::report::{summary_table, write_report, Loaded, ReportSettings, RunData};
 use std::path::Path;
 
-const FIGURES: [&str; 13] = [
+const FIGURES: [&str; 14] = [
     "fig03_hub_torque",
     "fig04_elbow_torque",
     "fig05_hub_angle",
@@ -22,6 +22,7 @@ const FIGURES: [&str; 13] = [
     "fig12_elbow_tracking_C",
     "modes",
     "residual_vibration",
+    "convergence",
 ];
 
 /// Standard deviation of the luminance of an RGB(A) PNG, and the fraction of non-white pixels.
@@ -89,7 +90,8 @@ fn full_folder_renders_every_figure_and_table() {
             svg.contains("time t, s")
                 || svg.contains("tip x, m")
                 || svg.contains("arc length")
-                || svg.contains("t − t_f, s"),
+                || svg.contains("t − t_f, s")
+                || svg.contains("iteration (all phases"),
             "{}",
             f.name
         );
@@ -99,8 +101,8 @@ fn full_folder_renders_every_figure_and_table() {
     for bad in ["src=\"http", "href=\"http", "<link", "src=\"//", "@import"] {
         assert!(!html.contains(bad), "page refers outside itself: {bad}");
     }
-    assert_eq!(html.matches("<figure id=").count(), 13);
-    assert_eq!(html.matches("class=plot").count(), 13);
+    assert_eq!(html.matches("<figure id=").count(), 14);
+    assert_eq!(html.matches("class=plot").count(), 14);
     assert_eq!(html.matches("<svg class=arm").count(), 2);
     // Tables beside the paper's numbers.
     for s in [

@@ -143,7 +143,7 @@ fn report_renders_in_headless_chromium() {
             &dom[..dom.len().min(400)]
         );
         assert!(!dom.contains("data-error="), "animation script error");
-        assert_eq!(dom.matches("class=\"plot\"").count(), 13, "inline figures");
+        assert_eq!(dom.matches("class=\"plot\"").count(), 14, "inline figures");
         // Each inline figure carries drawn curves.
         for part in dom.split("class=\"plot\"").skip(1) {
             let fig = part.split("</figure>").next().unwrap();

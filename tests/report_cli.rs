@@ -26,7 +26,7 @@ fn report_command_prints_table_and_json() {
     );
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.contains("optimal t_f 0.8850 s") && text.contains("13 of 13 figures, 2 animations"),
+        text.contains("optimal t_f 0.8850 s") && text.contains("14 of 14 figures, 2 animations"),
         "{text}"
     );
     assert!(
@@ -58,7 +58,7 @@ fn report_command_prints_table_and_json() {
         "one JSON object: {stdout}"
     );
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    assert_eq!(v["figures"].as_array().unwrap().len(), 13);
+    assert_eq!(v["figures"].as_array().unwrap().len(), 14);
     assert_eq!(v["summary"]["t_f"], 0.885);
     assert!(other.path().join("figures/fig03_hub_torque.png").is_file());
     assert!(other.path().join("report.html").is_file());

@@ -23,6 +23,17 @@ pub fn load_robot(path: Option<&Path>) -> anyhow::Result<Robot> {
     }
 }
 
+/// The program's command line as typed (arguments with spaces quoted).
+pub fn command_line() -> String {
+    std::env::args()
+        .map(|a| match a.contains([' ', '"', '\'']) {
+            true => format!("'{}'", a.replace('\'', "'\\''")),
+            false => a,
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Print one JSON object on stdout.
 pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
     println!("{}", serde_json::to_string(value)?);

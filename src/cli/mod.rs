@@ -4,6 +4,7 @@ pub mod common;
 pub mod identify;
 pub mod modes;
 pub mod optimize;
+pub mod optimize_summary;
 pub mod precompensate;
 #[cfg(feature = "plot")]
 pub mod report;

@@ -6,6 +6,7 @@
 //! optimality test is written, reported as NOT converged (`"converged": false`), and exits 0.
 
 use super::common::{load_robot, print_json};
+use super::optimize_summary as summary;
 use anyhow::Context;
 use flexslew::plan::{
     optimize, optimize_from, Interpolation, OptimizeSettings, PathTolerance, Phase, Progress,
@@ -56,7 +57,7 @@ pub struct Args {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Print the solver's iteration table on stderr.
+    /// Print the solvers' iteration tables (with a legend of their columns) on stderr.
     #[arg(short, long)]
     pub verbose: bool,
 }
@@ -172,68 +173,56 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let mut table = rqp::TablePrinter::stderr();
     let mut last_phase = None;
+    let mut solves = 0;
     let mut progress = |p: &Progress| {
         if args.verbose {
             if last_phase != Some((p.guess, p.phase)) {
                 last_phase = Some((p.guess, p.phase));
+                solves = 0;
                 match p.phase {
-                    Phase::Search => eprintln!(
-                        "initial guess {}: continuation in t_f (fixed-t_f least squares)\n{:>12} {:>14} {:>12} {:>6} {:>9}",
-                        p.guess + 1,
-                        "t_f [s]",
-                        "path RMS [m]",
-                        "rows",
-                        "iter",
-                        "feasible"
-                    ),
-                    Phase::Newton => eprintln!(
-                        "Newton method on Eq. (3), Hessian by differences of exact gradients\n{:>5} {:>12} {:>10} {:>10} {:>10} {:>9} {:>7} {:>6}",
-                        "iter", "t_f [s]", "violation", "optimality", "gain [s]", "step", "damping", "evals"
-                    ),
-                    Phase::Bfgs => eprintln!("quasi-Newton method on Eq. (3) from the Newton method's point"),
+                    Phase::Search => {
+                        eprintln!("{}", summary::search_header(p.guess));
+                        if p.guess == 0 {
+                            eprintln!("{}", summary::SEARCH_LEGEND);
+                        }
+                    }
+                    Phase::Newton => eprintln!("{}", summary::newton_header()),
+                    Phase::Bfgs => {
+                        eprintln!("quasi-Newton method on Eq. (3) from the Newton method's point")
+                    }
                 }
             }
             if let Some(s) = p.solve {
-                eprintln!(
-                    "{:>12.6} {:>14.4e} {:>12.2e} {:>6} {:>9}",
-                    s.t_f,
-                    s.path_rms_m,
-                    s.row_violation,
-                    s.iterations,
-                    if s.feasible && s.h <= 0.0 {
-                        "yes"
-                    } else {
-                        "no"
-                    }
-                );
+                solves += 1;
+                eprintln!("{}", summary::search_row(solves, s));
             }
             match (p.phase, p.info) {
-                (Phase::Newton, Some(it)) => eprintln!(
-                    "{:>5} {:>12.7} {:>10.2e} {:>10.2e} {:>10.2e} {:>9.2e} {:>7.1e} {:>6}",
-                    it.iteration,
-                    it.x[0],
-                    it.violation,
-                    it.stationarity,
-                    it.predicted_decrease,
-                    it.step_norm,
-                    it.damping,
-                    it.evaluations
-                ),
+                (Phase::Newton, Some(it)) => eprintln!("{}", summary::newton_row(it)),
                 (Phase::Bfgs, Some(info)) => {
                     rqp::Observer::iteration(&mut table, info);
                 }
                 _ => {}
             }
         } else if let Some(b) = &bar {
+            let (what, k, limit) = match p.phase {
+                Phase::Search => {
+                    solves += 1;
+                    ("continuation solve", solves, settings.search.max_solves)
+                }
+                Phase::Newton => (
+                    "Newton iteration",
+                    p.info.map_or(0, |i| i.iteration),
+                    settings.sqp.max_iterations,
+                ),
+                Phase::Bfgs => (
+                    "quasi-Newton iteration",
+                    p.info.map_or(0, |i| i.iteration),
+                    settings.rqp_iterations,
+                ),
+            };
             b.set_message(format!(
-                "{}: t_f {:.5} s, violation {:.1e}",
-                match p.phase {
-                    Phase::Search => "continuation",
-                    Phase::Newton => "Newton",
-                    Phase::Bfgs => "quasi-Newton",
-                },
-                p.t_f,
-                p.violation
+                "{what} {k}/{limit}, t_f {:.5} s, violation {:.1e}",
+                p.t_f, p.violation
             ));
             b.tick();
         }
@@ -278,29 +267,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         print_json(&summary)?;
     } else {
-        eprintln!(
-            "{}: t_f = {:.4} s (rigid-arm bound {:.4} s), rest {}, {} iterations, {:.2} s",
-            if result.status.converged() {
-                "converged"
-            } else {
-                "NOT converged"
-            },
-            result.t_f,
-            result.rigid_bound_t_f,
-            result.rest.name(),
-            result.iterations,
-            result.solve_seconds
-        );
-        eprintln!("status: {}", result.status);
-        eprintln!(
-            "final tip error {:.2e} m, joint rates [{:.1e}, {:.1e}] rad/s, path RMS {:.3} mm (max {:.3} mm), residual vibration {:.3} mm",
-            result.final_tip_error_m,
-            result.final_joint_rates[0],
-            result.final_joint_rates[1],
-            result.path_rms_m * 1e3,
-            result.path_max_m * 1e3,
-            result.residual_vibration_m * 1e3
-        );
+        println!("{}", summary::final_block(&result, &settings));
     }
     if !result.status.feasible() {
         anyhow::bail!(

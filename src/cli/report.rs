@@ -61,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         png: !args.no_png,
         deformation_factor: args.deformation_factor,
         robot,
-        command_line: Some(std::env::args().collect::<Vec<_>>().join(" ")),
+        command_line: Some(super::common::command_line()),
         ..ReportSettings::default()
     };
     let outcome = write_report(&args.from, &settings)

@@ -6,7 +6,10 @@
 
 use super::common::{catch_interrupts, interrupted, load_robot, print_json, Interrupted};
 use anyhow::Context;
-use flexslew::pipeline::{run_pipeline, summary_json, Event, PipelineError, PipelineSettings};
+use flexslew::pipeline::{
+    run_pipeline, summary_json, Event, PipelineError, PipelineSettings, Step,
+};
+use flexslew::plan::Phase;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -30,11 +33,38 @@ pub struct Args {
     pub json: bool,
 }
 
+/// A progress label for an iteration inside a stage.
+pub fn step_label(step: &Step) -> String {
+    match *step {
+        Step::Optimizer {
+            phase,
+            k,
+            limit,
+            t_f,
+            violation,
+        } => format!(
+            "{} {k}/{limit}, t_f {t_f:.5} s, violation {violation:.1e}",
+            match phase {
+                Phase::Search => "continuation solve",
+                Phase::Newton => "Newton iteration",
+                Phase::Bfgs => "quasi-Newton iteration",
+            }
+        ),
+        Step::ElbowSearch {
+            k,
+            limit,
+            error_deg,
+            best_deg,
+        } => format!("evaluation {k}/{limit}, elbow error {error_deg:.3}° (best {best_deg:.3}°)"),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let robot = load_robot(args.robot.as_deref())?;
     let settings = PipelineSettings {
         report: !args.no_report && cfg!(feature = "plot"),
         continue_infeasible: args.keep_going,
+        command_line: Some(super::common::command_line()),
         ..PipelineSettings::default()
     };
     // Progress on stderr; indicatif draws nothing when stderr is not a terminal.
@@ -53,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 bar.tick();
             }
             Event::Tick(_, n) => bar.set_message(format!("{current} ({n})")),
+            Event::Step(_, step) => bar.set_message(format!("{current}: {}", step_label(&step))),
             Event::Finished(s, secs) => bar.println(format!("  {:<44} {:>7.2} s", s.label(), secs)),
         }
         match interrupted() {

@@ -72,6 +72,8 @@ pub struct PipelineSettings {
     /// point that did not pass the optimality test always goes on (`optimize.converged` is
     /// false in the summary).
     pub continue_infeasible: bool,
+    /// The command line recorded in the report's provenance. Default `None` ("not recorded").
+    pub command_line: Option<String>,
 }
 
 impl Default for PipelineSettings {
@@ -88,6 +90,7 @@ impl Default for PipelineSettings {
             frame_interval: 0.01,
             report: cfg!(feature = "plot"),
             continue_infeasible: false,
+            command_line: None,
         }
     }
 }
@@ -225,6 +228,30 @@ pub enum Event {
     Tick(Stage, usize),
     /// A stage ended after this many seconds.
     Finished(Stage, f64),
+    /// An iteration of the optimizer or an evaluation of the elbow search, for a label.
+    Step(Stage, Step),
+}
+
+/// What one iteration inside a stage reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step {
+    /// The optimizer: its phase, the iteration `k` of the phase's `limit`, t_f (s) and the
+    /// constraint violation.
+    Optimizer {
+        phase: crate::plan::Phase,
+        k: usize,
+        limit: usize,
+        t_f: f64,
+        violation: f64,
+    },
+    /// The elbow search: evaluation `k` of `limit`, its maximum elbow error and the
+    /// smallest so far, degrees.
+    ElbowSearch {
+        k: usize,
+        limit: usize,
+        error_deg: f64,
+        best_deg: f64,
+    },
 }
 
 /// One of the two elbow precompensations tried.
@@ -374,7 +401,7 @@ impl Event {
     /// The stage the event is about.
     pub fn stage(&self) -> Stage {
         match *self {
-            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) => s,
+            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) | Event::Step(s, _) => s,
         }
     }
 }
@@ -421,11 +448,27 @@ pub fn run_pipeline(
 
     emit(progress, Event::Started(Stage::Optimize))?;
     let t0 = Instant::now();
-    let mut iter = 0;
-    let mut stopped = false;
-    let optimum = optimize(robot, &settings.optimize, &mut |_p| {
-        iter += 1;
-        let action = progress(Event::Tick(Stage::Optimize, iter));
+    let (mut solves, mut stopped) = (0, false);
+    let os = &settings.optimize;
+    let optimum = optimize(robot, os, &mut |p| {
+        let (k, limit) = match p.phase {
+            crate::plan::Phase::Search => {
+                solves += 1;
+                (solves, os.search.max_solves)
+            }
+            crate::plan::Phase::Newton => {
+                (p.info.map_or(0, |i| i.iteration), os.sqp.max_iterations)
+            }
+            crate::plan::Phase::Bfgs => (p.info.map_or(0, |i| i.iteration), os.rqp_iterations),
+        };
+        let step = Step::Optimizer {
+            phase: p.phase,
+            k,
+            limit,
+            t_f: p.t_f,
+            violation: p.violation,
+        };
+        let action = progress(Event::Step(Stage::Optimize, step));
         stopped |= action == rqp::Action::Stop;
         action
     });
@@ -500,7 +543,8 @@ pub fn run_pipeline(
     };
     emit(progress, Event::Started(Stage::ElbowVersine))?;
     let t0 = Instant::now();
-    let mut evals = 0;
+    let (mut evals, mut best_deg) = (0, f64::INFINITY);
+    let limit = settings.versine_search.max_evaluations;
     let versine = search_versine(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
@@ -511,9 +555,18 @@ pub fn run_pipeline(
                 &ElbowMethod::Versine(Versine { k2, omega, t0 }),
                 &precomp,
             )?;
-            Ok(testbed("elbow search", Strategy::C(cmd.commands), &short)?
+            let error_deg = testbed("elbow search", Strategy::C(cmd.commands), &short)?
                 .metrics
-                .max_joint_error_deg[1])
+                .max_joint_error_deg[1];
+            best_deg = best_deg.min(error_deg);
+            let step = Step::ElbowSearch {
+                k: evals,
+                limit,
+                error_deg,
+                best_deg,
+            };
+            emit(progress, Event::Step(Stage::ElbowVersine, step))?;
+            Ok(error_deg)
         },
         &settings.versine_search,
     )?;
@@ -627,6 +680,7 @@ pub fn run_pipeline(
         let t0 = Instant::now();
         let rs = crate::report::ReportSettings {
             robot: Some(robot.clone()),
+            command_line: settings.command_line.clone(),
             ..Default::default()
         };
         let outcome = crate::report::write_report(&dir, &rs)

@@ -48,7 +48,7 @@ pub use controls::{Controls, Interpolation};
 pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
-pub use result::{OptimizeResult, Shape, WorkCounts};
+pub use result::{HistoryEntry, OptimizeResult, Shape, WorkCounts};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
 pub use solve::{optimize, optimize_from, Phase, Progress};

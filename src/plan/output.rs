@@ -279,6 +279,7 @@ pub(crate) fn finish(
         rqp_status: meta.rqp_status,
         rqp_iterations: meta.rqp_iterations,
         shape,
+        history: Vec::new(),
         trajectory: traj,
         x,
     })

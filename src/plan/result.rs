@@ -42,6 +42,29 @@ pub struct Shape {
     pub q2_versine_r2: f64,
 }
 
+/// One iteration of the solve, for the convergence figure (`optimize.json`'s `history`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct HistoryEntry {
+    /// The iteration's number in its phase: the continuation's fixed-t_f solves from 1,
+    /// the solvers' iterations from 0 (their starting point).
+    pub iteration: usize,
+    /// "continuation", "newton" or "quasi_newton".
+    pub phase: &'static str,
+    /// Final time of the iterate, s.
+    pub t_f: f64,
+    /// Constraint violation: the continuation's largest scaled terminal row, the solvers'
+    /// `max(|c_i|, max(0, -g_i))`.
+    pub violation: f64,
+    /// The solvers' scaled stationarity residual (NaN, `null` in JSON, for the
+    /// continuation and a solver's iteration 0).
+    pub optimality: f64,
+    /// Infinity norm of the solver's step (NaN for the continuation).
+    pub step: f64,
+    /// The Newton method: the decrease of t_f its undamped step predicted, s (its
+    /// convergence test; NaN otherwise).
+    pub gain: f64,
+}
+
 /// The result of [`super::optimize`].
 #[derive(Debug, Clone)]
 pub struct OptimizeResult {
@@ -93,6 +116,8 @@ pub struct OptimizeResult {
     pub rqp_status: Option<rqp::Status>,
     pub rqp_iterations: usize,
     pub shape: Shape,
+    /// Every iteration of every phase, in order (continuation, Newton, quasi-Newton).
+    pub history: Vec<HistoryEntry>,
     /// The optimal motion at the output rate (re-simulated; zero torque after t_f up to the
     /// next sample).
     pub trajectory: Trajectory,
@@ -132,6 +157,7 @@ impl OptimizeResult {
             "search_bracket_s": self.search_bracket,
             "rqp_status": status_name(&self.rqp_status),
             "rqp_iterations": self.rqp_iterations,
+            "history": self.history,
         })
     }
 

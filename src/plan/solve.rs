@@ -21,7 +21,7 @@ use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
-use super::result::{OptimizeResult, WorkCounts};
+use super::result::{HistoryEntry, OptimizeResult, WorkCounts};
 use super::rigid::RigidArm;
 use super::sim::Simulator;
 use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
@@ -201,6 +201,13 @@ fn solve(
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
+    // Every report is also kept as the result's history.
+    let mut history = Vec::new();
+    let mut record = |p: &Progress| {
+        history.push(history_entry(p, history.last()));
+        progress(p)
+    };
+    let progress: &mut dyn FnMut(&Progress) -> rqp::Action = &mut record;
     let Setup { mut problem, rigid } = set_up(robot, settings)?;
     let mut iterations = 0;
     let mut stopped = false;
@@ -254,7 +261,7 @@ fn solve(
             (x, guess, [outcome.t_lo, outcome.t_hi])
         }
     };
-    finish(
+    let mut result = finish(
         settings,
         problem,
         rigid.t_f,
@@ -266,7 +273,41 @@ fn solve(
         stopped,
         start,
         progress,
-    )
+    )?;
+    result.history = history;
+    Ok(result)
+}
+
+/// A progress report as a history entry (`last`: the entry before it).
+fn history_entry(p: &Progress, last: Option<&HistoryEntry>) -> HistoryEntry {
+    let phase = match p.phase {
+        Phase::Search => "continuation",
+        Phase::Newton => "newton",
+        Phase::Bfgs => "quasi_newton",
+    };
+    match p.info {
+        Some(info) => HistoryEntry {
+            iteration: info.iteration,
+            phase,
+            t_f: info.x[0],
+            violation: info.violation,
+            optimality: info.stationarity,
+            step: info.step_norm,
+            gain: info.predicted_decrease,
+        },
+        None => HistoryEntry {
+            iteration: match last {
+                Some(l) if l.phase == phase => l.iteration + 1,
+                _ => 1,
+            },
+            phase,
+            t_f: p.t_f,
+            violation: p.violation,
+            optimality: f64::NAN,
+            step: f64::NAN,
+            gain: f64::NAN,
+        },
+    }
 }
 
 /// A warm start must have the layout's length, finite entries, t_f and the knots inside

@@ -966,5 +966,155 @@ pub(crate) fn all(d: &RunData, robot: &Robot) -> Vec<Made> {
         fig_tracking(d, 1),
         fig_modes(d, robot),
         fig_residual(d, line),
+        fig_convergence(d),
     ]
+}
+
+/// The optimizer's history from `optimize.json`: (index, phase, t_f, violation, optimality,
+/// predicted gain / t_f).
+type HistoryRow = (f64, String, f64, f64, f64, f64);
+
+fn history(d: &RunData) -> Option<Vec<HistoryRow>> {
+    let h = d.optimize.get()?.get("history")?.as_array()?;
+    let num =
+        |e: &serde_json::Value, k: &str| e.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+    let rows: Vec<HistoryRow> = h
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let phase = e.get("phase").and_then(|p| p.as_str()).unwrap_or("?");
+            let tf = num(e, "t_f");
+            (
+                i as f64,
+                phase.to_string(),
+                tf,
+                num(e, "violation"),
+                num(e, "optimality"),
+                num(e, "gain") / tf,
+            )
+        })
+        .collect();
+    (!rows.is_empty()).then_some(rows)
+}
+
+fn phase_name(p: &str) -> &str {
+    match p {
+        "continuation" => "continuation (fixed-t_f solves)",
+        "newton" => "Newton method",
+        "quasi_newton" => "quasi-Newton method",
+        other => other,
+    }
+}
+
+fn phase_color(p: &str) -> RGBColor {
+    match p {
+        "continuation" => palette::GRAY,
+        "newton" => palette::BLUE,
+        _ => palette::RED,
+    }
+}
+
+/// log₁₀ of a positive value (values at or below 1e-16 drawn at −16).
+fn log10(v: f64) -> Option<f64> {
+    v.is_finite().then(|| v.max(1e-16).log10())
+}
+
+/// The optimizer's convergence: t_f, the constraint violation and the optimality measure
+/// against the iteration, each phase in its colour.
+fn fig_convergence(d: &RunData) -> Made {
+    let (name, title) = (
+        "convergence",
+        "Optimizer convergence: t_f, violation, optimality",
+    );
+    let Some(rows) = history(d) else {
+        return missing(
+            name,
+            title,
+            "optimize.json has no iteration history (`history`, written by flexslew 0.1 runs \
+             from this version on)."
+                .into(),
+        );
+    };
+    let mut top = Panel::new("iteration (all phases, in order)", "final time t_f, s");
+    let mut bottom = Panel::new("iteration (all phases, in order)", "log₁₀ of the measure");
+    let mut phases: Vec<&str> = Vec::new();
+    for r in &rows {
+        if !phases.contains(&r.1.as_str()) {
+            phases.push(&r.1);
+        }
+    }
+    for p in &phases {
+        let of = |f: &dyn Fn(&HistoryRow) -> Option<f64>| -> Vec<(f64, f64)> {
+            rows.iter()
+                .filter(|r| r.1 == *p)
+                .filter_map(|r| f(r).map(|y| (r.0, y)))
+                .collect()
+        };
+        let tf = of(&|r| r.2.is_finite().then_some(r.2));
+        if !tf.is_empty() {
+            top.series
+                .push(Series::line(phase_name(p), phase_color(p), tf));
+        }
+        let viol = of(&|r| log10(r.3));
+        if !viol.is_empty() {
+            bottom.series.push(Series::line(
+                &format!("violation, {}", phase_name(p)),
+                phase_color(p),
+                viol,
+            ));
+        }
+        let opt = of(&|r| log10(r.4));
+        if !opt.is_empty() {
+            bottom.series.push(
+                Series::line(
+                    &format!("optimality, {}", phase_name(p)),
+                    phase_color(p),
+                    opt,
+                )
+                .dashed(),
+            );
+        }
+        let gain = of(&|r| log10(r.5));
+        if !gain.is_empty() {
+            bottom.series.push(
+                Series::line(
+                    &format!("predicted gain / t_f, {}", phase_name(p)),
+                    palette::GREEN,
+                    gain,
+                )
+                .dashed()
+                .width(1),
+            );
+        }
+    }
+    if let Some(rb) = d.summary.get().and_then(|s| s.rigid_bound_t_f) {
+        top.hlines
+            .push(Mark::new(rb, Some("rigid-arm bound"), palette::BLACK));
+    }
+    let newton_at = rows.iter().find(|r| r.1 != "continuation").map(|r| r.0);
+    for p in [&mut top, &mut bottom] {
+        if let Some(x) = newton_at {
+            p.vlines.push(Mark::new(x, None, palette::GRAY));
+        }
+    }
+    let solves = rows.iter().filter(|r| r.1 == "continuation").count();
+    fig(
+        name,
+        title,
+        format!(
+            "Every iteration of the optimizer in order (optimize.json, `history`): {solves} \
+             fixed-t_f solves of the continuation, which raise t_f until the path tolerance \
+             and the rest rows can be met, then the Newton method's iterations (0 is its start), \
+             which lower t_f with every iterate feasible. Bottom: log₁₀ of the constraint \
+             violation (solid; the continuation's is its largest terminal row) and of the scaled \
+             stationarity (dashed), and the Newton method's predicted decrease of t_f relative \
+             to t_f (green; it converges when this falls below its gain tolerance with the \
+             reduced Hessian positive definite, or when the stationarity meets its tolerance). \
+             {} rows in all.",
+            rows.len()
+        ),
+        vec![top, bottom],
+        vec![],
+        TALL,
+    )
 }

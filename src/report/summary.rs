@@ -1,7 +1,7 @@
 //! The terminal summary: strategies (Fig. 7's figures), the hub operator (Table 2) and the
 //! elbow operator (Table 3), ours beside the paper's, in at most 80 columns.
 
-use super::data::{HubTf, Summary, STRATEGIES};
+use super::data::{HubTf, Summary};
 
 /// The paper's Table 2 (hub operator of Eq. 7 identified on its hardware).
 pub const PAPER_HUB_TF: HubTf = HubTf {
@@ -52,29 +52,44 @@ pub fn summary_table(s: &Summary) -> String {
     line(tf);
     line(String::new());
     line(format!(
-        "{:<5}{:>8}{:>8}{:>8}{:>8}{:>14}{:>13}{:>10}",
-        "", "max dev", "rms dev", "final", "resid.", "joint err deg", "torque sat s", "paper"
+        "{:<8}{:>8}{:>8}{:>8}{:>8}{:>14}{:>13}{:>10}",
+        "", "max dev", "rms dev", "final", "after", "joint err deg", "torque sat s", "paper"
     ));
     line(format!(
-        "{:<5}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
+        "{:<8}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
         "", "cm", "cm", "mm", "mm", "hub", "elbow", "hub", "elbow", "max dev"
     ));
-    // The two precompensations behind C, when the summary has them.
-    let variants = [("C_identified", "C id."), ("C_servo_model", "C srv")];
-    let rows = STRATEGIES.iter().map(|&n| (n, n)).chain(
-        variants
-            .into_iter()
-            .filter(|(key, _)| s.strategies.contains_key(*key)),
-    );
-    for (name, label) in rows {
+    // C once per route when the summary has both (the reported one starred), else C.
+    let method = s.extra.get("C_method").and_then(|v| v.as_str());
+    let routes = [
+        ("C_servo_model", "C srv", "servo_model"),
+        ("C_identified", "C id.", "identified"),
+    ];
+    let both = routes
+        .iter()
+        .all(|(key, _, _)| s.strategies.contains_key(*key));
+    let mut rows: Vec<(&str, String, &str)> = vec![("A", "A".into(), "A"), ("B", "B".into(), "B")];
+    if both {
+        for (key, label, m) in routes {
+            let star = if method == Some(m) { "*" } else { "" };
+            rows.push((key, format!("{label}{star}"), "C"));
+        }
+    } else {
+        rows.push(("C", "C".into(), "C"));
+    }
+    for (name, label, paper) in rows {
         let Some(m) = s.strategies.get(name) else {
-            line(format!("{label:<5}{:>8}{:>54}", "-", paper_deviation(name)));
+            line(format!(
+                "{label:<8}{:>8}{:>54}",
+                "-",
+                paper_deviation(paper)
+            ));
             continue;
         };
         let j = |i: usize| m.max_joint_error_deg.map(|v| v[i]);
         let sat = |i: usize| m.saturation_s.map(|v| v[i]);
         line(format!(
-            "{:<5}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
+            "{:<8}{:>8}{:>8}{:>8}{:>8}{:>7}{:>7}{:>6}{:>7}{:>10}",
             label,
             num(m.max_tip_deviation_m, 100.0, 2),
             num(m.rms_tip_deviation_m, 100.0, 2),
@@ -84,21 +99,24 @@ pub fn summary_table(s: &Summary) -> String {
             num(j(1), 1.0, 2),
             num(sat(0), 1.0, 2),
             num(sat(1), 1.0, 2),
-            paper_deviation(name),
+            paper_deviation(paper),
         ));
     }
-    line("A open-loop torques; B PD servos on q*; C precompensated. Paper: C joints".into());
-    line("within 1.0 deg.".into());
-    if let Some(method) = s.extra.get("C_method").and_then(|v| v.as_str()) {
+    line("max/rms dev: tip from the line on [0, t_f]; final: tip to B at t_f; after:".into());
+    line("largest tip distance from B after t_f (drift and vibration); joint errors".into());
+    line("on [0, t_f]. A open-loop torques; B PD servos on q*; C precompensated.".into());
+    if both {
+        line("C srv: servo-model inverse; C id.: identified operators (Eq. 7-9, the".into());
         line(format!(
-            "C id.: identified operators (Eq. 7-9); C srv: servo-model inverse; C is {}.",
-            if method == "servo_model" {
-                "C srv"
+            "paper's route); * is the one reported as C.{}",
+            if method.is_none() {
+                " (not recorded)"
             } else {
-                "C id."
+                ""
             }
         ));
     }
+    line("Paper: C joints within 1.0 deg (its hardware; the paper's C is C id.).".into());
     line(String::new());
     line(format!(
         "{:<26}{:>10}{:>12}{:>12}{:>12}",

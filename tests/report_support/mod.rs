@@ -263,8 +263,23 @@ pub fn write_folder(dir: &Path) {
         "elbow": {"window_s": [0.62, 0.80], "K2": 0.006, "Omega": 5.0, "t0": 0.62},
     });
     std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+    // An iteration history: the continuation raising t_f, then the Newton method lowering
+    // it to TF with the violation and the stationarity falling.
+    let mut history: Vec<serde_json::Value> = (1..=6)
+        .map(|k| {
+            serde_json::json!({"iteration": k, "phase": "continuation",
+            "t_f": 0.80 + 0.02 * k as f64, "violation": 10f64.powi(-k), "optimality": null,
+            "step": null})
+        })
+        .collect();
+    history.extend((0..=10).map(|k| {
+        serde_json::json!({"iteration": k, "phase": "newton",
+            "t_f": TF + 0.035 * 0.7f64.powi(k), "violation": 1e-9 * 0.5f64.powi(k),
+            "optimality": if k == 0 { serde_json::Value::Null } else { (1e-1 * 0.3f64.powi(k)).into() },
+            "step": 0.01 * 0.7f64.powi(k), "gain": 0.02 * 0.5f64.powi(k)})
+    }));
     let opt = serde_json::json!({"status": "Solved", "t_f": TF, "iterations": 42,
-        "counts": {"simulations": 130, "qp_solves": 42}});
+        "counts": {"simulations": 130, "qp_solves": 42}, "history": history});
     std::fs::write(dir.join("optimize.json"), opt.to_string()).unwrap();
 }
 
