@@ -26,6 +26,53 @@ pub struct Args {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Also make this folder the README's recorded run: write docs/recorded-run.json beside
+    /// the given README (its `summary.json` and the optimizer's figures), regenerate the
+    /// README's results block from it and copy the README's figures into docs/figures/.
+    #[arg(long, value_name = "README")]
+    pub readme: Option<PathBuf>,
+}
+
+/// The figures the README shows, copied into docs/figures/.
+const README_FIGURES: [&str; 3] = [
+    "fig07_tip_deviation",
+    "fig03_hub_torque",
+    "fig06_elbow_angle",
+];
+
+/// `--readme`: the recorded-run file, the README's block and its figures from `from`.
+fn update_readme(
+    from: &std::path::Path,
+    readme: &std::path::Path,
+    figures: &std::path::Path,
+) -> anyhow::Result<()> {
+    use flexslew::report::readme;
+    let text = std::fs::read_to_string(readme)
+        .with_context(|| format!("--readme {}: cannot read it", readme.display()))?;
+    let rec = readme::recorded_run(from).map_err(anyhow::Error::msg)?;
+    let new = readme::splice(&text, &readme::results_markdown(&rec))
+        .map_err(|e| anyhow::anyhow!("--readme {}: {e}", readme.display()))?;
+    let docs = readme
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."))
+        .join("docs");
+    std::fs::create_dir_all(docs.join("figures"))
+        .with_context(|| format!("cannot create {}", docs.display()))?;
+    let rec_path = docs.join("recorded-run.json");
+    let mut rec_text = serde_json::to_string_pretty(&rec)?;
+    rec_text.push('\n');
+    flexslew::io::write_atomic(&rec_path, rec_text.as_bytes())
+        .with_context(|| format!("cannot write {}", rec_path.display()))?;
+    for name in README_FIGURES {
+        let src = figures.join(format!("{name}.png"));
+        let dst = docs.join("figures").join(format!("{name}.png"));
+        std::fs::copy(&src, &dst)
+            .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
+    }
+    flexslew::io::write_atomic(readme, new.as_bytes())
+        .with_context(|| format!("cannot write {}", readme.display()))?;
+    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -66,6 +113,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let outcome = write_report(&args.from, &settings)
         .with_context(|| format!("writing the report of {}", args.from.display()))?;
+    if let Some(readme) = &args.readme {
+        let figures = args.out.as_ref().unwrap_or(&args.from).join("figures");
+        update_readme(&args.from, readme, &figures)?;
+    }
     let data = RunData::load(&args.from)?;
     let summary = match &data.summary {
         Loaded::Ok(s) => s.clone(),

@@ -1050,7 +1050,11 @@ fn fig_convergence(d: &RunData) -> Made {
                 .filter_map(|r| f(r).map(|y| (r.0, y)))
                 .collect()
         };
-        let tf = of(&|r| r.2.is_finite().then_some(r.2));
+        let mut tf = of(&|r| r.2.is_finite().then_some(r.2));
+        if let [(x, y)] = tf[..] {
+            // One point (a continuation of one solve): a short segment, to be seen.
+            tf = vec![(x - 0.5, y), (x + 0.5, y)];
+        }
         if !tf.is_empty() {
             top.series
                 .push(Series::line(phase_name(p), phase_color(p), tf));
@@ -1090,6 +1094,20 @@ fn fig_convergence(d: &RunData) -> Made {
     if let Some(rb) = d.summary.get().and_then(|s| s.rigid_bound_t_f) {
         top.hlines
             .push(Mark::new(rb, Some("rigid-arm bound"), palette::BLACK));
+    }
+    // Room above the curves for the legend.
+    let ys = bottom
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1));
+    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    if lo.is_finite() && hi.is_finite() {
+        bottom.y_range = Some((
+            lo.floor() - 0.5,
+            hi.ceil() + 0.6 * (hi.ceil() - lo.floor() + 1.0),
+        ));
     }
     let newton_at = rows.iter().find(|r| r.1 != "continuation").map(|r| r.0);
     for p in [&mut top, &mut bottom] {

@@ -50,6 +50,7 @@ mod html;
 mod nodes;
 #[cfg(feature = "plot")]
 mod plot;
+pub mod readme;
 mod summary;
 
 pub use data::{
