@@ -45,6 +45,32 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("optimize.json")).unwrap())
             .unwrap();
     assert_eq!(saved["t_f"], v["t_f"]);
+    // The iteration history: the continuation's solves, then the Newton method's iterations
+    // from its start (0) to the last accepted step, whose t_f is the result's.
+    let h = saved["history"]
+        .as_array()
+        .expect("optimize.json has a history");
+    let phase = |e: &serde_json::Value| e["phase"].as_str().unwrap().to_string();
+    let newton: Vec<&serde_json::Value> = h.iter().filter(|e| phase(e) == "newton").collect();
+    assert_eq!(
+        newton.len() as u64,
+        saved["newton_iterations"].as_u64().unwrap() + 1,
+        "one entry per Newton iteration and its start"
+    );
+    let first_newton = h.iter().position(|e| phase(e) == "newton").unwrap();
+    assert!(h[..first_newton].iter().all(|e| phase(e) == "continuation"));
+    let last = newton.last().unwrap();
+    assert!((last["t_f"].as_f64().unwrap() - t_f).abs() < 1e-12);
+    assert!(last["violation"].as_f64().unwrap() <= 1e-7);
+    // Every accepted Newton step lowers t_f.
+    for w in newton.windows(2) {
+        assert!(
+            w[1]["t_f"].as_f64() < w[0]["t_f"].as_f64(),
+            "{} {}",
+            w[0],
+            w[1]
+        );
+    }
     // Warm start from the decision file: converged again, same t_f, no continuation.
     let decision = dir.path().join("decision.json");
     let w = json(&flexslew(&[
@@ -56,6 +82,32 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
     assert_eq!(w["converged"], true, "{}", w["status"]);
     assert!((w["t_f"].as_f64().unwrap() - t_f).abs() < 1e-6);
     assert_eq!(w["search"].as_array().map(|a| a.len()), Some(0));
+    // Without --json the result goes to stdout (the final block), the tables to stderr.
+    let o = flexslew(&["optimize", "-v", "--warm-start", decision.to_str().unwrap()]);
+    assert!(o.status.success());
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    for s in [
+        "variables",
+        "equality rows",
+        "simulations",
+        "constraint violation",
+        "optimality",
+        "status                 converged",
+        "EXIT: optimal solution found",
+    ] {
+        assert!(stdout.contains(s), "stdout lacks {s}: {stdout}");
+    }
+    assert!(
+        stdout.contains(&format!("objective t_f            {t_f:.4} s")),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("iter: accepted step") && !stderr.contains("EXIT"),
+        "{stderr}"
+    );
 }
 
 #[test]

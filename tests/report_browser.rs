@@ -234,6 +234,10 @@ fn report_renders_in_headless_chromium() {
             "files section lacks {f}"
         );
     }
+    // The optimizer's convergence figure, drawn from optimize.json's history, and the
+    // provenance row of the command line.
+    assert!(dom1.contains("id=\"convergence\""), "convergence figure");
+    assert!(files.contains("command line"), "provenance");
     let arm1 = attr(&dom1, "class=\"arm-links\"", "points").unwrap();
     let arm2 = attr(&dom2, "class=\"arm-links\"", "points").unwrap();
     assert_ne!(arm1, arm2);

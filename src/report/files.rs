@@ -38,7 +38,9 @@ pub(crate) fn describe(name: &str) -> Option<(String, &'static str)> {
              solve_seconds (s), final_tip_error_m (m), final_joint_rates (rad/s), \
              final_joint_accels (rad/s²), path_rms_m and path_max_m (m, on [0, t_f]), \
              residual_vibration_m (m, after t_f), constraints (name, value), violations, \
-             shape, work (counts, s), search, rqp_status, rqp_iterations.",
+             shape, work (counts, s), search, rqp_status, rqp_iterations, history (every \
+             iteration: iteration, phase, t_f in s, violation, optimality, step, gain in s; \
+             the convergence figure).",
         ),
         "decision.json" => (
             "The optimal decision vector.".into(),

@@ -259,7 +259,8 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                 let rqp = num("rqp_iterations").unwrap_or(0.0);
                 let split = match cont {
                     Some(c) if n - c - rqp >= 0.0 => format!(
-                        " = {c:.0} in the continuation's fixed-t_f solves + {:.0} SQP + {rqp:.0} RQP",
+                        " = {c:.0} Gauss–Newton iterations in the continuation's fixed-t_f solves + {:.0} \
+                         Newton iterations + {rqp:.0} quasi-Newton iterations",
                         n - c - rqp
                     ),
                     _ => String::new(),
@@ -276,16 +277,27 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
                     format!("{} ({})", search.len(), its.join(", ")),
                 ));
             }
-            if let Some((st, reason)) = status_of(v, "rqp_status") {
-                let n =
-                    num("rqp_iterations").map_or(String::new(), |n| format!(", {n:.0} iterations"));
+            if let Some((st, reason)) = status_of(v, "newton_status") {
+                let n = num("newton_iterations")
+                    .map_or(String::new(), |n| format!(", {n:.0} iterations"));
                 rows.push((
-                    "second solver (RQP)".into(),
+                    "Newton method on Eq. (3)".into(),
                     format!(
                         "{st}{}{n}",
                         reason.map_or(String::new(), |r| format!(" — {r}"))
                     ),
                 ));
+            }
+            if let Some((st, reason)) = status_of(v, "rqp_status") {
+                let n =
+                    num("rqp_iterations").map_or(String::new(), |n| format!(", {n:.0} iterations"));
+                let text = match (st.as_str(), reason) {
+                    ("skipped", None) => {
+                        "not run (it runs only when the Newton method did not converge)".into()
+                    }
+                    (_, r) => format!("{st}{}{n}", r.map_or(String::new(), |r| format!(" — {r}"))),
+                };
+                rows.push(("quasi-Newton method (second solver)".into(), text));
             }
             if let Some(c) = v.get("constraints").and_then(|x| x.as_array()) {
                 let worst = c
@@ -394,11 +406,21 @@ fn optimal_section(o: &mut String, d: &RunData, notes: &mut Vec<String>) {
             esc(v)
         );
     }
+    let has_history = d
+        .optimize
+        .get()
+        .and_then(|v| v.get("history"))
+        .and_then(|h| h.as_array())
+        .is_some_and(|h| !h.is_empty());
     let _ = writeln!(
         o,
-        "</table><p class=small>Source: summary.json (t_f, rigid bound) and optimize.json. The \
-         optimizer's iteration history is not recorded in the run's files, so no convergence \
-         plot is drawn.</p>"
+        "</table><p class=small>Source: summary.json (t_f, rigid bound) and optimize.json. {}</p>",
+        if has_history {
+            "Every iteration (t_f, constraint violation, optimality) is in optimize.json's \
+             <code>history</code> and plotted in <a href=\"#convergence\">the convergence figure</a>."
+        } else {
+            "This optimize.json has no iteration history, so no convergence plot is drawn."
+        }
     );
     if let Some(c) = d
         .optimize

@@ -79,12 +79,12 @@ fn f(v: &Value, path: &str) -> Option<f64> {
 fn n(v: &Value, path: &str, scale: f64, d: usize) -> String {
     match f(v, path) {
         Some(x) if x.is_finite() => format!("{:.*}", d, x * scale),
-        _ => "—".into(),
+        _ => "n/a".into(),
     }
 }
 
 fn s<'a>(v: &'a Value, path: &str) -> &'a str {
-    at(v, path).and_then(|x| x.as_str()).unwrap_or("—")
+    at(v, path).and_then(|x| x.as_str()).unwrap_or("n/a")
 }
 
 /// The README's results block (without the markers) from a recorded-run file.
@@ -96,7 +96,7 @@ pub fn results_markdown(rec: &Value) -> String {
     let rb = f(rec, "/summary/rigid_bound_t_f");
     let above = match (tf, rb) {
         (Some(t), Some(r)) if r > 0.0 => format!("{:+.1} %", 100.0 * (t / r - 1.0)),
-        _ => "—".into(),
+        _ => "n/a".into(),
     };
     let newton = f(rec, "/optimize/newton_iterations").unwrap_or(f64::NAN);
     let all = f(rec, "/optimize/iterations").unwrap_or(f64::NAN);
@@ -131,7 +131,7 @@ pub fn results_markdown(rec: &Value) -> String {
         n(rec, "/optimize/path_max_m", 1e3, 3),
         match f(rec, "/optimize/final_tip_error_m") {
             Some(x) if x.is_finite() => format!("{x:.1e}"),
-            _ => "—".into(),
+            _ => "n/a".into(),
         },
         n(rec, "/optimize/residual_vibration_m", 1e3, 3),
         n(rec, "/optimize/replay_1khz/residual_vibration_m", 1e3, 1),
@@ -259,7 +259,7 @@ pub fn results_markdown(rec: &Value) -> String {
                 .collect::<Vec<_>>()
                 .join(", "),
             Some(_) => "none".into(),
-            None => "—".into(),
+            None => "n/a".into(),
         }
     };
     let _ = write!(

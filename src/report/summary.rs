@@ -204,5 +204,21 @@ mod tests {
         );
         assert!(text.contains("1.7211") && text.contains("2583.3"), "{text}");
         assert!(summary_table(&Summary::default()).contains("t_f unknown"));
+        // Both routes to C: each listed once with the paper's column, the reported one starred.
+        let a = s.strategies["A"].clone();
+        s.strategies.insert("C_servo_model".into(), a.clone());
+        s.strategies.insert("C_identified".into(), a);
+        s.extra.insert("C_method".into(), "identified".into());
+        let text = summary_table(&s);
+        let row = |label: &str| text.lines().filter(|l| l.starts_with(label)).count();
+        assert_eq!(
+            (row("C srv "), row("C id.*"), row("C  ")),
+            (1, 1, 0),
+            "{text}"
+        );
+        assert_eq!(text.matches("< 2.5 cm").count(), 2, "{text}");
+        for l in text.lines() {
+            assert!(l.chars().count() <= 80, "{l}");
+        }
     }
 }
