@@ -51,7 +51,7 @@ fn readme_results_block_is_generated_from_the_recorded_run() {
         .unwrap();
     assert!(block.contains(&format!("{:.2} cm", 100.0 * c)), "{block}");
     assert!(
-        !block.contains('—'),
+        !block.contains("n/a"),
         "a value is missing from the recorded run: {block}"
     );
 }
