@@ -7,7 +7,7 @@
 use super::common::{catch_interrupts, interrupted, load_robot, print_json, Interrupted};
 use anyhow::Context;
 use flexslew::pipeline::{
-    run_pipeline, summary_json, Event, PipelineError, PipelineSettings, Step,
+    run_pipeline, summary_json, Event, PipelineError, PipelineSettings, Stage, Step,
 };
 use flexslew::plan::Phase;
 use std::path::PathBuf;
@@ -82,7 +82,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 bar.set_message(current.to_string());
                 bar.tick();
             }
-            Event::Tick(_, n) => bar.set_message(format!("{current} ({n})")),
+            Event::Tick(Stage::ElbowVersine, n) => {
+                bar.set_message(format!("{current}: evaluation {n} running"))
+            }
+            Event::Tick(_, n) => bar.set_message(format!("{current}: step {n}")),
             Event::Step(_, step) => bar.set_message(format!("{current}: {}", step_label(&step))),
             Event::Finished(s, secs) => bar.println(format!("  {:<44} {:>7.2} s", s.label(), secs)),
         }
