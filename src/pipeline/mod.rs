@@ -90,6 +90,8 @@ pub struct PipelineSettings {
     /// point that did not pass the optimality test always goes on (`optimize.converged` is
     /// false in the summary).
     pub continue_infeasible: bool,
+    /// The command line recorded in the report's provenance. Default `None` ("not recorded").
+    pub command_line: Option<String>,
 }
 
 impl Default for PipelineSettings {
@@ -110,6 +112,7 @@ impl Default for PipelineSettings {
             hub_iterations: 4,
             hub_iteration_tolerance: 0.01,
             continue_infeasible: false,
+            command_line: None,
         }
     }
 }
@@ -268,6 +271,30 @@ pub enum Event {
     Tick(Stage, usize),
     /// A stage ended after this many seconds.
     Finished(Stage, f64),
+    /// An iteration of the optimizer or an evaluation of the elbow search, for a label.
+    Step(Stage, Step),
+}
+
+/// What one iteration inside a stage reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step {
+    /// The optimizer: its phase, the iteration `k` of the phase's `limit`, t_f (s) and the
+    /// constraint violation.
+    Optimizer {
+        phase: crate::plan::Phase,
+        k: usize,
+        limit: usize,
+        t_f: f64,
+        violation: f64,
+    },
+    /// The elbow search: evaluation `k` of `limit`, its maximum elbow error and the
+    /// smallest so far, degrees.
+    ElbowSearch {
+        k: usize,
+        limit: usize,
+        error_deg: f64,
+        best_deg: f64,
+    },
 }
 
 /// One iteration of the hub's identify–invert step (after the first, on B's log).
@@ -447,7 +474,7 @@ impl Event {
     /// The stage the event is about.
     pub fn stage(&self) -> Stage {
         match *self {
-            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) => s,
+            Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) | Event::Step(s, _) => s,
         }
     }
 }
@@ -494,11 +521,27 @@ pub fn run_pipeline(
 
     emit(progress, Event::Started(Stage::Optimize))?;
     let t0 = Instant::now();
-    let mut iter = 0;
-    let mut stopped = false;
-    let optimum = optimize(robot, &settings.optimize, &mut |_p| {
-        iter += 1;
-        let action = progress(Event::Tick(Stage::Optimize, iter));
+    let (mut solves, mut stopped) = (0, false);
+    let os = &settings.optimize;
+    let optimum = optimize(robot, os, &mut |p| {
+        let (k, limit) = match p.phase {
+            crate::plan::Phase::Search => {
+                solves += 1;
+                (solves, os.search.max_solves)
+            }
+            crate::plan::Phase::Newton => {
+                (p.info.map_or(0, |i| i.iteration), os.sqp.max_iterations)
+            }
+            crate::plan::Phase::Bfgs => (p.info.map_or(0, |i| i.iteration), os.rqp_iterations),
+        };
+        let step = Step::Optimizer {
+            phase: p.phase,
+            k,
+            limit,
+            t_f: p.t_f,
+            violation: p.violation,
+        };
+        let action = progress(Event::Step(Stage::Optimize, step));
         stopped |= action == rqp::Action::Stop;
         action
     });
@@ -632,8 +675,9 @@ pub fn run_pipeline(
     };
     emit(progress, Event::Started(Stage::ElbowVersine))?;
     let t0 = Instant::now();
-    let mut evals = 0;
+    let (mut evals, mut best_deg) = (0, f64::INFINITY);
     let versine_settings = settings.versine_search.within_maneuver(t_f);
+    let limit = versine_settings.max_evaluations;
     let versine = search_versine(
         |k2, omega, t0| -> Result<f64, PipelineError> {
             evals += 1;
@@ -645,7 +689,16 @@ pub fn run_pipeline(
                 &precomp,
             )?;
             let run = testbed("elbow search", Strategy::C(cmd.commands), &short)?;
-            Ok(elbow_objective(&run, tr))
+            let objective_deg = elbow_objective(&run, tr);
+            best_deg = best_deg.min(objective_deg);
+            let step = Step::ElbowSearch {
+                k: evals,
+                limit,
+                error_deg: objective_deg,
+                best_deg,
+            };
+            emit(progress, Event::Step(Stage::ElbowVersine, step))?;
+            Ok(objective_deg)
         },
         &versine_settings,
     )?;
@@ -787,6 +840,7 @@ pub fn run_pipeline(
         let t0 = Instant::now();
         let rs = crate::report::ReportSettings {
             robot: Some(robot.clone()),
+            command_line: settings.command_line.clone(),
             ..Default::default()
         };
         let outcome = crate::report::write_report(&dir, &rs)
