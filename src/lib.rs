@@ -21,6 +21,7 @@ pub mod plan;
 pub mod precompensate;
 pub mod report;
 pub mod robot;
+pub mod sweep;
 pub mod testbed;
 pub mod trajectory;
 

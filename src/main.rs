@@ -34,6 +34,9 @@ enum Command {
     Report(cli::report::Args),
     /// The whole pipeline on the robot and its maneuver; writes a report folder.
     Run(cli::run::Args),
+    /// Many cases of a spec in parallel into DIR/results.csv (resumable, shardable); `merge`
+    /// joins the shards' folders.
+    Sweep(cli::sweep::Args),
     /// Robot files: export the default, check a file.
     #[command(subcommand)]
     Robot(cli::robot::Command),
@@ -56,6 +59,7 @@ fn main() {
         #[cfg(feature = "plot")]
         Command::Report(a) => cli::report::run(a),
         Command::Run(a) => cli::run::run(a),
+        Command::Sweep(a) => cli::sweep::run(a),
         Command::Robot(c) => cli::robot::run(c),
     };
     if let Err(e) = result {

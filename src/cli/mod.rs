@@ -10,4 +10,5 @@ pub mod report;
 pub mod robot;
 pub mod run;
 pub mod simulate;
+pub mod sweep;
 pub mod testbed;

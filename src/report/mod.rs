@@ -44,12 +44,12 @@ mod figures;
 #[cfg(feature = "plot")]
 mod files;
 #[cfg(feature = "plot")]
-mod font;
+pub(crate) mod font;
 #[cfg(feature = "plot")]
 mod html;
 mod nodes;
 #[cfg(feature = "plot")]
-mod plot;
+pub(crate) mod plot;
 mod summary;
 
 pub use data::{
