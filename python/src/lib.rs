@@ -11,34 +11,34 @@ mod stages;
 use pyo3::prelude::*;
 
 pyo3::create_exception!(
-    _flexslew,
+    flexslew,
     FlexslewError,
     pyo3::exceptions::PyException,
     "Any error of flexslew; the message is the library's."
 );
 pyo3::create_exception!(
-    _flexslew,
+    flexslew,
     RobotFileError,
     FlexslewError,
     "A robot file that cannot be read or is invalid: attributes `origin`, `line` (1-based, \
      or None), `field` (e.g. `chain[1].length`, empty for a TOML syntax error) and `reason`."
 );
 pyo3::create_exception!(
-    _flexslew,
+    flexslew,
     InputError,
     FlexslewError,
     "A setting, argument or input file the library does not accept (the message names it \
      and what is accepted)."
 );
 pyo3::create_exception!(
-    _flexslew,
+    flexslew,
     PlanError,
     FlexslewError,
     "The minimum-time problem could not be set up or solved (e.g. a point outside the \
      workspace, torque limits too small, no feasible final time)."
 );
 pyo3::create_exception!(
-    _flexslew,
+    flexslew,
     StageError,
     FlexslewError,
     "A testbed, identification, precompensation or pipeline run that failed."
