@@ -102,7 +102,10 @@ pub fn path_or_text(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<(String, Str
         Some(arg.extract::<String>().map_err(|_| {
             crate::InputError::new_err(format!(
                 "{what}: expected a path (str or os.PathLike) or the text itself, got {}",
-                arg.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                arg.get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
             ))
         })?)
     };
@@ -110,15 +113,13 @@ pub fn path_or_text(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<(String, Str
         Some(text) if text.contains('\n') || text.contains('=') => Ok((text, "<string>".into())),
         _ => {
             let path: std::path::PathBuf = os.getattr("fspath")?.call1((arg,))?.extract()?;
-            let text = py
-                .detach(|| flexslew::io::read_text(&path))
-                .map_err(|e| {
-                    crate::InputError::new_err(format!(
-                        "cannot read {what} {}: {}",
-                        path.display(),
-                        e.error
-                    ))
-                })?;
+            let text = py.detach(|| flexslew::io::read_text(&path)).map_err(|e| {
+                crate::InputError::new_err(format!(
+                    "cannot read {what} {}: {}",
+                    path.display(),
+                    e.error
+                ))
+            })?;
             Ok((text, path.display().to_string()))
         }
     }

@@ -81,10 +81,18 @@ impl OptimizeResult {
     }
 
     fn __dir__(&self, py: Python<'_>) -> PyResult<Vec<String>> {
-        let mut names: Vec<String> = ["summary", "to_json", "x", "knots", "decision", "trajectory", "constraints"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let mut names: Vec<String> = [
+            "summary",
+            "to_json",
+            "x",
+            "knots",
+            "decision",
+            "trajectory",
+            "constraints",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         for k in self.summary.bind(py).keys() {
             names.push(k.extract()?);
         }
@@ -128,9 +136,9 @@ pub fn settings(
         s.steps = v;
     }
     if let Some(v) = rest {
-        s.rest = v.parse::<RestCondition>().map_err(|e| {
-            crate::InputError::new_err(format!("rest = {v:?}: {e}"))
-        })?;
+        s.rest = v
+            .parse::<RestCondition>()
+            .map_err(|e| crate::InputError::new_err(format!("rest = {v:?}: {e}")))?;
     }
     if let Some(v) = cutoff_hz {
         s.cutoff_hz = v;
@@ -176,7 +184,8 @@ pub fn settings(
     if let Some(v) = output_rate_hz {
         s.output_rate_hz = v;
     }
-    s.validate().map_err(|e| crate::InputError::new_err(e.to_string()))?;
+    s.validate()
+        .map_err(|e| crate::InputError::new_err(e.to_string()))?;
     Ok(s)
 }
 

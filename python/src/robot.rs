@@ -56,8 +56,8 @@ impl Robot {
     /// (checked by the file's rules; an unknown field is refused) and `tip_mass`, kg.
     fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Robot> {
         use flexslew::sweep::overrides::{apply, parse_base, Target};
-        let base = parse_base(&self.inner.to_toml_string(), &self.inner.name)
-            .map_err(input_error)?;
+        let base =
+            parse_base(&self.inner.to_toml_string(), &self.inner.name).map_err(input_error)?;
         let json = py.import("json")?;
         let mut list = Vec::new();
         for (k, v) in overrides.iter() {
@@ -129,7 +129,12 @@ impl Robot {
         let m = self.inner.maneuver;
         format!(
             "Robot({:?}, length={} m, maneuver ({}, {}) -> ({}, {}) m)",
-            self.inner.name, self.inner.length(), m.start[0], m.start[1], m.end[0], m.end[1]
+            self.inner.name,
+            self.inner.length(),
+            m.start[0],
+            m.start[1],
+            m.end[0],
+            m.end[1]
         )
     }
 
@@ -139,7 +144,10 @@ impl Robot {
         let f = cls.getattr("from_toml")?;
         PyTuple::new(
             py,
-            [f.into_any(), PyTuple::new(py, [self.inner.to_toml_string()])?.into_any()],
+            [
+                f.into_any(),
+                PyTuple::new(py, [self.inner.to_toml_string()])?.into_any(),
+            ],
         )
     }
 }

@@ -94,12 +94,15 @@ impl Trajectory {
 
     /// One column by name (e.g. `tr["tau1"]`), as a 1-d array.
     fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let j = Self::COLUMNS.iter().position(|c| *c == name).ok_or_else(|| {
-            pyo3::exceptions::PyKeyError::new_err(format!(
-                "{name}: the columns are {}",
-                Self::COLUMNS.join(", ")
-            ))
-        })?;
+        let j = Self::COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .ok_or_else(|| {
+                pyo3::exceptions::PyKeyError::new_err(format!(
+                    "{name}: the columns are {}",
+                    Self::COLUMNS.join(", ")
+                ))
+            })?;
         let v: Vec<f64> = self.inner.samples.iter().map(|s| s.values()[j]).collect();
         Ok(PyArray1::from_vec(py, v))
     }

@@ -34,12 +34,20 @@ pub fn modes<'py>(
     let hub = match hub {
         "clamped" => HubBoundary::Clamped,
         "free" => HubBoundary::Free,
-        _ => return Err(input_error(format!("hub = {hub:?}: expected \"clamped\" or \"free\""))),
+        _ => {
+            return Err(input_error(format!(
+                "hub = {hub:?}: expected \"clamped\" or \"free\""
+            )))
+        }
     };
     let elbow = match elbow {
         "locked" => ElbowJoint::Locked,
         "free" => ElbowJoint::Free,
-        _ => return Err(input_error(format!("elbow = {elbow:?}: expected \"locked\" or \"free\""))),
+        _ => {
+            return Err(input_error(format!(
+                "elbow = {elbow:?}: expected \"locked\" or \"free\""
+            )))
+        }
     };
     if count == 0 {
         return Err(input_error("count = 0: expected at least 1 mode"));
@@ -48,7 +56,8 @@ pub fn modes<'py>(
     let (m, node_s) = py
         .detach(|| {
             let model = flexslew::fem::FeModel::new(&robot);
-            flexslew::dynamics::modes(&model, elbow_angle, hub, elbow).map(|m| (m, model.node_s.clone()))
+            flexslew::dynamics::modes(&model, elbow_angle, hub, elbow)
+                .map(|m| (m, model.node_s.clone()))
         })
         .map_err(input_error)?;
     let count = count.min(m.frequencies_hz.len());
@@ -57,7 +66,10 @@ pub fn modes<'py>(
         .collect();
     let d = PyDict::new(py);
     d.set_item("frequencies_hz", array1(py, &m.frequencies_hz[..count]))?;
-    d.set_item("shapes", PyArray2::from_vec2(py, &shapes).map_err(input_error)?)?;
+    d.set_item(
+        "shapes",
+        PyArray2::from_vec2(py, &shapes).map_err(input_error)?,
+    )?;
     d.set_item("node_s", array1(py, &node_s))?;
     Ok(d)
 }
@@ -113,15 +125,28 @@ pub fn simulate<'py>(
     let robot = robot_or_default(robot);
     let q0 = match q0 {
         Some((a, b)) => [a, b],
-        None => flexslew::fem::inverse_kinematics(&robot, robot.maneuver.start, robot.maneuver.elbow)
-            .ok_or_else(|| input_error("the maneuver's start point is outside the arm's workspace; give q0"))?,
+        None => {
+            flexslew::fem::inverse_kinematics(&robot, robot.maneuver.start, robot.maneuver.elbow)
+                .ok_or_else(|| {
+                    input_error(
+                        "the maneuver's start point is outside the arm's workspace; give q0",
+                    )
+                })?
+        }
     };
     let h = py
         .detach(|| {
             let model = flexslew::fem::FeModel::new(&robot);
             let start = State::at_rest(0.0, model.undeformed(q0));
             let torque = |t: f64| table.at(t);
-            flexslew::dynamics::simulate(&model, &start, &torque, dt, duration, NewmarkSettings::default())
+            flexslew::dynamics::simulate(
+                &model,
+                &start,
+                &torque,
+                dt,
+                duration,
+                NewmarkSettings::default(),
+            )
         })
         .map_err(stage_error)?;
     let d = PyDict::new(py);
@@ -158,7 +183,10 @@ impl TestbedRun {
     /// Column names of `log`.
     #[classattr]
     fn LOG_COLUMNS() -> Vec<&'static str> {
-        flexslew::testbed::log::COLUMNS.iter().map(|c| c.0).collect()
+        flexslew::testbed::log::COLUMNS
+            .iter()
+            .map(|c| c.0)
+            .collect()
     }
 
     /// "A", "B" or "C".
@@ -182,7 +210,13 @@ impl TestbedRun {
     /// The servo log as an (n, 15) array, columns `LOG_COLUMNS`.
     #[getter]
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows: Vec<Vec<f64>> = self.inner.log.rows.iter().map(|r| r.values().to_vec()).collect();
+        let rows: Vec<Vec<f64>> = self
+            .inner
+            .log
+            .rows
+            .iter()
+            .map(|r| r.values().to_vec())
+            .collect();
         PyArray2::from_vec2(py, &rows).map_err(input_error)
     }
 
@@ -241,13 +275,21 @@ pub fn testbed(
         ("A", None) => Strategy::A,
         ("B", None) => Strategy::B,
         ("C", Some(c)) => Strategy::C(c.inner.clone()),
-        ("C", None) => return Err(input_error("strategy \"C\" needs commands (flexslew.Commands)")),
+        ("C", None) => {
+            return Err(input_error(
+                "strategy \"C\" needs commands (flexslew.Commands)",
+            ))
+        }
         ("A" | "B", Some(_)) => {
             return Err(input_error(format!(
                 "commands are only used by strategy \"C\" (got {strategy:?})"
             )))
         }
-        _ => return Err(input_error(format!("strategy = {strategy:?}: expected \"A\", \"B\" or \"C\""))),
+        _ => {
+            return Err(input_error(format!(
+                "strategy = {strategy:?}: expected \"A\", \"B\" or \"C\""
+            )))
+        }
     };
     let mut s = TestbedSettings::default();
     if let Some(v) = settle_time {
@@ -288,7 +330,9 @@ pub fn identify<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use flexslew::identify::{IdentifySettings, LogColumns, ServoLog};
     if !(1..=2).contains(&joint) {
-        return Err(input_error(format!("joint = {joint}: expected 1 (hub) or 2 (elbow)")));
+        return Err(input_error(format!(
+            "joint = {joint}: expected 1 (hub) or 2 (elbow)"
+        )));
     }
     let cols = LogColumns::for_joint(joint);
     let servo_log = if let Ok(run) = log.cast::<TestbedRun>() {
@@ -309,7 +353,9 @@ pub fn identify<'py>(
     let fit = py
         .detach(|| flexslew::identify::identify(&servo_log, &settings))
         .map_err(stage_error)?;
-    let d = json_to_py(py, &fit.to_json())?.into_bound(py).cast_into::<PyDict>()?;
+    let d = json_to_py(py, &fit.to_json())?
+        .into_bound(py)
+        .cast_into::<PyDict>()?;
     d.set_item("simulated", array1(py, &fit.simulated))?;
     d.set_item("joint", joint)?;
     Ok(d)
@@ -322,7 +368,8 @@ fn tf(v: (f64, f64, f64, f64), what: &str) -> PyResult<flexslew::identify::Trans
         d1: v.2,
         d0: v.3,
     };
-    tf.validate().map_err(|e| input_error(format!("{what}: {e}")))?;
+    tf.validate()
+        .map_err(|e| input_error(format!("{what}: {e}")))?;
     if tf.n0 <= 0.0 {
         return Err(input_error(format!(
             "{what}: n0 = {} must be > 0 (a zero in the left half plane) to invert",
@@ -356,7 +403,9 @@ pub fn precompensate<'py>(
     use flexslew::precompensate::{ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine};
     let robot = robot_or_default(robot);
     if servo_model && (hub_tf.is_some() || elbow_tf.is_some() || elbow_versine.is_some()) {
-        return Err(input_error("servo_model=True inverts both servo loops: give no hub_tf, elbow_tf or elbow_versine"));
+        return Err(input_error(
+            "servo_model=True inverts both servo loops: give no hub_tf, elbow_tf or elbow_versine",
+        ));
     }
     if elbow_tf.is_some() && elbow_versine.is_some() {
         return Err(input_error("give elbow_tf or elbow_versine, not both"));

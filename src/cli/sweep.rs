@@ -47,7 +47,10 @@ pub enum Command {
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("`{s}`: expected i/N with 0 ≤ i < N, e.g. 0/4");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
     if n == 0 || i >= n {
         return Err(bad());
     }
@@ -111,7 +114,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Event::Finished { row, .. } => {
             if !row.ok() {
-                bar.println(format!("case {}: {}: {}", row.case.index, row.status, row.reason));
+                bar.println(format!(
+                    "case {}: {}: {}",
+                    row.case.index, row.status, row.reason
+                ));
             }
             bar.inc(1);
         }

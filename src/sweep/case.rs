@@ -118,7 +118,10 @@ pub fn run_case(
             node_log_every: 0,
             ..TestbedSettings::default()
         };
-        match (result.status.feasible(), single_threaded(|| run_testbed(&robot, &result.trajectory, strategy, &tb))) {
+        match (
+            result.status.feasible(),
+            single_threaded(|| run_testbed(&robot, &result.trajectory, strategy, &tb)),
+        ) {
             (true, Ok(run)) => {
                 let m = run.metrics;
                 testbed_cells.extend(

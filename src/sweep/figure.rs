@@ -16,7 +16,11 @@ fn colour(u: f64) -> RGBColor {
         RGBColor(240, 228, 66),
         palette::RED,
     ];
-    let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 };
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let x = u * (stops.len() - 1) as f64;
     let i = (x.floor() as usize).min(stops.len() - 2);
     let f = x - i as f64;
@@ -44,11 +48,21 @@ fn lines(header: &[String], rows: &BTreeMap<usize, Vec<String>>) -> Result<Vec<L
             .position(|h| h == name)
             .ok_or_else(|| format!("results.csv has no column {name}"))
     };
-    let (sx, sy, ex, ey) = (col("start_x")?, col("start_y")?, col("end_x")?, col("end_y")?);
+    let (sx, sy, ex, ey) = (
+        col("start_x")?,
+        col("start_y")?,
+        col("end_x")?,
+        col("end_y")?,
+    );
     let (status, ratio) = (col("status")?, col("t_f_over_rigid")?);
     let mut by_line: BTreeMap<String, (Line, f64, usize)> = BTreeMap::new();
     for cells in rows.values() {
-        let f = |j: usize| cells.get(j).and_then(|c| c.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        let f = |j: usize| {
+            cells
+                .get(j)
+                .and_then(|c| c.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
         let key = format!("{} {} {} {}", cells[sx], cells[sy], cells[ex], cells[ey]);
         let entry = by_line.entry(key).or_insert_with(|| {
             (
@@ -87,9 +101,12 @@ pub fn write_map(
     ensure_registered()?;
     let lines = lines(header, rows)?;
     let ratios: Vec<f64> = lines.iter().filter_map(|l| l.ratio).collect();
-    let (lo, hi) = match ratios.iter().copied().fold(None, |m: Option<(f64, f64)>, r| {
-        Some(m.map_or((r, r), |(a, b)| (a.min(r), b.max(r))))
-    }) {
+    let (lo, hi) = match ratios
+        .iter()
+        .copied()
+        .fold(None, |m: Option<(f64, f64)>, r| {
+            Some(m.map_or((r, r), |(a, b)| (a.min(r), b.max(r))))
+        }) {
         Some((a, b)) if b - a > 1e-9 => (a, b),
         Some((a, _)) => (a - 0.01, a + 0.01),
         None => (1.0, 1.1),
@@ -100,8 +117,17 @@ pub fn write_map(
         pts.extend([(0.0, 0.0), (outer, 0.0)]);
     }
     let span = |f: fn(&(f64, f64)) -> f64| {
-        let (a, b) = pts.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-        if a.is_finite() { (a, b) } else { (-1.0, 1.0) }
+        let (a, b) = pts
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        if a.is_finite() {
+            (a, b)
+        } else {
+            (-1.0, 1.0)
+        }
     };
     let ((x0, x1), (y0, y1)) = (span(|p| p.0), span(|p| p.1));
     // Equal scales: the larger span sets both, centred on the data.
@@ -114,7 +140,10 @@ pub fn write_map(
     {
         let root = BitMapBackend::new(&tmp, (1100, 900)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let title = (FAMILY, 28).into_font().style(FontStyle::Bold).color(&palette::BLACK);
+        let title = (FAMILY, 28)
+            .into_font()
+            .style(FontStyle::Bold)
+            .color(&palette::BLACK);
         let body = root
             .margin(10, 10, 10, 10)
             .titled("t_f / rigid-arm bound over the workspace", title)
@@ -137,19 +166,20 @@ pub fn write_map(
             .map_err(err)?;
         if let Some((inner, outer)) = reach {
             for r in [inner, outer] {
-                let circle: Vec<(f64, f64)> = (0..=360)
-                    .map(|k| {
-                        let a = (k as f64).to_radians();
-                        (r * a.cos(), r * a.sin())
-                    })
-                    .filter(|(x, y)| xr.contains(x) && yr.contains(y))
-                    .collect();
+                let circle = (0..=720).map(|k| {
+                    let a = (k as f64 * 0.5).to_radians();
+                    (r * a.cos(), r * a.sin())
+                });
                 chart
-                    .draw_series(circle.iter().map(|p| Circle::new(*p, 1, palette::GRAY.filled())))
+                    .draw_series(LineSeries::new(circle, palette::GRAY.stroke_width(1)))
                     .map_err(err)?;
             }
             chart
-                .draw_series(std::iter::once(Cross::new((0.0, 0.0), 8, palette::BLACK.stroke_width(2))))
+                .draw_series(std::iter::once(Cross::new(
+                    (0.0, 0.0),
+                    8,
+                    palette::BLACK.stroke_width(2),
+                )))
                 .map_err(err)?;
         }
         for l in &lines {
@@ -161,10 +191,16 @@ pub fn write_map(
                 .draw_series(LineSeries::new([l.start, l.end], c.stroke_width(w)))
                 .map_err(err)?;
             let marker: Box<dyn Fn((f64, f64)) -> _> = Box::new(|p| Circle::new(p, 5, c.filled()));
-            chart.draw_series(std::iter::once(marker(l.start))).map_err(err)?;
+            chart
+                .draw_series(std::iter::once(marker(l.start)))
+                .map_err(err)?;
             if l.ratio.is_none() {
                 chart
-                    .draw_series(std::iter::once(Cross::new(l.start, 7, palette::RED.stroke_width(2))))
+                    .draw_series(std::iter::once(Cross::new(
+                        l.start,
+                        7,
+                        palette::RED.stroke_width(2),
+                    )))
                     .map_err(err)?;
             }
         }

@@ -175,13 +175,11 @@ pub fn run_sweep(
     })?;
     let spec_copy = out.join("spec.toml");
     match std::fs::read_to_string(&spec_copy) {
-        Ok(old) if old != spec.text => {
-            return Err(SweepError::Invalid(format!(
-                "{} holds the results of another spec ({} differs from this one); use another --out",
-                out.display(),
-                spec_copy.display()
-            )))
-        }
+        Ok(old) if old != spec.text => return Err(SweepError::Invalid(format!(
+            "{} holds the results of another spec ({} differs from this one); use another --out",
+            out.display(),
+            spec_copy.display()
+        ))),
         Ok(_) => {}
         Err(_) => crate::io::write_atomic(&spec_copy, spec.text.as_bytes()).map_err(|error| {
             SweepError::Io {

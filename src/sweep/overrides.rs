@@ -79,7 +79,9 @@ fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(
     };
     let parts: Vec<&str> = path.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(bad("expected a dotted path such as motor.hub.torque_max".into()));
+        return Err(bad(
+            "expected a dotted path such as motor.hub.torque_max".into()
+        ));
     }
     let (last, inner) = parts.split_last().expect("split of a non-empty path");
     let mut t = table;
@@ -155,7 +157,10 @@ mod tests {
             .collect();
         assert_eq!(tip, vec![0.25]);
         let none = apply(&base, "arm.toml", &[(Target::TipMass, 0.0.into())]).unwrap();
-        assert!(none.point_masses.iter().all(|p| p.at != crate::robot::Place::Tip));
+        assert!(none
+            .point_masses
+            .iter()
+            .all(|p| p.at != crate::robot::Place::Tip));
         let e = apply(
             &base,
             "arm.toml",

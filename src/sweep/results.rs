@@ -97,7 +97,9 @@ impl ResultsFile {
     /// Append one row as a whole line and flush it.
     pub fn append(&mut self, cells: &[String]) -> Result<(), ResultsError> {
         let line = csv_line(cells);
-        self.file.write_all(line.as_bytes()).map_err(io(&self.path))?;
+        self.file
+            .write_all(line.as_bytes())
+            .map_err(io(&self.path))?;
         self.file.flush().map_err(io(&self.path))?;
         self.file.sync_data().map_err(io(&self.path))
     }
@@ -133,9 +135,13 @@ pub fn read_rows(
     for (i, rec) in r.records().enumerate() {
         let rec = rec.map_err(|e| bad(format!("row {}: {e}", i + 2)))?;
         let cells: Vec<String> = rec.iter().map(str::to_string).collect();
-        let case = cells[0]
-            .parse::<usize>()
-            .map_err(|_| bad(format!("row {}: case `{}` is not an index", i + 2, cells[0])))?;
+        let case = cells[0].parse::<usize>().map_err(|_| {
+            bad(format!(
+                "row {}: case `{}` is not an index",
+                i + 2,
+                cells[0]
+            ))
+        })?;
         rows.entry(case).or_insert(cells);
     }
     Ok(rows)
@@ -152,8 +158,12 @@ mod tests {
         let header: Vec<String> = ["case", "status", "reason"].map(String::from).to_vec();
         {
             let mut f = ResultsFile::open(&path, &header).unwrap();
-            f.append(&["0".into(), "converged".into(), "a, \"quoted\" reason".into()])
-                .unwrap();
+            f.append(&[
+                "0".into(),
+                "converged".into(),
+                "a, \"quoted\" reason".into(),
+            ])
+            .unwrap();
         }
         let mut text = std::fs::read_to_string(&path).unwrap();
         text.push_str("1,conv");
@@ -161,7 +171,8 @@ mod tests {
         let mut f = ResultsFile::open(&path, &header).unwrap();
         assert_eq!(f.rows.len(), 1);
         assert_eq!(f.rows[&0][2], "a, \"quoted\" reason");
-        f.append(&["1".into(), "failed".into(), "x".into()]).unwrap();
+        f.append(&["1".into(), "failed".into(), "x".into()])
+            .unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text.lines().count(), 3, "{text}");
         assert!(text.ends_with("1,failed,x\n"), "{text}");

@@ -13,7 +13,11 @@ pub const SCALAR_AXES: [(&str, &str, &str); 9] = [
     ("torque_max_hub", "motor.hub.torque_max", "N·m"),
     ("torque_max_elbow", "motor.elbow.torque_max", "N·m"),
     ("planning_fraction_hub", "motor.hub.planning_fraction", ""),
-    ("planning_fraction_elbow", "motor.elbow.planning_fraction", ""),
+    (
+        "planning_fraction_elbow",
+        "motor.elbow.planning_fraction",
+        "",
+    ),
     ("kp_hub", "servo.hub.kp", "N·m/rad"),
     ("kd_hub", "servo.hub.kd", "N·m·s/rad"),
     ("kp_elbow", "servo.elbow.kp", "N·m/rad"),
@@ -109,7 +113,10 @@ impl Spec {
                 }
                 "testbed" => {
                     let list = value.as_array().ok_or_else(|| {
-                        err("testbed", "expected a list of strategies, e.g. [\"B\"]".into())
+                        err(
+                            "testbed",
+                            "expected a list of strategies, e.g. [\"B\"]".into(),
+                        )
                     })?;
                     for v in list {
                         match v.as_str() {
@@ -172,7 +179,10 @@ impl Spec {
                 }
                 "rest" => {
                     let list = value.as_array().filter(|a| !a.is_empty()).ok_or_else(|| {
-                        err(&field, "expected a non-empty list, e.g. [\"modal\", \"joints\"]".into())
+                        err(
+                            &field,
+                            "expected a non-empty list, e.g. [\"modal\", \"joints\"]".into(),
+                        )
                     })?;
                     rests = list
                         .iter()
@@ -180,7 +190,10 @@ impl Spec {
                             v.as_str()
                                 .and_then(|s| s.parse::<RestCondition>().ok())
                                 .ok_or_else(|| {
-                                    err(&field, format!("{v}: expected \"modal\", \"joints\" or \"exact\""))
+                                    err(
+                                        &field,
+                                        format!("{v}: expected \"modal\", \"joints\" or \"exact\""),
+                                    )
                                 })
                         })
                         .collect::<Result<_, _>>()?;
@@ -201,9 +214,13 @@ impl Spec {
             }
         }
         scalars.sort_by_key(|s| s.0);
-        let starts = starts.ok_or_else(|| err("axes.start", "missing: the lines' start points".into()))?;
+        let starts =
+            starts.ok_or_else(|| err("axes.start", "missing: the lines' start points".into()))?;
         let ends = ends.ok_or_else(|| {
-            err("axes.end", "missing: the lines' end points (`end`, or `end_offset` = [dx, dy])".into())
+            err(
+                "axes.end",
+                "missing: the lines' end points (`end`, or `end_offset` = [dx, dy])".into(),
+            )
         })?;
         let spec = Spec {
             text: text.to_string(),
@@ -217,7 +234,10 @@ impl Spec {
         };
         let n = spec.case_count();
         if n > MAX_CASES {
-            return Err(err("axes", format!("{n} cases; accepted at most {MAX_CASES}")));
+            return Err(err(
+                "axes",
+                format!("{n} cases; accepted at most {MAX_CASES}"),
+            ));
         }
         Ok(spec)
     }
@@ -230,7 +250,9 @@ impl Spec {
         };
         self.scalars
             .iter()
-            .fold(self.starts.len().saturating_mul(ends), |n, s| n.saturating_mul(s.1.len()))
+            .fold(self.starts.len().saturating_mul(ends), |n, s| {
+                n.saturating_mul(s.1.len())
+            })
             .saturating_mul(self.rests.len())
     }
 
@@ -282,7 +304,10 @@ impl Spec {
 
     /// The names of the scalar axes varied, in column order.
     pub fn scalar_names(&self) -> Vec<&'static str> {
-        self.scalars.iter().map(|(i, _)| SCALAR_AXES[*i].0).collect()
+        self.scalars
+            .iter()
+            .map(|(i, _)| SCALAR_AXES[*i].0)
+            .collect()
     }
 }
 
@@ -295,7 +320,10 @@ fn number(v: &toml::Value) -> Option<f64> {
 }
 
 fn point(v: &toml::Value, field: &str, err: &Err) -> Result<[f64; 2], SpecError> {
-    match v.as_array().map(|a| a.iter().map(number).collect::<Option<Vec<f64>>>()) {
+    match v
+        .as_array()
+        .map(|a| a.iter().map(number).collect::<Option<Vec<f64>>>())
+    {
         Some(Some(p)) if p.len() == 2 => Ok([p[0], p[1]]),
         _ => Err(err(field, format!("{v}: expected a point [x, y] in m"))),
     }
@@ -303,7 +331,8 @@ fn point(v: &toml::Value, field: &str, err: &Err) -> Result<[f64; 2], SpecError>
 
 /// A list of values, or a range {from, to, count} (count ≥ 1 values, ends included).
 fn values(v: &toml::Value, field: &str, err: &Err) -> Result<Vec<f64>, SpecError> {
-    let accepted = "expected a non-empty list of numbers or a range { from = A, to = B, count = N } (N ≥ 1)";
+    let accepted =
+        "expected a non-empty list of numbers or a range { from = A, to = B, count = N } (N ≥ 1)";
     if let Some(a) = v.as_array() {
         let list: Option<Vec<f64>> = a.iter().map(number).collect();
         return match list {
@@ -312,21 +341,32 @@ fn values(v: &toml::Value, field: &str, err: &Err) -> Result<Vec<f64>, SpecError
             None => Err(err(field, format!("{v}: {accepted}"))),
         };
     }
-    let t = v.as_table().ok_or_else(|| err(field, format!("{v}: {accepted}")))?;
+    let t = v
+        .as_table()
+        .ok_or_else(|| err(field, format!("{v}: {accepted}")))?;
     for k in t.keys() {
         if !["from", "to", "count"].contains(&k.as_str()) {
-            return Err(err(&format!("{field}.{k}"), format!("unknown key; {accepted}")));
+            return Err(err(
+                &format!("{field}.{k}"),
+                format!("unknown key; {accepted}"),
+            ));
         }
     }
     let get = |k: &str| t.get(k).and_then(number);
     let (Some(from), Some(to)) = (get("from"), get("to")) else {
-        return Err(err(field, format!("a range needs `from` and `to`; {accepted}")));
+        return Err(err(
+            field,
+            format!("a range needs `from` and `to`; {accepted}"),
+        ));
     };
     let count = t.get("count").and_then(|c| c.as_integer()).unwrap_or(-1);
     if count < 1 || count as usize > MAX_CASES {
         return Err(err(
             &format!("{field}.count"),
-            format!("{}: expected an integer from 1 to {MAX_CASES} (an empty range makes no case)", t.get("count").map_or("missing".into(), |c| c.to_string())),
+            format!(
+                "{}: expected an integer from 1 to {MAX_CASES} (an empty range makes no case)",
+                t.get("count").map_or("missing".into(), |c| c.to_string())
+            ),
         ));
     }
     if count == 1 && from != to {
@@ -345,24 +385,39 @@ fn values(v: &toml::Value, field: &str, err: &Err) -> Result<Vec<f64>, SpecError
 fn points(v: &toml::Value, field: &str, err: &Err) -> Result<Vec<[f64; 2]>, SpecError> {
     if let Some(a) = v.as_array() {
         if a.is_empty() {
-            return Err(err(field, "empty list; expected points [[x, y], …] in m".into()));
+            return Err(err(
+                field,
+                "empty list; expected points [[x, y], …] in m".into(),
+            ));
         }
         return a.iter().map(|p| point(p, field, err)).collect();
     }
     let t = v.as_table().ok_or_else(|| {
-        err(field, format!("{v}: expected a list of points [[x, y], …] or a grid {{ x = …, y = … }}"))
+        err(
+            field,
+            format!("{v}: expected a list of points [[x, y], …] or a grid {{ x = …, y = … }}"),
+        )
     })?;
     for k in t.keys() {
         if k != "x" && k != "y" {
-            return Err(err(&format!("{field}.{k}"), "unknown key; a grid has x and y".into()));
+            return Err(err(
+                &format!("{field}.{k}"),
+                "unknown key; a grid has x and y".into(),
+            ));
         }
     }
     let axis = |k: &str| match t.get(k) {
         Some(v) => values(v, &format!("{field}.{k}"), err),
-        None => Err(err(field, format!("a grid needs `{k}` (a list or a range)"))),
+        None => Err(err(
+            field,
+            format!("a grid needs `{k}` (a list or a range)"),
+        )),
     };
     let (xs, ys) = (axis("x")?, axis("y")?);
-    Ok(ys.iter().flat_map(|y| xs.iter().map(move |x| [*x, *y])).collect())
+    Ok(ys
+        .iter()
+        .flat_map(|y| xs.iter().map(move |x| [*x, *y]))
+        .collect())
 }
 
 fn optimize_settings(
