@@ -182,6 +182,7 @@ pub struct TestbedRun {
 impl TestbedRun {
     /// Column names of `log`.
     #[classattr]
+    #[allow(non_snake_case)]
     fn LOG_COLUMNS() -> Vec<&'static str> {
         flexslew::testbed::log::COLUMNS
             .iter()

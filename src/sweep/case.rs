@@ -31,7 +31,8 @@ fn num(x: f64) -> String {
     }
 }
 
-/// Run one case single-threaded; None when `stop` said so during the solve (not written).
+/// Run one case (on the caller's thread and rayon pool: the sweep gives each worker a
+/// pool of one thread); None when `stop` said so during the solve (not written).
 pub fn run_case(
     spec: &Spec,
     base: &toml::Table,
@@ -71,15 +72,12 @@ pub fn run_case(
     };
     let mut settings = spec.settings.clone();
     settings.rest = case.rest;
-    // One thread per case: the cases are the parallel work.
-    let solved = single_threaded(|| {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            crate::plan::optimize(&robot, &settings, &mut |_| match stop() {
-                true => rqp::Action::Stop,
-                false => rqp::Action::Continue,
-            })
-        }))
-    });
+    let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        crate::plan::optimize(&robot, &settings, &mut |_| match stop() {
+            true => rqp::Action::Stop,
+            false => rqp::Action::Continue,
+        })
+    }));
     if stop() {
         return None;
     }
@@ -120,7 +118,7 @@ pub fn run_case(
         };
         match (
             result.status.feasible(),
-            single_threaded(|| run_testbed(&robot, &result.trajectory, strategy, &tb)),
+            run_testbed(&robot, &result.trajectory, strategy, &tb),
         ) {
             (true, Ok(run)) => {
                 let m = run.metrics;
@@ -168,13 +166,4 @@ pub fn run_case(
         reason,
         cells,
     })
-}
-
-/// `f` in a one-thread rayon pool (the optimizer's parallel Hessian passes then run on
-/// the case's own thread); on the calling thread if no pool can be made.
-fn single_threaded<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-    match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
-    }
 }

@@ -64,10 +64,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError> {
                     spec.case_count()
                 )));
             }
-            if rows.contains_key(&case) {
-                duplicates += 1;
-            } else {
-                rows.insert(case, cells);
+            match rows.entry(case) {
+                std::collections::btree_map::Entry::Occupied(_) => duplicates += 1,
+                std::collections::btree_map::Entry::Vacant(v) => {
+                    v.insert(cells);
+                }
             }
         }
     }

@@ -5,14 +5,14 @@
 //! with the case's values set ([`overrides`]). Cases run in parallel, each on one thread;
 //! each finished case is one whole line of `results.csv` ([`results`]), so an interrupted
 //! sweep resumes where it stopped; a case that fails is a row with its status and reason.
-//! `--shard i/N` runs the cases with index ≡ i (mod N), and [`merge`] joins the shards'
+//! `--shard i/N` runs the cases with index ≡ i (mod N), and [`merge()`] joins the shards.
 //! folders.
 //!
 //! - [`spec`]: the spec file and its cases;
 //! - [`overrides`]: a robot file with a case's values set;
 //! - [`results`]: the results file, appended whole lines at a time;
 //! - [`case`]: one case's row;
-//! - [`merge`]: the shards' folders into one;
+//! - [`mod@merge`]: the shards' folders into one;
 //! - `figure` (feature `plot`): t_f / rigid bound over the workspace.
 
 pub mod case;
@@ -175,11 +175,13 @@ pub fn run_sweep(
     })?;
     let spec_copy = out.join("spec.toml");
     match std::fs::read_to_string(&spec_copy) {
-        Ok(old) if old != spec.text => return Err(SweepError::Invalid(format!(
+        Ok(old) if old != spec.text => {
+            return Err(SweepError::Invalid(format!(
             "{} holds the results of another spec ({} differs from this one); use another --out",
             out.display(),
             spec_copy.display()
-        ))),
+        )))
+        }
         Ok(_) => {}
         Err(_) => crate::io::write_atomic(&spec_copy, spec.text.as_bytes()).map_err(|error| {
             SweepError::Io {
@@ -212,18 +214,23 @@ pub fn run_sweep(
     let done = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
     let stopped = || halted.load(Ordering::Relaxed) || stop();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.jobs)
-        .build()
-        .map_err(|e| SweepError::Invalid(format!("cannot start {} workers: {e}", settings.jobs)))?;
-    pool.install(|| {
-        use rayon::prelude::*;
-        pending.par_iter().with_max_len(1).for_each(|&index| {
-            if stopped() {
+    // `jobs` workers take the next pending case in turn; each runs its cases in a rayon
+    // pool of one thread of its own (the optimizer's parallel Hessian passes included), so
+    // exactly `jobs` cases run at once, each on one core.
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= pending.len() || stopped() {
                 return;
             }
-            let case = spec.case(index);
-            let Some(row) = case::run_case(spec, &base, &origin, case, &stopped) else {
+            let case = spec.case(pending[k]);
+            let run = || case::run_case(spec, &base, &origin, case, &stopped);
+            let Some(row) = (match &pool {
+                Some(p) => p.install(run),
+                None => run(),
+            }) else {
                 return;
             };
             let mut f = file.lock().unwrap_or_else(|p| p.into_inner());
@@ -245,7 +252,12 @@ pub fn run_sweep(
                 done: n,
                 pending: pending.len(),
             });
-        });
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..settings.jobs.min(pending.len().max(1)) {
+            s.spawn(work);
+        }
     });
     if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e.into());
