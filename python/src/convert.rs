@@ -124,3 +124,10 @@ pub fn path_or_text(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<(String, Str
         }
     }
 }
+
+/// Any array-like (ndarray, list of lists, ...) as a C-contiguous float64 numpy array.
+pub fn float_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Bound<'py, PyAny>> {
+    let np = obj.py().import("numpy")?;
+    np.call_method1("ascontiguousarray", (obj, "float64"))
+        .map_err(|e| crate::InputError::new_err(format!("{what}: not an array of numbers ({e})")))
+}

@@ -1,7 +1,7 @@
 //! `flexslew.optimize`: the minimum-time trajectory, its settings as keyword arguments
 //! (None: the library's default, see `optimize_defaults()`), and its result.
 
-use crate::convert::{input_error, json_to_py, Interrupt};
+use crate::convert::{float_array, input_error, json_to_py, Interrupt};
 use crate::robot::Robot;
 use crate::series::Trajectory;
 use flexslew::plan::{Interpolation, OptimizeSettings, PathTolerance, RestCondition};
@@ -251,7 +251,7 @@ pub fn optimize(
     max_final_time: Option<f64>,
     vibration_window: Option<f64>,
     output_rate_hz: Option<f64>,
-    warm_start: Option<PyReadonlyArray1<'_, f64>>,
+    warm_start: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<OptimizeResult> {
     let s = settings(
         knots,
@@ -271,7 +271,13 @@ pub fn optimize(
         output_rate_hz,
     )?;
     let robot = robot.map_or_else(flexslew::Robot::sandia, |r| r.inner.clone());
-    let warm: Option<Vec<f64>> = warm_start.map(|w| w.as_array().to_vec());
+    let warm: Option<Vec<f64>> = match warm_start {
+        Some(w) => {
+            let a: PyReadonlyArray1<'_, f64> = float_array(w, "warm_start")?.extract()?;
+            Some(a.as_array().to_vec())
+        }
+        None => None,
+    };
     let (result, interrupt) = py.detach(|| {
         let mut interrupt = Interrupt::new();
         let mut progress = |_: &flexslew::plan::Progress| interrupt.poll();

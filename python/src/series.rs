@@ -1,7 +1,7 @@
 //! `flexslew.Trajectory` and `flexslew.Commands`: the sampled histories passed between the
 //! stages, as numpy arrays (columns in SI units, as in their CSV files).
 
-use crate::convert::{input_error, path_or_text};
+use crate::convert::{float_array, input_error, path_or_text};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 
@@ -66,7 +66,8 @@ impl Trajectory {
 
     /// From an (n, 11) array with the columns of `COLUMNS` (checked as a file is).
     #[staticmethod]
-    fn from_array(array: PyReadonlyArray2<'_, f64>) -> PyResult<Trajectory> {
+    fn from_array(array: &Bound<'_, PyAny>) -> PyResult<Trajectory> {
+        let array: PyReadonlyArray2<'_, f64> = float_array(array, "trajectory")?.extract()?;
         let text = array_csv(&array, &Self::COLUMNS, "trajectory")?;
         flexslew::trajectory::Trajectory::from_csv_str(&text, "trajectory array")
             .map(|inner| Trajectory { inner })
@@ -144,7 +145,8 @@ impl Commands {
 
     /// From an (n, 5) array with the columns of `COLUMNS`.
     #[staticmethod]
-    fn from_array(array: PyReadonlyArray2<'_, f64>) -> PyResult<Commands> {
+    fn from_array(array: &Bound<'_, PyAny>) -> PyResult<Commands> {
+        let array: PyReadonlyArray2<'_, f64> = float_array(array, "commands")?.extract()?;
         let text = array_csv(&array, &Self::COLUMNS, "commands")?;
         flexslew::commands::JointCommands::from_csv_str(&text, "commands array")
             .map(|inner| Commands { inner })

@@ -1,7 +1,7 @@
 //! The other stages: `modes`, `simulate`, `testbed`, `identify`, `precompensate`, `run`.
 //! Each runs without the GIL; `run` can be stopped with Ctrl-C (KeyboardInterrupt).
 
-use crate::convert::{input_error, json_to_py, path_or_text, stage_error, Interrupt};
+use crate::convert::{float_array, input_error, json_to_py, path_or_text, stage_error, Interrupt};
 use crate::robot::Robot;
 use crate::series::{Commands, Trajectory};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
@@ -84,12 +84,13 @@ pub fn modes<'py>(
 pub fn simulate<'py>(
     py: Python<'py>,
     robot: Option<&Robot>,
-    torques: PyReadonlyArray2<'_, f64>,
+    torques: &Bound<'py, PyAny>,
     duration: Option<f64>,
     dt: f64,
     q0: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use flexslew::dynamics::{NewmarkSettings, State, TorqueTable};
+    let torques: PyReadonlyArray2<'_, f64> = float_array(torques, "torques")?.extract()?;
     let v = torques.as_array();
     if v.ncols() != 3 {
         return Err(input_error(format!(

@@ -124,7 +124,7 @@ def test_modes_equal_the_cli(cli):
 
 def test_simulate_conserves_energy():
     """The design model is undamped: the energy equals the work of the joint torques."""
-    torques = np.array([[0.0, 2.0, -0.5], [0.2, 2.0, -0.5], [0.2001, 0.0, 0.0], [0.5, 0.0, 0.0]])
+    torques = [[0.0, 2.0, -0.5], [0.2, 2.0, -0.5], [0.2001, 0.0, 0.0], [0.5, 0.0, 0.0]]  # any array-like
     s = fs.simulate(fs.Robot.default(), torques)
     assert s["t"][-1] == pytest.approx(0.5)
     assert s["energy"][-1] > 0.1
