@@ -1,9 +1,10 @@
-//! JSON values to Python objects, library errors to Python exceptions, and Ctrl-C polling
-//! from inside long calls that run without the GIL.
+//! JSON values to Python objects, library errors to Python exceptions, and long calls run
+//! without the GIL that Ctrl-C stops.
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 /// A JSON value as Python objects (dict, list, float, int, str, bool, None).
 pub fn json_to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<Py<PyAny>> {
@@ -49,44 +50,51 @@ pub fn stage_error(e: impl std::fmt::Display) -> PyErr {
     crate::StageError::new_err(e.to_string())
 }
 
-/// Polls Python's signal handlers (Ctrl-C) from a progress callback that runs without the
-/// GIL: the GIL is taken for the check only, at most every `every`; once a handler raised,
-/// the flag stays set and every later poll says stop.
-pub struct Interrupt {
-    pub error: Option<PyErr>,
-    last: Instant,
-    every: Duration,
+/// Run `work` on a thread of its own without the GIL, while the calling thread (the main
+/// thread, for Ctrl-C) waits and, every 50 ms, takes the GIL briefly to run Python's
+/// signal handlers. When one raises (KeyboardInterrupt), the flag passed to `work` is set
+/// (its progress callback answers `Stop`), and that exception is returned once `work` has
+/// ended. A panic in `work` is carried on to PyO3 (a PanicException).
+pub fn interruptible<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+where
+    F: FnOnce(&AtomicBool) -> T + Send,
+    T: Send,
+{
+    let stop = AtomicBool::new(false);
+    let (joined, error) = py.detach(|| {
+        let waiter = std::thread::current();
+        std::thread::scope(|s| {
+            let stop = &stop;
+            let handle = s.spawn(move || {
+                let v = work(stop);
+                waiter.unpark();
+                v
+            });
+            let mut error = None;
+            while !handle.is_finished() {
+                std::thread::park_timeout(Duration::from_millis(50));
+                if error.is_none() && !handle.is_finished() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.store(true, Ordering::SeqCst);
+                        error = Some(e);
+                    }
+                }
+            }
+            (handle.join(), error)
+        })
+    });
+    let value = joined.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+    match error {
+        Some(e) => Err(e),
+        None => Ok(value),
+    }
 }
 
-impl Interrupt {
-    pub fn new() -> Interrupt {
-        Interrupt {
-            error: None,
-            last: Instant::now(),
-            every: Duration::from_millis(50),
-        }
-    }
-
-    /// `Stop` once Ctrl-C (or any signal handler raising) was seen.
-    pub fn poll(&mut self) -> flexslew::rqp::Action {
-        if self.error.is_none() && self.last.elapsed() >= self.every {
-            self.last = Instant::now();
-            if let Err(e) = Python::attach(|py| py.check_signals()) {
-                self.error = Some(e);
-            }
-        }
-        match self.error {
-            Some(_) => flexslew::rqp::Action::Stop,
-            None => flexslew::rqp::Action::Continue,
-        }
-    }
-
-    /// The signal handler's exception (KeyboardInterrupt), if one was raised.
-    pub fn check(self) -> PyResult<()> {
-        match self.error {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
+/// The progress callbacks' answer from the flag of [`interruptible`].
+pub fn action(stop: &AtomicBool) -> flexslew::rqp::Action {
+    match stop.load(Ordering::SeqCst) {
+        true => flexslew::rqp::Action::Stop,
+        false => flexslew::rqp::Action::Continue,
     }
 }
 

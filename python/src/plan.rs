@@ -1,7 +1,7 @@
 //! `flexslew.optimize`: the minimum-time trajectory, its settings as keyword arguments
 //! (None: the library's default, see `optimize_defaults()`), and its result.
 
-use crate::convert::{float_array, input_error, json_to_py, Interrupt};
+use crate::convert::{action, float_array, input_error, interruptible, json_to_py};
 use crate::robot::Robot;
 use crate::series::Trajectory;
 use flexslew::plan::{Interpolation, OptimizeSettings, PathTolerance, RestCondition};
@@ -278,16 +278,13 @@ pub fn optimize(
         }
         None => None,
     };
-    let (result, interrupt) = py.detach(|| {
-        let mut interrupt = Interrupt::new();
-        let mut progress = |_: &flexslew::plan::Progress| interrupt.poll();
-        let r = match &warm {
+    let result = interruptible(py, |stop| {
+        let mut progress = |_: &flexslew::plan::Progress| action(stop);
+        match &warm {
             Some(x0) => flexslew::plan::optimize_from(&robot, &s, x0, &mut progress),
             None => flexslew::plan::optimize(&robot, &s, &mut progress),
-        };
-        (r, interrupt)
-    });
-    interrupt.check()?;
+        }
+    })?;
     let inner = result.map_err(|e| crate::PlanError::new_err(e.to_string()))?;
     let summary = json_to_py(py, &inner.summary_json())?
         .into_bound(py)

@@ -1,7 +1,9 @@
 //! The other stages: `modes`, `simulate`, `testbed`, `identify`, `precompensate`, `run`.
 //! Each runs without the GIL; `run` can be stopped with Ctrl-C (KeyboardInterrupt).
 
-use crate::convert::{float_array, input_error, json_to_py, path_or_text, stage_error, Interrupt};
+use crate::convert::{
+    action, float_array, input_error, interruptible, json_to_py, path_or_text, stage_error,
+};
 use crate::robot::Robot;
 use crate::series::{Commands, Trajectory};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
@@ -473,12 +475,9 @@ pub fn run(
         continue_infeasible: keep_going,
         ..PipelineSettings::default()
     };
-    let (result, interrupt) = py.detach(|| {
-        let mut interrupt = Interrupt::new();
-        let r = run_pipeline(&robot, &settings, &out, &mut |_| interrupt.poll());
-        (r, interrupt)
-    });
-    interrupt.check()?;
+    let result = interruptible(py, |stop| {
+        run_pipeline(&robot, &settings, &out, &mut |_| action(stop))
+    })?;
     let r = result.map_err(stage_error)?;
     json_to_py(py, &summary_json(&r))
 }
