@@ -166,13 +166,24 @@ pub fn write_map(
             .map_err(err)?;
         if let Some((inner, outer)) = reach {
             for r in [inner, outer] {
-                let circle = (0..=720).map(|k| {
+                // Only the arcs inside the axes (a clipped arc would run along the frame).
+                let mut arc = Vec::new();
+                for k in 0..=720 {
                     let a = (k as f64 * 0.5).to_radians();
-                    (r * a.cos(), r * a.sin())
-                });
-                chart
-                    .draw_series(LineSeries::new(circle, palette::GRAY.stroke_width(1)))
-                    .map_err(err)?;
+                    let p = (r * a.cos(), r * a.sin());
+                    let inside = xr.contains(&p.0) && yr.contains(&p.1);
+                    if inside {
+                        arc.push(p);
+                    }
+                    if !inside || k == 720 {
+                        let pts = std::mem::take(&mut arc);
+                        if pts.len() > 1 {
+                            chart
+                                .draw_series(LineSeries::new(pts, palette::GRAY.stroke_width(1)))
+                                .map_err(err)?;
+                        }
+                    }
+                }
             }
             chart
                 .draw_series(std::iter::once(Cross::new(
