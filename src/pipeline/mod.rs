@@ -287,8 +287,8 @@ pub enum Step {
         t_f: f64,
         violation: f64,
     },
-    /// The elbow search: evaluation `k` of `limit`, its maximum elbow error and the
-    /// smallest so far, degrees.
+    /// The elbow search: evaluation `k` of `limit`, its objective (RMS plus maximum elbow
+    /// error over [0, t_f]) and the smallest so far, degrees.
     ElbowSearch {
         k: usize,
         limit: usize,
