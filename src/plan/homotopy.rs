@@ -10,8 +10,9 @@
 //!
 //!    solved by Gauss–Newton with Levenberg–Marquardt damping on the residuals
 //!    √(w_k dt) d_k (the trapezoid weights of the path integral), the terminal rows kept by
-//!    minimum-norm Newton restoration. The residual Jacobian is the per-step ∂d_k/∂p of the
-//!    forward sensitivities.
+//!    the solver's restoration of the equalities ([`rqp::Restoration`]: minimum-norm
+//!    steps in the knots). The residual Jacobian is the per-step ∂d_k/∂p of the forward
+//!    sensitivities.
 //! 2. [`search`]: from the rigid-arm guess, t_f is raised in steps until the path tolerance
 //!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3). (With
 //!    `first_feasible == false` it also brackets the smallest such t_f by regula falsi.)
@@ -87,70 +88,75 @@ pub struct SearchOutcome {
     pub last: Vec<f64>,
 }
 
+/// A point of the fixed-t_f least squares, from the problem's evaluation.
 struct Eval {
-    /// Whether `jr` and `jc` were computed.
+    /// The problem's evaluation (values and residuals; derivatives when `with_jacobian`).
+    raw: rqp::Evaluation,
     with_jacobian: bool,
-    /// Scaled residuals and their Jacobian (free knots only).
+    /// Path residuals and their Jacobian (free knots only; zero without derivatives).
     r: DVector<f64>,
     jr: DMatrix<f64>,
-    /// Terminal rows (scaled) and their Jacobian.
+    /// Terminal rows (scaled) and their Jacobian (free knots only).
     c: DVector<f64>,
     jc: DMatrix<f64>,
     phi_f: f64,
+    /// Mean square path distance ∫ d² dt / t_f, m².
     ms: f64,
     /// Largest unscaled terminal row.
     raw_violation: f64,
 }
 
-/// The scaled residuals and rows at x; their Jacobians only `with_jacobian` (otherwise
-/// zero: a value-only simulation, a quarter of the cost).
+impl Eval {
+    /// The least squares' view of `raw` at x: the problem's path residuals
+    /// R_k = √(w_k t_f / (N ε_ref)) d_k (see [`SlewProblem`]), ‖R‖² = ∫ d² dt / ε_ref; at a
+    /// fixed t_f they are the residuals √(w_k Δt) d_k up to a constant factor.
+    fn new(
+        problem: &SlewProblem,
+        x: &[f64],
+        raw: rqp::Evaluation,
+        with_jacobian: bool,
+        row_scale: &[f64],
+    ) -> Eval {
+        let m = x.len() - 1;
+        let nc = raw.c.len();
+        let r = DVector::from_column_slice(&raw.residuals);
+        let jr = DMatrix::from_fn(r.len(), m, |k, j| raw.jac_residuals[(k, j + 1)]);
+        let c = DVector::from_fn(nc, |i, _| raw.c[i] / row_scale[i]);
+        let jc = DMatrix::from_fn(nc, m, |i, j| raw.jac_c[(i, j + 1)] / row_scale[i]);
+        let eps_ref = match problem.path {
+            PathTolerance::Rms(r) => r * r,
+            PathTolerance::Integral(e) => e,
+        };
+        let r2 = r.norm_squared();
+        let raw_violation = raw.c.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        Eval {
+            raw,
+            with_jacobian,
+            r,
+            jr,
+            c,
+            jc,
+            phi_f: 0.5 * r2,
+            ms: r2 * eps_ref / x[0],
+            raw_violation,
+        }
+    }
+}
+
+/// The evaluation at x with derivatives (one simulation with sensitivities).
 fn evaluate(
     problem: &mut SlewProblem,
     x: &[f64],
     row_scale: &[f64],
-    eval: &mut rqp::Evaluation,
-    with_jacobian: bool,
-) -> Result<Eval, SimError> {
-    let t_f = x[0];
-    let eps = problem.path.epsilon(t_f);
-    problem.sim.run(x, with_jacobian)?;
-    // Values and Jacobians of the terminal rows through the problem's own fill.
-    problem.fill_pass(x, eval);
-    let pass = problem.sim.pass();
-    let n = problem.sim.steps;
-    let m = x.len() - 1;
-    let dt = t_f / n as f64;
-    let mut r = DVector::zeros(n + 1);
-    let mut jr = DMatrix::zeros(n + 1, m);
-    for k in 0..=n {
-        let w = if k == 0 || k == n { 0.5 } else { 1.0 };
-        let s = (w * dt / eps).sqrt();
-        r[k] = s * pass.path_d[k];
-        for j in 0..m {
-            jr[(k, j)] = s * pass.path_jac[(k, j + 1)];
-        }
+) -> Result<Eval, rqp::EvalError> {
+    let dims = rqp::Problem::dims(problem);
+    let mut raw = rqp::Evaluation::with_residuals(dims, problem.sim.steps + 1);
+    raw.gradients_wanted = true;
+    rqp::Problem::evaluate(problem, x, rqp::Request::Values, &mut raw)?;
+    if !raw.gradients_filled {
+        rqp::Problem::evaluate(problem, x, rqp::Request::Gradients, &mut raw)?;
     }
-    let nc = eval.c.len();
-    let mut c = DVector::zeros(nc);
-    let mut jc = DMatrix::zeros(nc, m);
-    for i in 0..nc {
-        c[i] = eval.c[i] / row_scale[i];
-        for j in 0..m {
-            jc[(i, j)] = eval.jac_c[(i, j + 1)] / row_scale[i];
-        }
-    }
-    let phi_f = 0.5 * r.norm_squared();
-    let raw_violation = eval.c.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-    Ok(Eval {
-        with_jacobian,
-        raw_violation,
-        r,
-        jr,
-        c,
-        jc,
-        phi_f,
-        ms: pass.path_integral / t_f,
-    })
+    Ok(Eval::new(problem, x, raw, true, row_scale))
 }
 
 /// Minimize the path integral at the fixed t_f = `x[0]` over the knots, from x (updated in
@@ -158,46 +164,27 @@ fn evaluate(
 ///
 /// With `chord`, the restorations after each step are chord iterations from the step's
 /// starting Jacobian (value-only simulations, a quarter of the cost each); without it,
-/// Newton iterations with fresh Jacobians.
+/// Newton iterations with fresh Jacobians. An error: the simulation failed at the start.
 pub fn min_path(
     problem: &mut SlewProblem,
     x: &mut [f64],
     settings: &SearchSettings,
     chord: bool,
-) -> Result<InnerSolve, SimError> {
-    let dims = rqp::Problem::dims(problem);
-    let mut buf = rqp::Evaluation::new(dims);
+) -> Result<InnerSolve, String> {
     let m = x.len() - 1;
-    // Row scales: gradient norms at the start (fixed during the solve).
-    problem.sim.run(x, true)?;
-    problem.fill_pass(x, &mut buf);
-    let row_scale: Vec<f64> = (0..dims.n_eq)
-        .map(|i| {
-            let g = (1..dims.n)
-                .map(|j| buf.jac_c[(i, j)].abs())
-                .fold(0.0, f64::max);
-            if g > 0.0 {
-                g
-            } else {
-                1.0
-            }
-        })
-        .collect();
+    // The restoration of the terminal rows, its row scales the gradient norms in the knots
+    // at the start (fixed during the solve).
+    let start = evaluate(problem, x, &vec![1.0; problem.n_eq()]).map_err(|e| e.to_string())?;
+    let solver = rqp::Settings {
+        tol_feasibility: settings.row_tolerance,
+        ..rqp::Settings::default()
+    };
+    let rest = rqp::Restoration::new(problem, &start.raw, &solver).map_err(|e| e.to_string())?;
     let tol = settings.row_tolerance;
     let cap = settings.max_knot_step;
     let mut iterations = 0;
-    let mut e = restore(
-        problem,
-        x,
-        &row_scale,
-        &mut buf,
-        tol,
-        cap,
-        12,
-        None,
-        &mut iterations,
-    )?;
-    e = with_jacobian(problem, x, &row_scale, &mut buf, e)?;
+    let mut e = restore(problem, &rest, x, cap, 12, None, &mut iterations)?;
+    e = with_jacobian(problem, x, rest.row_scale(), e)?;
     let mut lambda = 1e-2;
     let nc = e.c.len();
     for _ in 0..settings.max_inner_iterations {
@@ -234,22 +221,13 @@ pub fn min_path(
         for j in 0..m {
             xt[j + 1] = (x[j + 1] + step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
         }
-        let trial = restore(
-            problem,
-            &mut xt,
-            &row_scale,
-            &mut buf,
-            tol,
-            cap,
-            4,
-            chord.then_some(&e.jc),
-            &mut iterations,
-        );
+        let frozen = chord.then_some(&e.raw);
+        let trial = restore(problem, &rest, &mut xt, cap, 4, frozen, &mut iterations);
         match trial {
             Ok(et) if et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation) => {
                 let decrease = (e.phi_f - et.phi_f) / e.phi_f.max(1e-300);
                 x.copy_from_slice(&xt);
-                e = with_jacobian(problem, x, &row_scale, &mut buf, et)?;
+                e = with_jacobian(problem, x, rest.row_scale(), et)?;
                 lambda = (lambda / 3.0).max(1e-6);
                 if decrease < 1e-9 || step.amax() < 1e-10 {
                     break;
@@ -275,88 +253,41 @@ pub fn min_path(
     })
 }
 
-/// Drive the terminal rows to zero from x (updated in place) by minimum-norm Newton steps
-/// with a line search on ‖c‖₁, at most `max_it` of them, each with a fresh Jacobian; or,
-/// given the row Jacobian `frozen` of a nearby point, chord steps with value-only
-/// simulations, the Jacobian refreshed only when a step fails. The result may carry no
-/// Jacobians (see [`with_jacobian`]).
-#[allow(clippy::too_many_arguments)]
+/// Drive the terminal rows to zero from x (updated in place) at its t_f by the solver's
+/// restoration ([`rqp::Restoration`]) of the equalities alone: minimum-norm steps in the
+/// knots with a line search on the scaled ‖c‖₁, at most `max_steps` of them, each with a
+/// fresh Jacobian (Newton); or, given the evaluation `frozen` of a nearby point, chord
+/// steps with its Jacobian and value-only simulations, refreshed only when a step fails.
+/// The result may carry no Jacobians (see [`with_jacobian`]).
 fn restore(
     problem: &mut SlewProblem,
+    rest: &rqp::Restoration,
     x: &mut [f64],
-    row_scale: &[f64],
-    buf: &mut rqp::Evaluation,
-    tol: f64,
     cap: f64,
-    max_it: usize,
-    frozen: Option<&DMatrix<f64>>,
+    max_steps: usize,
+    frozen: Option<&rqp::Evaluation>,
     iterations: &mut usize,
-) -> Result<Eval, SimError> {
-    let m = x.len() - 1;
-    let mut e = evaluate(problem, x, row_scale, buf, frozen.is_none())?;
-    let mut jc = match frozen {
-        Some(j) => j.clone(),
-        None => e.jc.clone(),
+) -> Result<Eval, String> {
+    let opts = rqp::RestoreSettings {
+        rows: rqp::RestoreRows::Equalities,
+        max_steps,
+        max_step: cap,
+        // Met to the row tolerance itself.
+        target: 1.0,
+        refresh: if frozen.is_some() { 1.0 } else { 0.0 },
     };
-    let mut fresh = frozen.is_none();
-    let mut it = 0;
-    while it < max_it && e.raw_violation > tol {
-        it += 1;
-        *iterations += 1;
-        let mut step = min_norm_step(&jc, &e.c);
-        let big = step.amax();
-        if big > cap {
-            step *= cap / big;
-        }
-        let c1 = e.c.lp_norm(1);
-        let mut t = 1.0;
-        let mut accepted = None;
-        for _ in 0..8 {
-            let mut xt = x.to_vec();
-            for j in 0..m {
-                xt[j + 1] = (x[j + 1] + t * step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
-            }
-            if let Ok(et) = evaluate(problem, &xt, row_scale, buf, false) {
-                if et.c.lp_norm(1) < (1.0 - 1e-4 * t) * c1 {
-                    accepted = Some((xt, et));
-                    break;
-                }
-            }
-            t *= 0.5;
-        }
-        match accepted {
-            Some((xt, et)) if frozen.is_some() => {
-                x.copy_from_slice(&xt);
-                e = et;
-                fresh = false;
-            }
-            Some((xt, _)) => {
-                // Newton proper (no Jacobian given): a fresh Jacobian at every point.
-                x.copy_from_slice(&xt);
-                e = evaluate(problem, x, row_scale, buf, true)?;
-                jc = e.jc.clone();
-            }
-            None if !fresh => {
-                // The frozen Jacobian is too far off: refresh it here and try again.
-                e = evaluate(problem, x, row_scale, buf, true)?;
-                jc = e.jc.clone();
-                fresh = true;
-            }
-            None => break,
-        }
-    }
-    Ok(e)
-}
-
-/// The minimum-norm solution s of A s = −b (rows of A nearly dependent are solved in the
-/// least-squares sense: singular values below 1e-13 σ_max are dropped).
-pub(super) fn min_norm_step(a: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
-    let svd = a.clone().svd(true, true);
-    let eps = 1e-13 * svd.singular_values.max();
-    match svd.solve(b, eps) {
-        Ok(s) => -s,
-        Err(_) => DVector::zeros(a.ncols()),
-    }
+    let r = rest
+        .restore(problem, x, frozen, &opts)
+        .map_err(|e| e.to_string())?;
+    *iterations += r.steps;
+    x.copy_from_slice(&r.x);
+    Ok(Eval::new(
+        problem,
+        x,
+        r.evaluation,
+        r.derivatives,
+        rest.row_scale(),
+    ))
 }
 
 /// `e` at x with its Jacobians (one sensitivity pass if it has none).
@@ -364,13 +295,12 @@ fn with_jacobian(
     problem: &mut SlewProblem,
     x: &[f64],
     row_scale: &[f64],
-    buf: &mut rqp::Evaluation,
     e: Eval,
-) -> Result<Eval, SimError> {
+) -> Result<Eval, String> {
     if e.with_jacobian {
         Ok(e)
     } else {
-        evaluate(problem, x, row_scale, buf, true)
+        evaluate(problem, x, row_scale).map_err(|e| e.to_string())
     }
 }
 

@@ -77,9 +77,11 @@ mod subproblem;
 
 pub use error::SolveError;
 pub use fd::{FiniteDifference, Scheme, ValueProblem};
-pub use newton::{restore, Restored};
+pub use newton::{restore, Restoration, Restored, RestoredPoint};
 pub use observer::{Action, IterationInfo, Observer, Silent, TablePrinter};
 pub use problem::{Dims, EvalError, Evaluation, LeastSquares, Problem, Request};
 pub use result::{Counts, KktResidual, Solution, Status, Violation};
-pub use settings::{HessianSource, Method, NewtonSettings, Settings};
+pub use settings::{
+    HessianSource, Method, NewtonSettings, RestoreRows, RestoreSettings, Settings,
+};
 pub use solver::{solve, solve_with_observer};

@@ -32,11 +32,14 @@
 //! equalities and violated inequalities that also raise the least-squares row a little.
 //! A line search on the L1 violation (equalities scaled, inequalities as written); the
 //! Jacobians are those given (refreshed when a step fails or contracts the violation by
-//! less than 4).
+//! less than 4). The same restoration serves on its own ([`Restoration`], with
+//! [`crate::RestoreSettings`]): the equalities alone if asked, Jacobians refreshed after
+//! every step (Newton) or only after a failed line search (chord), its target and step
+//! count chosen by the caller.
 
 use crate::eval::Evaluator;
 use crate::problem::Evaluation;
-use crate::settings::{HessianSource, NewtonSettings};
+use crate::settings::{HessianSource, NewtonSettings, RestoreRows, RestoreSettings};
 use crate::solver::kkt;
 use crate::{Action, IterationInfo, Observer, Problem, Settings, Solution, SolveError, Status};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -106,24 +109,21 @@ impl<'s> Newton<'s> {
         upper: Vec<f64>,
         start: &Evaluation,
     ) -> Self {
+        let all: Vec<usize> = (0..lower.len()).collect();
+        let row_scale = row_scales(start, &all);
+        Self::with_row_scale(problem, s, lower, upper, row_scale)
+    }
+
+    /// The method with the equality row scales given.
+    pub(crate) fn with_row_scale<P: Problem + ?Sized>(
+        problem: &P,
+        s: &'s Settings,
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        row_scale: Vec<f64>,
+    ) -> Self {
         let n = lower.len();
-        let row_scale = (0..start.c.len())
-            .map(|i| {
-                let g = start
-                    .jac_c
-                    .row(i)
-                    .iter()
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                if g > 0.0 {
-                    g
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        let mut fixed = vec![false; n];
-        problem.restoration_fixed(&mut fixed);
-        let free: Vec<usize> = (0..n).filter(|&j| !fixed[j]).collect();
+        let free = free_variables(problem, n);
         let ls = problem.least_squares();
         Self {
             s,
@@ -192,10 +192,14 @@ impl<'s> Newton<'s> {
         j
     }
 
-    /// The L1 violation restoration lowers.
-    fn l1_violation(&self, p: &Point) -> f64 {
+    /// The L1 violation restoration lowers (the equalities scaled; the inequalities as
+    /// written, unless `rows` leaves them out).
+    fn l1_violation(&self, p: &Point, rows: RestoreRows) -> f64 {
         let c: f64 = self.c_scaled(p).lp_norm(1);
-        c + p.e.g.iter().map(|g| (-g).max(0.0)).sum::<f64>()
+        match rows {
+            RestoreRows::All => c + p.e.g.iter().map(|g| (-g).max(0.0)).sum::<f64>(),
+            RestoreRows::Equalities => c,
+        }
     }
 
     fn at_lower(&self, j: usize, x: f64) -> bool {
@@ -208,20 +212,24 @@ impl<'s> Newton<'s> {
         u.is_finite() && x >= u - 1e-12 * u.abs().max(1.0)
     }
 
-    /// Restore feasibility from `x` (see the module documentation), at most `max_it`
-    /// steps, with the Jacobians `frozen` (equalities scaled, inequalities, residuals; all
-    /// columns) or, with `None`, those at x.
+    /// Restore feasibility from `x` (see the module documentation) as `opts` says, with
+    /// the Jacobians `frozen` (equalities scaled, inequalities, residuals; all columns) or,
+    /// with `None`, those at x.
     #[allow(clippy::type_complexity)]
     fn restore<P: Problem + ?Sized>(
         &self,
         ev: &mut Evaluator<'_, P>,
         x: &mut [f64],
-        max_it: usize,
+        opts: &RestoreSettings,
         frozen: Option<(&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>)>,
         hold_objective: bool,
         steps: &mut usize,
     ) -> Result<Point, String> {
         let tol = self.s.tol_feasibility;
+        let rows = opts.rows;
+        let all_rows = rows == RestoreRows::All;
+        let done =
+            |p: &Point| p.eq_violation <= opts.target * tol && (!all_rows || p.min_g() >= 0.0);
         let mut e = self.point(ev, x, frozen.is_none())?;
         let jacobians = |p: &Point| {
             (
@@ -237,11 +245,11 @@ impl<'s> Newton<'s> {
         let grad_f = DVector::from_column_slice(&e.e.grad_f);
         let mut fresh = frozen.is_none();
         let mut it = 0;
-        while it < max_it && !(e.eq_violation <= 0.1 * tol && e.min_g() >= 0.0) {
+        while it < opts.max_steps && !done(&e) {
             it += 1;
             *steps += 1;
             let c = self.c_scaled(&e);
-            let track = self.ls_row.is_some_and(|r| e.e.g[r] < 0.0);
+            let track = all_rows && self.ls_row.is_some_and(|r| e.e.g[r] < 0.0);
             let knot_step = |jc: &DMatrix<f64>, jg: &DMatrix<f64>, jr: &DMatrix<f64>| {
                 let sub = |m: &DMatrix<f64>| {
                     DMatrix::from_fn(m.nrows(), self.free.len(), |i, k| m[(i, self.free[k])])
@@ -257,7 +265,7 @@ impl<'s> Newton<'s> {
                     return tracking_step(&sub(jr), &r, &a, &b);
                 }
                 for (i, g) in e.e.g.iter().enumerate() {
-                    if *g < 0.0 || Some(i) == self.ls_row {
+                    if all_rows && (*g < 0.0 || Some(i) == self.ls_row) {
                         let row = if Some(i) == self.ls_row {
                             // g = a − ‖R‖² with a independent of the free variables:
                             // ∂g = −2 J_Rᵀ R (the residuals here, the Jacobian given).
@@ -295,10 +303,10 @@ impl<'s> Newton<'s> {
                 step = knot_step(&jc0, &jg0, &jr0);
             }
             let big = step.amax();
-            if big > self.ns.restoration_max_step {
-                step *= self.ns.restoration_max_step / big;
+            if big > opts.max_step {
+                step *= opts.max_step / big;
             }
-            let v0 = self.l1_violation(&e);
+            let v0 = self.l1_violation(&e, rows);
             let mut t = 1.0;
             let mut accepted = None;
             for _ in 0..8 {
@@ -307,7 +315,7 @@ impl<'s> Newton<'s> {
                     xt[j] = (x[j] + t * step[k]).clamp(self.lower[j], self.upper[j]);
                 }
                 if let Ok(et) = self.point(ev, &xt, false) {
-                    if self.l1_violation(&et) < (1.0 - 1e-4 * t) * v0 {
+                    if self.l1_violation(&et, rows) < (1.0 - 1e-4 * t) * v0 {
                         accepted = Some((xt, et));
                         break;
                     }
@@ -317,7 +325,7 @@ impl<'s> Newton<'s> {
             match accepted {
                 Some((xt, et)) => {
                     x.copy_from_slice(&xt);
-                    if self.l1_violation(&et) > 0.25 * v0 {
+                    if self.l1_violation(&et, rows) >= opts.refresh * v0 {
                         // Slow contraction: the Jacobians are too far off; refresh them here.
                         e = self.point(ev, x, true)?;
                         (jc, jg, jr) = jacobians(&e);
@@ -337,6 +345,30 @@ impl<'s> Newton<'s> {
         }
         Ok(e)
     }
+}
+
+/// The variables restoration moves: those [`Problem::restoration_fixed`] leaves free.
+pub(crate) fn free_variables<P: Problem + ?Sized>(problem: &P, n: usize) -> Vec<usize> {
+    let mut fixed = vec![false; n];
+    problem.restoration_fixed(&mut fixed);
+    (0..n).filter(|&j| !fixed[j]).collect()
+}
+
+/// Equality row scales: the largest entry of each row of `e.jac_c` over `columns` (1 for a
+/// row that is zero there).
+pub(crate) fn row_scales(e: &Evaluation, columns: &[usize]) -> Vec<f64> {
+    (0..e.c.len())
+        .map(|i| {
+            let g = columns
+                .iter()
+                .fold(0.0f64, |m, &j| m.max(e.jac_c[(i, j)].abs()));
+            if g > 0.0 {
+                g
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 /// `a` with the rows of `b` below.
@@ -741,7 +773,7 @@ pub fn restore<P: Problem + ?Sized>(
         .restore(
             &mut ev,
             &mut x,
-            settings.newton.restoration_iterations,
+            &settings.newton.restoration(),
             None,
             false,
             &mut steps,
@@ -753,6 +785,148 @@ pub fn restore<P: Problem + ?Sized>(
         x,
         steps,
     })
+}
+
+/// Feasibility restoration on its own: the Newton method's restoration (see
+/// [`crate::Method::Newton`]) from any point, as often as needed, with the equality row
+/// scales fixed once from a reference evaluation. A continuation that restores many
+/// trial points of one problem sets it up once and passes each trial the Jacobians of the
+/// point it came from.
+#[derive(Debug, Clone)]
+pub struct Restoration {
+    settings: Settings,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    row_scale: Vec<f64>,
+}
+
+/// What [`Restoration::restore`] ends with.
+#[derive(Debug, Clone)]
+pub struct RestoredPoint {
+    /// The restored point (within the bounds, fixed variables unchanged).
+    pub x: Vec<f64>,
+    /// The problem's evaluation at `x` (values and residuals; derivatives too when
+    /// `derivatives`).
+    pub evaluation: Evaluation,
+    /// Whether `evaluation` holds the derivatives at `x`.
+    pub derivatives: bool,
+    /// Whether `x` meets the rows of [`RestoreSettings::rows`] within
+    /// [`Settings::tol_feasibility`].
+    pub feasible: bool,
+    /// Largest violation of those rows, `max(|c_i|, max(0, -g_i)))`.
+    pub violation: f64,
+    /// Restoration steps taken.
+    pub steps: usize,
+    /// Evaluations made.
+    pub counts: crate::Counts,
+}
+
+impl Restoration {
+    /// Set up for `problem` (its bounds and [`Problem::restoration_fixed`]) with
+    /// `settings` (their [`Settings::tol_feasibility`]): each equality is scaled by its
+    /// largest derivative in the variables restoration moves at `reference`, an
+    /// evaluation with derivatives (e.g. at the first point to restore).
+    pub fn new<P: Problem + ?Sized>(
+        problem: &P,
+        reference: &Evaluation,
+        settings: &Settings,
+    ) -> Result<Self, SolveError> {
+        settings.validate()?;
+        let d = problem.dims();
+        let (lower, upper) = crate::solver::bounds(problem, d.n)?;
+        if reference.jac_c.shape() != (d.n_eq, d.n) {
+            return Err(SolveError::Dimension {
+                what: "reference jac_c rows",
+                expected: d.n_eq,
+                got: reference.jac_c.nrows(),
+            });
+        }
+        let free = free_variables(problem, d.n);
+        Ok(Self {
+            settings: settings.clone(),
+            lower,
+            upper,
+            row_scale: row_scales(reference, &free),
+        })
+    }
+
+    /// The equality row scales (the violation restoration lowers is `sum |c_i| / scale_i`
+    /// plus the inequalities' violation).
+    pub fn row_scale(&self) -> &[f64] {
+        &self.row_scale
+    }
+
+    /// Restore from `x` (projected onto the bounds) as `opts` says. With `jacobians` (an
+    /// evaluation with derivatives at a nearby point, e.g. the one a trial step started
+    /// from), the steps take those on value-only evaluations until `opts.refresh` asks for
+    /// fresh ones; with `None`, the derivatives at `x`. An evaluation that fails at `x` or
+    /// where fresh derivatives are needed is an error; one that fails at a trial point of
+    /// the line search shortens the step.
+    pub fn restore<P: Problem + ?Sized>(
+        &self,
+        problem: &mut P,
+        x: &[f64],
+        jacobians: Option<&Evaluation>,
+        opts: &RestoreSettings,
+    ) -> Result<RestoredPoint, SolveError> {
+        opts.validate()?;
+        let dims = problem.dims();
+        if x.len() != dims.n {
+            return Err(SolveError::Dimension {
+                what: "x",
+                expected: dims.n,
+                got: x.len(),
+            });
+        }
+        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+            return Err(SolveError::NonFiniteStart {
+                index,
+                value: x[index],
+            });
+        }
+        let nt = Newton::with_row_scale(
+            &*problem,
+            &self.settings,
+            self.lower.clone(),
+            self.upper.clone(),
+            self.row_scale.clone(),
+        );
+        let frozen = jacobians.map(|e| (nt.jc_scaled(e), e.jac_g.clone(), e.jac_residuals.clone()));
+        let mut ev = Evaluator {
+            problem,
+            dims,
+            counts: Default::default(),
+        };
+        let mut x: Vec<f64> = (0..dims.n)
+            .map(|j| x[j].clamp(self.lower[j], self.upper[j]))
+            .collect();
+        let mut steps = 0;
+        let p = nt
+            .restore(
+                &mut ev,
+                &mut x,
+                opts,
+                frozen.as_ref().map(|(c, g, r)| (c, g, r)),
+                false,
+                &mut steps,
+            )
+            .map_err(SolveError::StartEvaluation)?;
+        let tol = self.settings.tol_feasibility;
+        let (feasible, violation) = match opts.rows {
+            RestoreRows::All => (p.feasible(tol), p.violation()),
+            RestoreRows::Equalities => (p.eq_violation <= tol, p.eq_violation),
+        };
+        ev.counts.restoration_steps += steps;
+        Ok(RestoredPoint {
+            x,
+            evaluation: p.e,
+            derivatives: p.with_jacobian,
+            feasible,
+            violation,
+            steps,
+            counts: ev.counts,
+        })
+    }
 }
 
 impl Newton<'_> {
@@ -772,7 +946,7 @@ impl Newton<'_> {
             .restore(
                 ev,
                 &mut x,
-                self.ns.restoration_iterations,
+                &self.ns.restoration(),
                 None,
                 false,
                 &mut steps,
@@ -891,7 +1065,7 @@ impl Newton<'_> {
             let trial = self.restore(
                 ev,
                 &mut xt,
-                self.ns.restoration_iterations,
+                &self.ns.restoration(),
                 Some((&frozen.0, &frozen.1, &frozen.2)),
                 true,
                 &mut steps,

@@ -88,6 +88,91 @@ impl Default for NewtonSettings {
     }
 }
 
+impl NewtonSettings {
+    /// The restoration of the Newton method: all rows, at most
+    /// [`NewtonSettings::restoration_iterations`] steps of at most
+    /// [`NewtonSettings::restoration_max_step`], the other fields at their defaults.
+    pub fn restoration(&self) -> RestoreSettings {
+        RestoreSettings {
+            max_steps: self.restoration_iterations,
+            max_step: self.restoration_max_step,
+            ..RestoreSettings::default()
+        }
+    }
+}
+
+/// Which rows a restoration meets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RestoreRows {
+    /// The equalities and the inequalities (the default).
+    #[default]
+    All,
+    /// The equalities alone; the inequalities are left as they come (e.g. a least-squares
+    /// row that the caller minimizes itself).
+    Equalities,
+}
+
+/// Settings of one feasibility restoration ([`crate::Restoration`], and the Newton
+/// method's through [`NewtonSettings::restoration`]). Feasible means: every equality
+/// within [`Settings::tol_feasibility`] (the problem's units) and, with
+/// [`RestoreRows::All`], every inequality at least `-tol_feasibility`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestoreSettings {
+    /// The rows to meet. Default [`RestoreRows::All`].
+    pub rows: RestoreRows,
+    /// Steps allowed. Default 12.
+    pub max_steps: usize,
+    /// Largest entry of a step (it is scaled down to this). Default 0.3.
+    pub max_step: f64,
+    /// Restoration ends when every equality is within `target * tol_feasibility` (and,
+    /// with [`RestoreRows::All`], every inequality is `>= 0`): a margin below the
+    /// feasibility tolerance, so that the next point stays feasible. Default 0.1.
+    pub target: f64,
+    /// The Jacobians are evaluated afresh after an accepted step that lowered the
+    /// violation by less than the factor `1 / refresh` (and after a failed line search):
+    /// 0 refreshes them after every step (Newton's method), 1 only after a failed line
+    /// search (a chord method on value-only evaluations). Default 0.25.
+    pub refresh: f64,
+}
+
+impl Default for RestoreSettings {
+    fn default() -> Self {
+        Self {
+            rows: RestoreRows::All,
+            max_steps: 12,
+            max_step: 0.3,
+            target: 0.1,
+            refresh: 0.25,
+        }
+    }
+}
+
+impl RestoreSettings {
+    /// Check every field; the error names the field, its value and what is accepted.
+    pub fn validate(&self) -> Result<(), crate::SolveError> {
+        let bad = |field: &'static str, value: f64, expected: &'static str| {
+            Err(crate::SolveError::InvalidSetting {
+                field,
+                value,
+                expected,
+            })
+        };
+        if self.max_steps == 0 {
+            return bad("restore.max_steps", 0.0, "an integer >= 1");
+        }
+        if !(self.max_step.is_finite() && self.max_step > 0.0) {
+            return bad("restore.max_step", self.max_step, "a finite number > 0");
+        }
+        if !(self.target.is_finite() && self.target > 0.0 && self.target <= 1.0) {
+            return bad("restore.target", self.target, "a number in (0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.refresh) {
+            return bad("restore.refresh", self.refresh, "a number in [0, 1]");
+        }
+        Ok(())
+    }
+}
+
 /// Settings of an RQP solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {

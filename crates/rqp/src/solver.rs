@@ -99,26 +99,7 @@ pub(crate) fn prepare<'p, P: Problem + ?Sized>(
             value: x0[index],
         });
     }
-    let mut lower = vec![f64::NEG_INFINITY; n];
-    let mut upper = vec![f64::INFINITY; n];
-    problem.bounds(&mut lower, &mut upper);
-    if lower.len() != n || upper.len() != n {
-        return Err(SolveError::Dimension {
-            what: "bounds",
-            expected: n,
-            got: lower.len().min(upper.len()),
-        });
-    }
-    for j in 0..n {
-        let (l, u) = (lower[j], upper[j]);
-        if l.is_nan() || u.is_nan() || l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
-            return Err(SolveError::InconsistentBounds {
-                index: j,
-                lower: l,
-                upper: u,
-            });
-        }
-    }
+    let (lower, upper) = bounds(problem, n)?;
     let mut max_step = vec![f64::INFINITY; n];
     problem.step_limits(&mut max_step);
     if let Some(index) = max_step.iter().position(|v| v.is_nan() || *v <= 0.0) {
@@ -147,6 +128,34 @@ pub(crate) fn prepare<'p, P: Problem + ?Sized>(
         x,
         raw,
     })
+}
+
+/// The problem's bounds, checked (no NaN, lower <= upper).
+pub(crate) fn bounds<P: Problem + ?Sized>(
+    problem: &P,
+    n: usize,
+) -> Result<(Vec<f64>, Vec<f64>), SolveError> {
+    let mut lower = vec![f64::NEG_INFINITY; n];
+    let mut upper = vec![f64::INFINITY; n];
+    problem.bounds(&mut lower, &mut upper);
+    if lower.len() != n || upper.len() != n {
+        return Err(SolveError::Dimension {
+            what: "bounds",
+            expected: n,
+            got: lower.len().min(upper.len()),
+        });
+    }
+    for j in 0..n {
+        let (l, u) = (lower[j], upper[j]);
+        if l.is_nan() || u.is_nan() || l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
+            return Err(SolveError::InconsistentBounds {
+                index: j,
+                lower: l,
+                upper: u,
+            });
+        }
+    }
+    Ok((lower, upper))
 }
 
 /// A point with its (raw and scaled) evaluation.
