@@ -943,14 +943,7 @@ impl Newton<'_> {
         let mut steps = 0;
         let mut iterations = 0;
         let start = self
-            .restore(
-                ev,
-                &mut x,
-                &self.ns.restoration(),
-                None,
-                false,
-                &mut steps,
-            )
+            .restore(ev, &mut x, &self.ns.restoration(), None, false, &mut steps)
             .and_then(|p| self.with_jacobian(ev, p));
         let mut cur = match start {
             Ok(p) => p,

@@ -2,7 +2,7 @@
 //! the unit circle, the rows it meets, the variables it keeps.
 
 use rqp::{
-    Dims, EvalError, Evaluation, Problem, Request, RestoreRows, RestoreSettings, Restoration,
+    Dims, EvalError, Evaluation, Problem, Request, Restoration, RestoreRows, RestoreSettings,
     Settings, SolveError,
 };
 
