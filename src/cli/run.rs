@@ -55,7 +55,9 @@ pub fn step_label(step: &Step) -> String {
             limit,
             error_deg,
             best_deg,
-        } => format!("evaluation {k}/{limit}, elbow objective {error_deg:.3}° (best {best_deg:.3}°)"),
+        } => {
+            format!("evaluation {k}/{limit}, elbow objective {error_deg:.3}° (best {best_deg:.3}°)")
+        }
     }
 }
 
