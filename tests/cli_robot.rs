@@ -76,9 +76,9 @@ fn check_the_exported_default() {
     assert!((v["total_mass"].as_f64().unwrap() - 3.66592).abs() < 1e-12);
     assert_eq!(v["torque_max"], serde_json::json!([7.0, 2.25]));
     let planning = v["planning_torque"].as_array().unwrap();
-    assert!((planning[0].as_f64().unwrap() - 0.85 * 7.0).abs() < 1e-12);
-    assert!((planning[1].as_f64().unwrap() - 0.85 * 2.25).abs() < 1e-12);
-    assert_eq!(v["motors"][1]["planning_fraction"], 0.85);
+    assert!((planning[0].as_f64().unwrap() - 0.9 * 7.0).abs() < 1e-12);
+    assert!((planning[1].as_f64().unwrap() - 0.9 * 2.25).abs() < 1e-12);
+    assert_eq!(v["motors"][1]["planning_fraction"], 0.9);
     let truth = &v["truth"];
     assert_eq!(truth["coulomb_friction"], serde_json::json!([0.15, 0.02]));
     assert_eq!(truth["static_friction"], serde_json::json!([0.2, 0.03]));

@@ -33,7 +33,12 @@ fn assert_feasible(r: &OptimizeResult, what: &str) {
 
 #[test]
 fn default_problem_from_cold_start_and_replay() {
-    let robot = Robot::sandia();
+    // Planned at the full torque limits (the robot file's default plans at 90 % of them, for
+    // the servos' headroom): the problem whose optimum is known, 0.8872 s.
+    let mut robot = Robot::sandia();
+    for m in &mut robot.motors {
+        m.planning_fraction = 1.0;
+    }
     let settings = OptimizeSettings::default();
     let r = solve(&robot, &settings);
     assert_feasible(&r, "modal");

@@ -65,13 +65,13 @@ fn sandia_in_code() -> Robot {
                 torque_max: 7.0,
                 rotor_inertia: 0.003,
                 friction: 0.05,
-                planning_fraction: 0.85,
+                planning_fraction: 0.9,
             },
             Motor {
                 torque_max: 2.25,
                 rotor_inertia: 0.0005,
                 friction: 0.02,
-                planning_fraction: 0.85,
+                planning_fraction: 0.9,
             },
         ],
         servos: [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }],
@@ -842,7 +842,7 @@ fn every_default_value_names_its_source() {
 #[test]
 fn truth_imperfections_and_planning_fraction() {
     let fraction = ["accepted: a fraction in (0, 1]"];
-    let from = "planning_fraction = 0.85 # assumed: 15 %";
+    let from = "planning_fraction = 0.9 # assumed: 10 %";
     for bad in ["0.0", "-0.5", "1.5", "nan"] {
         refused_mutation(
             from,
@@ -851,11 +851,11 @@ fn truth_imperfections_and_planning_fraction() {
             &fraction,
         );
     }
-    let text = DEFAULT_ROBOT_TOML.replace("planning_fraction = 0.85", "planning_fraction = 1.0 ");
+    let text = DEFAULT_ROBOT_TOML.replace("planning_fraction = 0.9", "planning_fraction = 1.0");
     let r = Robot::from_toml_str(&text, "t.toml").unwrap();
     assert_eq!(r.motors[1].planning_fraction, 1.0);
     assert_eq!(r.motors[0].planning_torque(), 7.0);
-    assert!((Robot::sandia().motors[1].planning_torque() - 0.85 * 2.25).abs() < 1e-12);
+    assert!((Robot::sandia().motors[1].planning_torque() - 0.9 * 2.25).abs() < 1e-12);
 
     let cf = "coulomb_friction = [0.15, 0.02]";
     refused_mutation(

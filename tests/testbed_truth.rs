@@ -696,14 +696,14 @@ fn amplifiers_saturate_at_the_torque_limit() {
 /// full τ_max: the optimal torques stay within the planning limits, so open loop never
 /// saturates, and the rigid-arm bound is the one at the planning limits. For a rigid arm
 /// torque limits scaled by c scale the minimum time by 1/√c (time scaling of
-/// τ = M(q) q̈ + c(q, q̇)), so the bound at the default fraction 0.85 is the one at 1 over
-/// √0.85.
+/// τ = M(q) q̈ + c(q, q̇)), so the bound at the default fraction 0.9 is the one at 1 over
+/// √0.9.
 #[test]
 fn the_optimizer_plans_at_the_planning_fraction() {
     use flexslew::plan::{time_optimal, RigidArm};
     let robot = Robot::sandia();
     let fraction = robot.motors.map(|m| m.planning_fraction);
-    assert_eq!(fraction, [0.85, 0.85]);
+    assert_eq!(fraction, [0.9, 0.9]);
     let man = robot.maneuver;
     let settings = flexslew::plan::OptimizeSettings::default();
     let bound = |c: f64| {
@@ -720,9 +720,9 @@ fn the_optimizer_plans_at_the_planning_fraction() {
         .unwrap()
         .t_f
     };
-    let (full, planned) = (bound(1.0), bound(0.85));
+    let (full, planned) = (bound(1.0), bound(0.9));
     assert!(
-        (planned * 0.85f64.sqrt() / full - 1.0).abs() < 1e-6,
+        (planned * 0.9f64.sqrt() / full - 1.0).abs() < 1e-6,
         "{planned} vs {full}"
     );
     let r = flexslew::plan::optimize(&robot, &settings, &mut |_| rqp::Action::Continue).unwrap();

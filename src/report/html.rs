@@ -719,7 +719,7 @@ fn operators_section(o: &mut String, d: &RunData) {
     let w = |w: Option<[f64; 2]>| w.map_or("—".into(), |[a, b]| format!("{a:.3}–{b:.3}"));
     let search = d.summary_at(&["elbow", "search"]);
     let status = search.and_then(|v| status_of(v, "status"));
-    let converged = status.as_ref().is_some_and(|(s, _)| s == "Converged");
+    let converged = status.as_ref().is_some_and(|(s, _)| s == "Converged" || s == "converged");
     let evals = search
         .and_then(|v| v.get("evaluations")?.as_u64())
         .map_or(String::new(), |n| format!(" after {n} evaluations"));
@@ -727,15 +727,19 @@ fn operators_section(o: &mut String, d: &RunData) {
         .and_then(|v| v.get("best_error_deg")?.as_f64())
         .map_or(String::new(), |x| format!("; best max elbow error {x:.2}°"));
     let start = search
-        .and_then(|v| v.get("start_error_deg")?.as_f64())
-        .map_or(String::new(), |x| format!(" (start {x:.2}°)"));
+        .and_then(|v| {
+            v.get("start_objective_deg")
+                .or_else(|| v.get("start_error_deg"))?
+                .as_f64()
+        })
+        .map_or(String::new(), |x| format!(" (objective at the start {x:.2}°)"));
     let status_text = match &status {
         None => "— (no search status in summary.json)".to_string(),
         Some((st, reason)) => {
             let why = match (st.as_str(), reason) {
                 (_, Some(r)) => format!(": {r}"),
-                ("MaxEvaluations", None) => ": the evaluation limit was reached".into(),
-                ("Flat", None) => ": the error did not change across the simplex".into(),
+                ("MaxEvaluations" | "max_evaluations", None) => ": the evaluation limit was reached".into(),
+                ("Flat" | "flat", None) => ": the error did not change across the simplex".into(),
                 _ => String::new(),
             };
             format!("{st}{why}{evals}{best}{start}")

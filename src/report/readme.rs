@@ -235,7 +235,7 @@ pub fn results_markdown(rec: &Value) -> String {
     let _ = writeln!(o, "| --- | --- | --- | --- | --- | --- |");
     let _ = writeln!(
         o,
-        "| ours | {} | {} | {} | {}–{} s | {} after {} testbed runs; max elbow error {}° from {}° at the paper's values; kept: {} |",
+        "| ours | {} | {} | {} | {}–{} s | {} after {} testbed runs; objective (RMS plus max elbow error) {}° from {}° at the paper's values, max elbow error {}°; kept: {} |",
         n(rec, &format!("{e}/K2"), 1.0, 4),
         n(rec, &format!("{e}/Omega"), 1.0, 2),
         n(rec, &format!("{e}/t0"), 1.0, 3),
@@ -243,8 +243,9 @@ pub fn results_markdown(rec: &Value) -> String {
         n(rec, &format!("{e}/window_s/1"), 1.0, 3),
         s(rec, &format!("{e}/search/status")),
         n(rec, &format!("{e}/search/evaluations"), 1.0, 0),
+        n(rec, &format!("{e}/search/best_objective_deg"), 1.0, 2),
+        n(rec, &format!("{e}/search/start_objective_deg"), 1.0, 2),
         n(rec, &format!("{e}/search/best_error_deg"), 1.0, 2),
-        n(rec, &format!("{e}/search/start_error_deg"), 1.0, 2),
         s(rec, &format!("{e}/method")),
     );
     let _ = writeln!(o, "| paper | 0.006 | 5.0 | 0.25 | 0.8–1.0 s | |");

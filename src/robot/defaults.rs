@@ -15,7 +15,7 @@ pub const FRICTION: [f64; 2] = [0.05, 0.02];
 
 /// Share of τ_max the optimizer plans with (hub, elbow); the rest is the servos' headroom
 /// (chosen from whole-pipeline measurements, `docs/testbed.md`, "Torque headroom").
-pub const PLANNING_FRACTION: [f64; 2] = [0.85, 0.85];
+pub const PLANNING_FRACTION: [f64; 2] = [0.9, 0.9];
 
 /// PD servo gains (Eq. 5) of the hub and elbow (assumed, not in the paper):
 /// hub K_p = 30 N·m/rad, K_D = 3 N·m·s/rad; elbow K_p = 4, K_D = 0.3.
