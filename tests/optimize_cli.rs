@@ -31,7 +31,10 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
     let t_f = v["t_f"].as_f64().unwrap();
     // The default robot plans at 90 % of the torque limits: rigid bound 0.866 s / √0.9.
     let rigid = v["rigid_bound_t_f"].as_f64().unwrap();
-    assert!((rigid - 0.866 / 0.9f64.sqrt()).abs() < 0.005, "rigid bound {rigid}");
+    assert!(
+        (rigid - 0.866 / 0.9f64.sqrt()).abs() < 0.005,
+        "rigid bound {rigid}"
+    );
     assert!(t_f > rigid && t_f < 0.99, "t_f {t_f}");
     // The files: the 1 kHz trajectory with its documented header, the summary, the decision.
     let csv = std::fs::read_to_string(dir.path().join("trajectory.csv")).unwrap();

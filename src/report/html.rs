@@ -719,7 +719,9 @@ fn operators_section(o: &mut String, d: &RunData) {
     let w = |w: Option<[f64; 2]>| w.map_or("—".into(), |[a, b]| format!("{a:.3}–{b:.3}"));
     let search = d.summary_at(&["elbow", "search"]);
     let status = search.and_then(|v| status_of(v, "status"));
-    let converged = status.as_ref().is_some_and(|(s, _)| s == "Converged" || s == "converged");
+    let converged = status
+        .as_ref()
+        .is_some_and(|(s, _)| s == "Converged" || s == "converged");
     let evals = search
         .and_then(|v| v.get("evaluations")?.as_u64())
         .map_or(String::new(), |n| format!(" after {n} evaluations"));
@@ -732,13 +734,17 @@ fn operators_section(o: &mut String, d: &RunData) {
                 .or_else(|| v.get("start_error_deg"))?
                 .as_f64()
         })
-        .map_or(String::new(), |x| format!(" (objective at the start {x:.2}°)"));
+        .map_or(String::new(), |x| {
+            format!(" (objective at the start {x:.2}°)")
+        });
     let status_text = match &status {
         None => "— (no search status in summary.json)".to_string(),
         Some((st, reason)) => {
             let why = match (st.as_str(), reason) {
                 (_, Some(r)) => format!(": {r}"),
-                ("MaxEvaluations" | "max_evaluations", None) => ": the evaluation limit was reached".into(),
+                ("MaxEvaluations" | "max_evaluations", None) => {
+                    ": the evaluation limit was reached".into()
+                }
                 ("Flat" | "flat", None) => ": the error did not change across the simplex".into(),
                 _ => String::new(),
             };
