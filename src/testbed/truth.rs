@@ -588,7 +588,9 @@ mod tests {
     /// the outboard link), and the re-meshing changes nothing else (exact element inertias).
     #[test]
     fn rotors_and_friction_are_in_the_truth_model() {
-        let robot = Robot::sandia();
+        // Without the truth's tip-mass error (tested on its own in tests/testbed_truth.rs).
+        let mut robot = Robot::sandia();
+        robot.truth.tip_mass_factor = 1.0;
         let design = FeModel::new(&robot);
         let truth = TruthPlant::model_of(&robot);
         let hub_inertia = |m: &FeModel| {
