@@ -113,16 +113,17 @@ fn run_writes_the_whole_output_folder() {
     }
     // C by the identified operators (the hub operator fitted on the whole log without the
     // saturated samples, the identify–invert step iterated, the elbow by Eq. 9), measured on
-    // the default line: 6.52 cm, joints 6.87° / 12.88° (the single step: 8.36 cm; the
+    // the default line with the default truth model (friction, EI and tip-mass error) and
+    // planning at 90 % of the torque limits: 10.40 cm, joints 3.34° / 15.04° (B 17.19 cm; the
     // paper's 2.5 cm and 1.0° are not reached, see docs/identification.md). Margins ~20 %.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
     let ci_j = |j: usize| ci["max_joint_error_deg"][j].as_f64().unwrap();
     assert!(
-        ci_dev < 0.08 && ci_dev < 0.5 * dev("B"),
+        ci_dev < 0.125 && ci_dev < 0.75 * dev("B"),
         "C identified {ci_dev}"
     );
-    assert!(ci_j(0) < 8.5 && ci_j(1) < 15.5, "{ci}");
+    assert!(ci_j(0) < 4.0 && ci_j(1) < 18.0, "{ci}");
     let iters = v["hub_iterations"].as_array().unwrap();
     assert!(
         !iters.is_empty() && iters[0]["fit"]["status"] == "ok",
