@@ -51,23 +51,23 @@ pub fn run_case(
     cells.push(case.rest.name().to_string());
     let blank = super::results::RESULT_COLUMNS.len() - 2
         + spec.testbed.len() * super::results::TESTBED_METRICS.len();
-    let failed = |cells: &mut Vec<String>, reason: String| {
+    // A case that did not solve: its row with the reason and blank result cells.
+    let failed = |mut cells: Vec<String>, case: Case, reason: String| {
         let reason = reason.replace(['\n', '\r'], " ");
         cells.push("failed".into());
         cells.push(reason.clone());
         cells.extend(std::iter::repeat_n(String::new(), blank));
-        ("failed".to_string(), reason)
+        Some(CaseRow {
+            case,
+            status: "failed".to_string(),
+            reason,
+            cells,
+        })
     };
     let robot = match overrides::apply(base, origin, &spec.overrides(&case)) {
         Ok(r) => r,
         Err(e) => {
-            let (status, reason) = failed(&mut cells, e.to_string());
-            return Some(CaseRow {
-                case,
-                status,
-                reason,
-                cells,
-            });
+            return failed(cells, case, e.to_string());
         }
     };
     let mut settings = spec.settings.clone();
@@ -84,13 +84,7 @@ pub fn run_case(
     let result = match solved {
         Ok(Ok(r)) => r,
         Ok(Err(e)) => {
-            let (status, reason) = failed(&mut cells, e.to_string());
-            return Some(CaseRow {
-                case,
-                status,
-                reason,
-                cells,
-            });
+            return failed(cells, case, e.to_string());
         }
         Err(panic) => {
             let msg = panic
@@ -98,13 +92,7 @@ pub fn run_case(
                 .cloned()
                 .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_default();
-            let (status, reason) = failed(&mut cells, format!("internal error: {msg}"));
-            return Some(CaseRow {
-                case,
-                status,
-                reason,
-                cells,
-            });
+            return failed(cells, case, format!("internal error: {msg}"));
         }
     };
     let status = result.status.name().to_string();

@@ -336,21 +336,20 @@ impl TruthPlant {
                 break;
             }
             if !self.mass_factored || norm > 0.005 * prev {
-                self.model.jacobian(
+                self.mass_factored = factor_mass(
+                    &self.model,
                     &self.trig,
-                    &s.rate,
-                    &s.accel,
-                    [1.0, 0.0, 0.0],
+                    s,
                     &mut self.mass,
+                    &mut self.lu,
+                    &mut self.stats,
                 );
-                self.mass_factored = self.lu.factor(&self.mass);
                 if !self.mass_factored {
                     return Err(TestbedError::Dynamics {
                         t: s.t,
                         error: crate::dynamics::DynamicsError::SingularMass,
                     });
                 }
-                self.stats.mass_factorizations += 1;
                 exact = true;
             }
             prev = norm;
@@ -424,18 +423,17 @@ impl TruthPlant {
         let s = &self.state;
         self.trig.set(&s.theta);
         let m = &self.model;
-        m.jacobian(
+        self.mass_factored = factor_mass(
+            m,
             &self.trig,
-            &s.rate,
-            &s.accel,
-            [1.0, 0.0, 0.0],
+            s,
             &mut self.mass,
+            &mut self.lu,
+            &mut self.stats,
         );
-        self.mass_factored = self.lu.factor(&self.mass);
         if !self.mass_factored {
             return Err(self.singular());
         }
-        self.stats.mass_factorizations += 1;
         m.jacobian(
             &self.trig,
             &s.rate,
@@ -577,6 +575,24 @@ impl Plant for TruthPlant {
         e.strain = self.model.strain_energy(&self.state.theta);
         Some(e)
     }
+}
+
+/// M̃ = ∂r/∂θ̈ at the state's angles (`trig` set to them) into `mass`, factored into `lu`
+/// and counted; false when M̃ is singular.
+fn factor_mass(
+    model: &FeModel,
+    trig: &Trig,
+    state: &State,
+    mass: &mut DMatrix<f64>,
+    lu: &mut DenseLu,
+    stats: &mut TruthStats,
+) -> bool {
+    model.jacobian(trig, &state.rate, &state.accel, [1.0, 0.0, 0.0], mass);
+    let factored = lu.factor(mass);
+    if factored {
+        stats.mass_factorizations += 1;
+    }
+    factored
 }
 
 #[cfg(test)]
