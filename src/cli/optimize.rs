@@ -29,9 +29,10 @@ pub struct Args {
     /// Rest condition at t_f: modal, joints (the paper's Eq. 3) or exact.
     #[arg(long, default_value = OptimizeSettings::default().rest.name())]
     pub rest: RestCondition,
-    /// Modal rest: flexible modes below this frequency are brought to rest, Hz.
-    #[arg(long, default_value_t = OptimizeSettings::default().cutoff_hz)]
-    pub cutoff_hz: f64,
+    /// Modal rest: flexible modes below this frequency are brought to rest, Hz [default:
+    /// 25, raised to the modes the replay shows ringing]. Given, it is kept as it is.
+    #[arg(long)]
+    pub cutoff_hz: Option<f64>,
     /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (the modal rows alone;
     /// the joints may then still turn at t_f).
     #[arg(long)]
@@ -136,11 +137,16 @@ pub fn settings(args: &Args) -> OptimizeSettings {
         knots: args.knots,
         steps: args.steps,
         rest: args.rest,
-        cutoff_hz: args.cutoff_hz,
+        cutoff_hz: args
+            .cutoff_hz
+            .unwrap_or(OptimizeSettings::default().cutoff_hz),
         interpolation: args.interpolation,
         ..OptimizeSettings::default()
     };
     s.sqp.max_iterations = args.sqp_iterations;
+    if args.cutoff_hz.is_some() {
+        s.refine.adaptive_rest = false;
+    }
     if args.no_joint_rates {
         s.modal_joint_rates = false;
     }
@@ -300,6 +306,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             result.path_rms_m * 1e3,
             result.path_max_m * 1e3,
             result.residual_vibration_m * 1e3
+        );
+        eprintln!(
+            "replay at {:.4} ms (error estimate {:.3} mm): final tip error {:.3} mm, joint rates [{:.1e}, {:.1e}] rad/s, path RMS {:.3} mm (max {:.3} mm), residual vibration {:.3} mm; {}",
+            result.replay_step_s * 1e3,
+            result.replay_error_estimate_m * 1e3,
+            result.replay_final_tip_error_m * 1e3,
+            result.replay_final_joint_rates[0],
+            result.replay_final_joint_rates[1],
+            result.replay_path_rms_m * 1e3,
+            result.replay_path_max_m * 1e3,
+            result.replay_residual_vibration_m * 1e3,
+            if result.replay_failures.is_empty() {
+                "holds".to_string()
+            } else {
+                format!("fails: {}", result.replay_failures.join("; "))
+            }
         );
     }
     if !result.status.feasible() {

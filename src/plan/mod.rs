@@ -20,7 +20,8 @@
 //! - [`homotopy`]: fixed-t_f least squares and the continuation in t_f;
 //! - [`solve`]: [`optimize`], the driver, and its result;
 //! - [`output`]: 1 kHz trajectory, residual vibration;
-//! - [`result`]: the result and its JSON summary.
+//! - [`result`]: the result and its JSON summary;
+//! - [`verify`]: the replay in continuous time that judges every optimum.
 //!
 //! ```no_run
 //! use flexslew::plan::{optimize, OptimizeSettings};
@@ -39,6 +40,7 @@ pub mod rigid;
 pub mod sim;
 pub mod solve;
 pub mod topp;
+pub mod verify;
 
 #[cfg(test)]
 mod tests;
@@ -48,11 +50,12 @@ pub use controls::{Controls, Interpolation};
 pub use homotopy::{InnerSolve, SearchOutcome, SearchSettings};
 pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
-pub use result::{OptimizeResult, Shape, WorkCounts};
+pub use result::{Level, OptimizeResult, Shape, WorkCounts};
 pub use rigid::RigidArm;
 pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
 pub use solve::{optimize, optimize_from, Phase, Progress};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
+pub use verify::{ModeRing, Replay, VerifySettings};
 
 use crate::dynamics::NewmarkSettings;
 
@@ -104,10 +107,51 @@ impl Default for SqpSettings {
     }
 }
 
+/// What [`optimize`] does when an optimum's replay ([`verify`]) does not hold: it solves
+/// again, warm-started from that optimum, with the transcription refined and the rest
+/// condition widened by the rule below (part of [`OptimizeSettings`]).
+///
+/// After each solve the replay's state at t_f is projected on the design modes at B
+/// ([`verify::mode_rings`]). A flexible mode above the cutoff whose tip motion exceeds
+/// `ring_threshold_m` and whose frequency is at most `max_rest_hz_per_knot_rate` × (K − 1)
+/// / t_f (so that the knot grid can still shape it) is added to the modal rest rows (the
+/// cutoff moves to midway between it and the next mode). When the replay's final tip
+/// error, path RMS or the motion of the modes already at rest fails (the transcription's
+/// error), the step count is doubled, up to `max_steps`. The solve stops when the replay
+/// holds, or when neither rule applies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefineSettings {
+    /// Largest step count of the transcription. Default 1600.
+    pub max_steps: usize,
+    /// Add ringing modes to the modal rest rows (off when the user sets the cutoff).
+    /// Default true.
+    pub adaptive_rest: bool,
+    /// Tip motion after t_f above which a mode counts as ringing, m. Default 1e-4.
+    pub ring_threshold_m: f64,
+    /// Highest mode brought to rest, per knot rate (K − 1)/t_f. Default 2.
+    pub max_rest_hz_per_knot_rate: f64,
+    /// Solves at most (the first included). Default 5.
+    pub max_levels: usize,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        RefineSettings {
+            max_steps: 1600,
+            adaptive_rest: true,
+            ring_threshold_m: 1e-4,
+            max_rest_hz_per_knot_rate: 2.0,
+            max_levels: 5,
+        }
+    }
+}
+
 /// How [`optimize`] ended, with the solvers' statuses in words.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum PlanStatus {
-    /// Every constraint is met and an optimality test passed.
+    /// Every constraint is met, an optimality test passed, and the optimum's replay in
+    /// continuous time holds ([`verify`]). An optimum whose replay fails is
+    /// [`PlanStatus::Feasible`], its reason naming the failing rows and by how much.
     Converged { reason: String },
     /// Every constraint is met, no optimality test passed (the trajectory is usable: e.g.
     /// the solve stopped at its iteration limit while still improving t_f).
@@ -210,6 +254,11 @@ pub struct OptimizeSettings {
     pub newmark: NewmarkSettings,
     /// Solver settings. Default [`rqp::Settings::default`].
     pub solver: rqp::Settings,
+    /// The replay in continuous time and its acceptance test. Default
+    /// [`VerifySettings::default`].
+    pub verify: VerifySettings,
+    /// Re-solves when the replay does not hold. Default [`RefineSettings::default`].
+    pub refine: RefineSettings,
 }
 
 impl Default for OptimizeSettings {
@@ -238,6 +287,8 @@ impl Default for OptimizeSettings {
                 ..NewmarkSettings::default()
             },
             solver: rqp::Settings::default(),
+            verify: VerifySettings::default(),
+            refine: RefineSettings::default(),
         }
     }
 }
@@ -386,6 +437,32 @@ impl OptimizeSettings {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v.to_string(), "a finite number ≥ 0");
             }
+        }
+        let v = &self.verify;
+        if !(v.min_step > 0.0 && v.initial_step >= v.min_step && v.initial_step <= 1e-2) {
+            return bad(
+                "verify.initial_step",
+                format!("{} (min_step {})", v.initial_step, v.min_step),
+                "steps with 0 < min_step ≤ initial_step ≤ 0.01 s",
+            );
+        }
+        for (field, x) in [
+            ("verify.error_tolerance", v.error_tolerance),
+            ("verify.tip_tolerance", v.tip_tolerance),
+            ("verify.residual_tolerance", v.residual_tolerance),
+            ("verify.path_factor", v.path_factor),
+            ("refine.ring_threshold_m", self.refine.ring_threshold_m),
+            (
+                "refine.max_rest_hz_per_knot_rate",
+                self.refine.max_rest_hz_per_knot_rate,
+            ),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return bad(field, x.to_string(), "a positive, finite number");
+            }
+        }
+        if self.refine.max_levels == 0 {
+            return bad("refine.max_levels", "0".into(), "an integer ≥ 1");
         }
         if self.sqp.restoration_iterations == 0 {
             return bad("sqp.restoration_iterations", "0".into(), "an integer ≥ 1");

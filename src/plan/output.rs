@@ -1,23 +1,24 @@
 //! The optimum's figures and files: constraint values at t_f, the residual vibration after
 //! t_f, the 1 kHz trajectory and the JSON summary.
 //!
-//! The trajectory is re-simulated from rest with the continuous torque law of Eq. (2),
-//! τ_i(t) = τ_i,max sin α_i(t/t_f) (zero after t_f), at the output step (1 ms) with the same
-//! Newmark integrator ([`crate::dynamics::simulate()`]), so replaying its torques through
-//! `simulate` at 1 ms gives back the same motion. The constraint figures of the summary are
-//! those of the optimized discretization (N steps over [0, t_f]), and the residual vibration
-//! is its continuation with zero torque at the same step; the 1 kHz re-simulation's figures
-//! are reported beside them (`replay_*`), so the discretization error is visible.
+//! The trajectory is the executed motion: the replay in continuous time of [`super::verify`]
+//! (the torque law of Eq. (2), τ_i(t) = τ_i,max sin α_i(t/t_f), zero after t_f, on the
+//! design model at a converged step) sampled at the output rate, up to the first sample at
+//! or after t_f. The constraint figures of the summary are those of the optimized
+//! transcription (N steps over [0, t_f]), and `residual_vibration_m` is its continuation
+//! with zero torque at the same step; the replay's figures are reported beside them
+//! (`replay_*`), and they decide whether the optimum holds.
 
 use super::controls::Controls;
 use super::homotopy::InnerSolve;
 use super::problem::SlewProblem;
 use super::result::{OptimizeResult, Shape, WorkCounts};
+use super::problem::PathTolerance;
+use super::verify::{mode_rings, ReplayCase};
 use super::OptimizeSettings;
 use super::PlanStatus;
-use crate::dynamics::{simulate, History, Newmark, State};
+use crate::dynamics::{History, Newmark, State};
 use crate::trajectory::{Trajectory, TrajectorySample};
-use nalgebra::DVector;
 
 pub(crate) struct Meta {
     pub status: PlanStatus,
@@ -33,6 +34,7 @@ pub(crate) struct Meta {
     pub search_bracket: [f64; 2],
     pub rqp_status: Option<rqp::Status>,
     pub rqp_iterations: usize,
+    pub stopped: bool,
 }
 
 /// The torque law of Eq. (2) for full knot vectors `knots` and final time `t_f`:
@@ -209,51 +211,59 @@ pub(crate) fn finish(
         settings.vibration_window,
     )
     .map_err(super::SimError::from)?;
-    // 1 kHz re-simulation.
+    // The replay in continuous time: the verification, and the executed motion at the
+    // output rate.
     let controls = &problem.sim.controls;
     let knots = knots_of(controls, &x);
-    let law = torque_law(controls, &knots, t_f);
     let h_out = 1.0 / settings.output_rate_hz;
     let model = &problem.sim.model;
-    let mut nm = Newmark::new(model, settings.newmark);
-    let initial = nm
-        .start(
-            model,
-            0.0,
-            problem.sim.theta0.clone(),
-            DVector::zeros(model.n),
-            [0.0, 0.0],
-        )
-        .map_err(super::SimError::from)?;
-    let duration = (t_f / h_out).ceil() * h_out;
-    let hist = simulate(
+    let case = ReplayCase {
         model,
-        &initial,
-        &law,
-        h_out,
-        duration + settings.vibration_window,
-        settings.newmark,
-    )
-    .map_err(super::SimError::from)?;
-    let mut traj = trajectory_from_history(&hist, &law);
-    let mut replay_vib: f64 = 0.0;
-    let mut replay_tip = f64::NAN;
-    for s in &traj.samples {
-        if s.t >= t_f - 1e-12 {
-            let d = dist([s.tip_x, s.tip_y], problem.target);
-            if replay_tip.is_nan() {
-                replay_tip = d;
-            }
-            replay_vib = replay_vib.max(d);
-        }
-    }
+        controls,
+        knots: &knots,
+        t_f,
+        theta0: &problem.sim.theta0,
+        a: problem.sim.line_start(),
+        b: problem.target,
+        window: settings.vibration_window,
+        rate_hz: settings.output_rate_hz,
+        newmark: settings.newmark,
+    };
+    let replay = case
+        .converged(&settings.verify)
+        .map_err(super::SimError::from)?;
+    let rms_tolerance = match settings.path {
+        PathTolerance::Rms(r) => r,
+        PathTolerance::Integral(e) => (e / t_f).sqrt(),
+    };
+    let replay_failures = replay.failures(&settings.verify, rms_tolerance);
+    let replay_modes = mode_rings(
+        model,
+        &problem.rest.theta_end,
+        &replay.final_state,
+        settings.vibration_window,
+    )?;
+    let duration = (t_f / h_out - 1e-9).ceil() * h_out;
+    let mut traj = Trajectory {
+        samples: replay.samples.clone(),
+    };
     traj.samples.retain(|s| s.t <= duration + 1e-9);
+    let status = match meta.status {
+        PlanStatus::Converged { reason } if !replay_failures.is_empty() => PlanStatus::Feasible {
+            reason: format!(
+                "the replay at a {:.4} ms step does not hold: {}; {reason}",
+                replay.step_s * 1e3,
+                replay_failures.join("; ")
+            ),
+        },
+        s => s,
+    };
     let tau_max = controls.torque_max;
     let shape = shape(&traj, t_f, tau_max);
     let qr = model.joint_rates(&pass.rate);
     let qa = model.joint_rates(&pass.accel);
     Ok(OptimizeResult {
-        status: meta.status,
+        status,
         newton_status: meta.newton_status,
         newton_iterations: meta.newton_iterations,
         rest: problem.rest.condition,
@@ -269,8 +279,18 @@ pub(crate) fn finish(
         path_rms_m: (pass.path_integral / t_f).sqrt(),
         path_max_m: pass.path_max,
         residual_vibration_m: vib,
-        replay_final_tip_error_m: replay_tip,
-        replay_residual_vibration_m: replay_vib,
+        replay_final_tip_error_m: replay.final_tip_error_m,
+        replay_residual_vibration_m: replay.residual_vibration_m,
+        replay_path_rms_m: replay.path_rms_m,
+        replay_path_max_m: replay.path_max_m,
+        replay_final_joint_rates: replay.final_joint_rates,
+        replay_step_s: replay.step_s,
+        replay_error_estimate_m: replay.error_estimate_m,
+        replay_steps: replay.steps_taken,
+        replay_failures,
+        replay_modes,
+        levels: Vec::new(),
+        stopped: meta.stopped,
         constraints: meta.constraints,
         violations: meta.violations,
         constrained_modes_hz: problem.rest.constrained_hz.clone(),

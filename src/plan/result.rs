@@ -2,6 +2,7 @@
 
 use super::homotopy::InnerSolve;
 use super::rest::RestCondition;
+use super::verify::ModeRing;
 use super::PlanStatus;
 use crate::trajectory::Trajectory;
 
@@ -22,6 +23,39 @@ pub struct WorkCounts {
     pub sensitivity_seconds: f64,
     pub hessian_seconds: f64,
     pub solver_seconds: f64,
+}
+
+/// One transcription solved by [`super::optimize`]: its step count and cutoff, and what
+/// its optimum did in the replay.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Level {
+    pub steps: usize,
+    pub cutoff_hz: f64,
+    pub t_f: f64,
+    pub status: String,
+    pub iterations: usize,
+    /// Wall time of this level's solve, s.
+    pub solve_seconds: f64,
+    pub replay_final_tip_error_m: f64,
+    pub replay_residual_vibration_m: f64,
+    pub replay_path_rms_m: f64,
+}
+
+impl WorkCounts {
+    /// Add another solve's counts.
+    pub fn add(&mut self, o: &WorkCounts) {
+        self.simulations += o.simulations;
+        self.sensitivity_passes += o.sensitivity_passes;
+        self.newton_iterations += o.newton_iterations;
+        self.solver_iterations += o.solver_iterations;
+        self.qp_solves += o.qp_solves;
+        self.failed_evaluations += o.failed_evaluations;
+        self.hessian_passes += o.hessian_passes;
+        self.simulation_seconds += o.simulation_seconds;
+        self.sensitivity_seconds += o.sensitivity_seconds;
+        self.hessian_seconds += o.hessian_seconds;
+        self.solver_seconds += o.solver_seconds;
+    }
 }
 
 /// Numbers describing the optimum's shape (to set beside the paper's Figs. 3–6).
@@ -74,9 +108,26 @@ pub struct OptimizeResult {
     pub path_max_m: f64,
     /// Max tip distance from B over the vibration window after t_f, zero torque, m.
     pub residual_vibration_m: f64,
-    /// The same figures from the 1 kHz re-simulation that produced the trajectory.
+    /// The same figures from the replay in continuous time ([`super::verify`]): the
+    /// torques of Eq. (2) on the design model at a converged step, zero torque after t_f.
     pub replay_final_tip_error_m: f64,
     pub replay_residual_vibration_m: f64,
+    pub replay_path_rms_m: f64,
+    pub replay_path_max_m: f64,
+    pub replay_final_joint_rates: [f64; 2],
+    /// The replay's step, s, its estimated error (tip history, m) and the integration
+    /// steps its step rule took.
+    pub replay_step_s: f64,
+    pub replay_error_estimate_m: f64,
+    pub replay_steps: usize,
+    /// The rows of the replay's acceptance test that fail (empty: the replay holds).
+    pub replay_failures: Vec<String>,
+    /// The replay's state at t_f projected on the design modes at B (rigid modes first).
+    pub replay_modes: Vec<ModeRing>,
+    /// The transcriptions solved in turn (steps, rest modes), the last one reported.
+    pub levels: Vec<Level>,
+    /// The progress callback stopped the solve.
+    pub stopped: bool,
     /// Every constraint row at the optimum: name and value (equalities: residual;
     /// the path row: g ≥ 0 scaled as in [`super::problem`]).
     pub constraints: Vec<(String, f64)>,
@@ -119,10 +170,19 @@ impl OptimizeResult {
             "path_rms_m": self.path_rms_m,
             "path_max_m": self.path_max_m,
             "residual_vibration_m": self.residual_vibration_m,
-            "replay_1khz": {
-                "final_tip_error_m": self.replay_final_tip_error_m,
-                "residual_vibration_m": self.replay_residual_vibration_m,
-            },
+            "replay_final_tip_error_m": self.replay_final_tip_error_m,
+            "replay_residual_vibration_m": self.replay_residual_vibration_m,
+            "replay_path_rms_m": self.replay_path_rms_m,
+            "replay_path_max_m": self.replay_path_max_m,
+            "replay_final_joint_rates": self.replay_final_joint_rates,
+            "replay_step_s": self.replay_step_s,
+            "replay_error_estimate_m": self.replay_error_estimate_m,
+            "replay_steps": self.replay_steps,
+            "replay_holds": self.replay_failures.is_empty(),
+            "replay_failures": self.replay_failures,
+            "replay_modes": self.replay_modes,
+            "levels": self.levels,
+            "steps": self.levels.last().map(|l| l.steps),
             "constrained_modes_hz": self.constrained_modes_hz,
             "constraints": self.constraints.iter().map(|(n, v)| serde_json::json!({"name": n, "value": v})).collect::<Vec<_>>(),
             "violations": self.violations,

@@ -201,6 +201,11 @@ impl Simulator {
         }
     }
 
+    /// The line's start A, m.
+    pub fn line_start(&self) -> [f64; 2] {
+        self.line_a
+    }
+
     pub fn counts(&self) -> SimCounts {
         self.counts
     }

@@ -21,7 +21,8 @@ use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
-use super::result::{OptimizeResult, WorkCounts};
+use super::result::{Level, OptimizeResult, WorkCounts};
+use super::verify::ModeRing;
 use super::rigid::RigidArm;
 use super::sim::Simulator;
 use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
@@ -177,7 +178,7 @@ pub fn optimize(
     settings: &OptimizeSettings,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
-    solve(robot, settings, None, progress)
+    refine(robot, settings, None, progress)
 }
 
 /// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
@@ -191,7 +192,89 @@ pub fn optimize_from(
     x0: &[f64],
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
-    solve(robot, settings, Some(x0), progress)
+    refine(robot, settings, Some(x0), progress)
+}
+
+/// The solve, then the re-solves of [`super::RefineSettings`] while the replay does not
+/// hold; the last result, with every level's record and the work of all of them.
+fn refine(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    warm: Option<&[f64]>,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
+    let start = Instant::now();
+    let mut s = settings.clone();
+    let mut levels = Vec::new();
+    let mut work = WorkCounts::default();
+    let mut iterations = 0;
+    let mut r = solve(robot, &s, warm, progress)?;
+    loop {
+        work.add(&r.work);
+        iterations += r.iterations;
+        levels.push(Level {
+            steps: s.steps,
+            cutoff_hz: s.cutoff_hz,
+            t_f: r.t_f,
+            status: r.status.name().into(),
+            iterations: r.iterations,
+            solve_seconds: r.solve_seconds,
+            replay_final_tip_error_m: r.replay_final_tip_error_m,
+            replay_residual_vibration_m: r.replay_residual_vibration_m,
+            replay_path_rms_m: r.replay_path_rms_m,
+        });
+        if r.replay_failures.is_empty()
+            || !r.status.feasible()
+            || r.stopped
+            || levels.len() >= settings.refine.max_levels
+        {
+            break;
+        }
+        let Some(next) = next_level(&s, &r) else {
+            break;
+        };
+        s = next;
+        r = solve(robot, &s, Some(&r.x), progress)?;
+    }
+    r.levels = levels;
+    r.work = work;
+    r.iterations = iterations;
+    r.solve_seconds = start.elapsed().as_secs_f64();
+    Ok(r)
+}
+
+/// The settings of the next level by the rule of [`super::RefineSettings`] (`None`: no rule
+/// applies).
+fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<OptimizeSettings> {
+    let q = &s.refine;
+    let mut next = s.clone();
+    let mut changed = false;
+    let modes = &r.replay_modes;
+    let ringing = |m: &ModeRing| m.tip_amplitude_m > q.ring_threshold_m;
+    if s.rest == RestCondition::Modal && q.adaptive_rest {
+        let limit = q.max_rest_hz_per_knot_rate * (s.knots - 1) as f64 / r.t_f;
+        let flexible = &modes[2.min(modes.len())..];
+        if let Some(i) = flexible
+            .iter()
+            .rposition(|m| m.hz >= s.cutoff_hz && m.hz <= limit && ringing(m))
+        {
+            let f = flexible[i].hz;
+            let above = flexible.get(i + 1).map_or(2.0 * f, |m| m.hz);
+            next.cutoff_hz = 0.5 * (f + above);
+            changed = true;
+        }
+    }
+    let transcription = r.replay_final_tip_error_m > s.verify.tip_tolerance
+        || r.replay_failures.iter().any(|f| f.starts_with("path"))
+        || modes
+            .iter()
+            .take_while(|m| m.hz < s.cutoff_hz)
+            .any(|m| ringing(m));
+    if (transcription || !changed) && 2 * s.steps <= q.max_steps {
+        next.steps = 2 * s.steps;
+        changed = true;
+    }
+    changed.then_some(next)
 }
 
 fn solve(
@@ -554,6 +637,7 @@ fn finish(
             search_bracket,
             rqp_status,
             rqp_iterations,
+            stopped,
         },
     )
 }
