@@ -52,7 +52,7 @@ pub use problem::{PathTolerance, SlewProblem};
 pub use rest::{RestCondition, RestRows};
 pub use result::{Level, OptimizeResult, Shape, WorkCounts};
 pub use rigid::RigidArm;
-pub use sim::{Layout, Pass, SimCounts, SimError, Simulator};
+pub use sim::{Defect, Layout, Pass, SimCounts, SimError, Simulator};
 pub use solve::{optimize, optimize_from, Phase, Progress};
 pub use topp::{time_optimal, RigidOptimum, ToppError};
 pub use verify::{ModeRing, Replay, VerifySettings};
@@ -108,20 +108,27 @@ impl Default for SqpSettings {
 }
 
 /// What [`optimize`] does when an optimum's replay ([`verify`]) does not hold: it solves
-/// again, warm-started from that optimum, with the transcription refined and the rest
+/// again, warm-started from that optimum, with the transcription corrected and the rest
 /// condition widened by the rule below (part of [`OptimizeSettings`]).
 ///
 /// After each solve the replay's state at t_f is projected on the design modes at B
 /// ([`verify::mode_rings`]). A flexible mode above the cutoff whose tip motion exceeds
 /// `ring_threshold_m` and whose frequency is at most `max_rest_hz_per_knot_rate` × (K − 1)
 /// / t_f (so that the knot grid can still shape it) is added to the modal rest rows (the
-/// cutoff moves to midway between it and the next mode). When the replay's final tip
-/// error, path RMS or the motion of the modes already at rest fails (the transcription's
-/// error), the step count is doubled, up to `max_steps`. The solve stops when the replay
-/// holds, or when neither rule applies.
+/// cutoff moves to midway between it and the next mode). With `defect_correction`, the
+/// next transcription carries the difference between a converged simulation (at the
+/// replay's step) and itself at the optimum ([`sim::Defect`]): its rows are then those of
+/// the converged simulation there, and each level moves the optimum toward one that holds
+/// in continuous time at the cost of one fine simulation. Without it, the step count is
+/// doubled (up to `max_steps`) when the final tip error, the path RMS or the modes
+/// already at rest fail. The solve stops when the replay holds, after `max_levels`
+/// solves, or when no rule applies.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineSettings {
-    /// Largest step count of the transcription. Default 1600.
+    /// Correct the transcription by the converged simulation's defect. Default true.
+    pub defect_correction: bool,
+    /// Without defect correction: largest step count of the doubled transcription.
+    /// Default 1600.
     pub max_steps: usize,
     /// Add ringing modes to the modal rest rows (off when the user sets the cutoff).
     /// Default true.
@@ -137,6 +144,7 @@ pub struct RefineSettings {
 impl Default for RefineSettings {
     fn default() -> Self {
         RefineSettings {
+            defect_correction: true,
             max_steps: 1600,
             adaptive_rest: true,
             ring_threshold_m: 1e-4,

@@ -39,6 +39,8 @@ pub struct Level {
     pub replay_final_tip_error_m: f64,
     pub replay_residual_vibration_m: f64,
     pub replay_path_rms_m: f64,
+    /// The transcription carried the defect corrections of the level before.
+    pub corrected: bool,
 }
 
 impl WorkCounts {

@@ -85,6 +85,26 @@ pub struct Pass {
     pub path_jac: DMatrix<f64>,
 }
 
+/// Corrections added to every pass (defect correction): at the point x_c where they were
+/// measured, a simulation of the same torque law at a converged step (the replay's) minus
+/// this transcription's. With them the rows of Eq. (3) are those of the converged
+/// simulation at x_c and, to first order in x − x_c, near it; the sensitivities stay the
+/// transcription's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Defect {
+    /// End state: θ, θ̇, θ̈ at t_f.
+    pub theta: DVector<f64>,
+    pub rate: DVector<f64>,
+    pub accel: DVector<f64>,
+    /// Distance from the line at the N + 1 step times, m.
+    pub path_d: Vec<f64>,
+    /// ∫ d² dt of the converged simulation minus the trapezoid rule of its distances on
+    /// the N + 1 step times, m²·s.
+    pub path_quadrature: f64,
+    /// Steps of the converged simulation over [0, t_f] (a multiple of N).
+    pub fine_steps: usize,
+}
+
 /// Time spent and work done by the simulator.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SimCounts {
@@ -111,8 +131,11 @@ pub struct Simulator {
     pub newmark_settings: NewmarkSettings,
     /// Initial nodal angles (undeformed arm at the start configuration).
     pub theta0: DVector<f64>,
-    /// Line start A and unit normal n̂.
+    /// Corrections added to every pass ([`Defect`]; `None`: the plain transcription).
+    pub defect: Option<Defect>,
+    /// Line start A, end B and unit normal n̂.
     line_a: [f64; 2],
+    line_b: [f64; 2],
     line_n: [f64; 2],
     newmark: Newmark,
     /// Interpolation weights of every knot at every step, (N + 1) × K row-major.
@@ -130,6 +153,7 @@ pub struct Simulator {
     prev_accel: DVector<f64>,
     dgrad: DVector<f64>,
     prow: DVector<f64>,
+    dweights: DVector<f64>,
     pass: Pass,
 }
 
@@ -180,7 +204,9 @@ impl Simulator {
             steps,
             newmark_settings,
             theta0,
+            defect: None,
             line_a: a,
+            line_b: b,
             line_n: [-u[1], u[0]],
             newmark,
             weights,
@@ -196,6 +222,7 @@ impl Simulator {
             prev_accel: DVector::zeros(n),
             dgrad: DVector::zeros(n),
             prow: DVector::zeros(p),
+            dweights: DVector::zeros(steps + 1),
             pass,
             model,
         }
@@ -331,9 +358,69 @@ impl Simulator {
         self.pass.theta.copy_from(&state.theta);
         self.pass.rate.copy_from(&state.rate);
         self.pass.accel.copy_from(&state.accel);
+        if let Some(df) = &self.defect {
+            let pass = &mut self.pass;
+            pass.theta += &df.theta;
+            pass.rate += &df.rate;
+            pass.accel += &df.accel;
+            let (mut sum, mut max) = (0.0, 0.0_f64);
+            for k in 0..=n_steps {
+                let d = pass.path_d[k] + df.path_d[k];
+                pass.path_d[k] = d;
+                let w = if k == 0 || k == n_steps { 0.5 } else { 1.0 };
+                sum += w * d * d;
+                max = max.max(d.abs());
+                self.dweights[k] = 2.0 * w * d * dt;
+            }
+            pass.path_integral = dt * sum + df.path_quadrature;
+            pass.path_max = max;
+            if sensitivities {
+                pass.path_grad
+                    .gemv_tr(1.0, &pass.path_jac, &self.dweights, 0.0);
+                pass.path_grad[0] += ddt * sum;
+            }
+        }
         self.counts.simulation_time += sim_time;
         self.counts.sensitivity_time += sens_time;
         Ok(&self.pass)
+    }
+
+    /// The [`Defect`] at x: a simulation of `fine_per_step` steps per transcription step
+    /// (the torque law of Eq. (2) at every fine step) minus this transcription without
+    /// corrections.
+    pub fn defect_at(&self, x: &[f64], fine_per_step: usize) -> Result<Defect, SimError> {
+        let r = fine_per_step.max(1);
+        let mut coarse = self.clone();
+        coarse.defect = None;
+        let pc = coarse.run(x, false)?.clone();
+        let mut fine = Simulator::new(
+            self.model.clone(),
+            self.controls.clone(),
+            self.steps * r,
+            self.newmark_settings,
+            self.theta0.clone(),
+            self.line_a,
+            self.line_b,
+        );
+        let pf = fine.run(x, false)?;
+        let n = self.steps;
+        let dt = x[0] / n as f64;
+        let mut trap = 0.0;
+        let mut path_d = vec![0.0; n + 1];
+        for (k, d) in path_d.iter_mut().enumerate() {
+            let df = pf.path_d[k * r];
+            let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+            trap += w * df * df;
+            *d = df - pc.path_d[k];
+        }
+        Ok(Defect {
+            theta: &pf.theta - &pc.theta,
+            rate: &pf.rate - &pc.rate,
+            accel: &pf.accel - &pc.accel,
+            path_d,
+            path_quadrature: pf.path_integral - dt * trap,
+            fine_steps: n * r,
+        })
     }
 
     /// The last pass.

@@ -24,7 +24,7 @@ use super::rest::{RestCondition, RestRows};
 use super::result::{Level, OptimizeResult, WorkCounts};
 use super::verify::ModeRing;
 use super::rigid::RigidArm;
-use super::sim::Simulator;
+use super::sim::{Defect, Simulator};
 use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
 use super::{OptimizeSettings, PlanError, PlanStatus};
 use crate::fem::FeModel;
@@ -67,6 +67,15 @@ pub(crate) struct Setup {
 }
 
 pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup, PlanError> {
+    set_up_with(robot, settings, None)
+}
+
+/// [`set_up`] with the transcription's [`Defect`] corrections.
+fn set_up_with(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    defect: Option<&Defect>,
+) -> Result<Setup, PlanError> {
     settings.validate()?;
     let arm = RigidArm::new(robot);
     let man = robot.maneuver;
@@ -108,7 +117,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         rest.add_joint_rates(model.elbow_node);
     }
     let controls = Controls::new(settings.knots, settings.interpolation, tau_max);
-    let sim = Simulator::new(
+    let mut sim = Simulator::new(
         model,
         controls,
         settings.steps,
@@ -117,6 +126,7 @@ pub(crate) fn set_up(robot: &Robot, settings: &OptimizeSettings) -> Result<Setup
         man.start,
         man.end,
     );
+    sim.defect = defect.cloned();
     let problem = SlewProblem {
         sim,
         rest,
@@ -208,7 +218,8 @@ fn refine(
     let mut levels = Vec::new();
     let mut work = WorkCounts::default();
     let mut iterations = 0;
-    let mut r = solve(robot, &s, warm, progress)?;
+    let mut defect: Option<Defect> = None;
+    let mut r = solve(robot, &s, warm, None, progress)?;
     loop {
         work.add(&r.work);
         iterations += r.iterations;
@@ -222,6 +233,7 @@ fn refine(
             replay_final_tip_error_m: r.replay_final_tip_error_m,
             replay_residual_vibration_m: r.replay_residual_vibration_m,
             replay_path_rms_m: r.replay_path_rms_m,
+            corrected: defect.is_some(),
         });
         if r.replay_failures.is_empty()
             || !r.status.feasible()
@@ -230,11 +242,19 @@ fn refine(
         {
             break;
         }
-        let Some(next) = next_level(&s, &r) else {
+        let Some((next, correct)) = next_level(&s, &r) else {
             break;
         };
         s = next;
-        r = solve(robot, &s, Some(&r.x), progress)?;
+        if correct {
+            // The corrections at the optimum, for the next level's transcription.
+            let setup = set_up(robot, &s)?;
+            let per_step = (r.t_f / (s.steps as f64 * r.replay_step_s)).ceil() as usize;
+            defect = Some(setup.problem.sim.defect_at(&r.x, per_step)?);
+        } else {
+            defect = None;
+        }
+        r = solve(robot, &s, Some(&r.x), defect.as_ref(), progress)?;
     }
     r.levels = levels;
     r.work = work;
@@ -243,9 +263,9 @@ fn refine(
     Ok(r)
 }
 
-/// The settings of the next level by the rule of [`super::RefineSettings`] (`None`: no rule
-/// applies).
-fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<OptimizeSettings> {
+/// The settings of the next level by the rule of [`super::RefineSettings`], and whether its
+/// transcription is corrected by the [`Defect`] at the optimum (`None`: no rule applies).
+fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSettings, bool)> {
     let q = &s.refine;
     let mut next = s.clone();
     let mut changed = false;
@@ -270,21 +290,25 @@ fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<OptimizeSettin
             .iter()
             .take_while(|m| m.hz < s.cutoff_hz)
             .any(|m| ringing(m));
+    if q.defect_correction {
+        return Some((next, true));
+    }
     if (transcription || !changed) && 2 * s.steps <= q.max_steps {
         next.steps = 2 * s.steps;
         changed = true;
     }
-    changed.then_some(next)
+    changed.then_some((next, false))
 }
 
 fn solve(
     robot: &Robot,
     settings: &OptimizeSettings,
     warm: Option<&[f64]>,
+    defect: Option<&Defect>,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
-    let Setup { mut problem, rigid } = set_up(robot, settings)?;
+    let Setup { mut problem, rigid } = set_up_with(robot, settings, defect)?;
     let mut iterations = 0;
     let mut stopped = false;
     let mut all_solves = Vec::new();
