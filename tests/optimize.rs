@@ -5,8 +5,8 @@
 use flexslew::dynamics::{simulate, Newmark};
 use flexslew::plan::output::torque_law;
 use flexslew::plan::{
-    optimize, optimize_from, Controls, OptimizeResult, OptimizeSettings, PlanError, RestCondition,
-    SqpSettings,
+    optimize, optimize_from, Controls, OptimizeResult, OptimizeSettings, PlanError, RefineSettings,
+    RestCondition, SqpSettings,
 };
 use flexslew::trajectory::Trajectory;
 use flexslew::Robot;
@@ -44,15 +44,25 @@ fn default_problem_from_cold_start_and_replay() {
         "{}",
         r.rigid_bound_t_f
     );
-    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.89, "t_f {} s", r.t_f);
+    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.91, "t_f {} s", r.t_f);
     assert!(r.status.converged(), "{}", r.status);
-    // The optimum through rqp's Newton method: where the planner's own SQP had it.
-    assert!((r.t_f - 0.8872).abs() <= 1e-4, "t_f {} s", r.t_f);
+    // The first level, the plain 200-step transcription, ends where rqp's Newton method
+    // has it (0.8872 s); its optimum does not hold in continuous time, and the corrected
+    // levels after it pay for the accuracy in t_f.
+    let first = &r.levels[0];
+    assert!((first.t_f - 0.8872).abs() <= 1e-4, "first level t_f {} s", first.t_f);
+    assert!(!first.corrected && first.replay_residual_vibration_m > 5e-4);
+    assert!(r.levels.len() >= 2 && r.levels.last().unwrap().corrected);
     assert!(
         matches!(r.newton_status, Some(rqp::Status::Converged)),
         "{:?}",
         r.newton_status
     );
+    // The replay holds.
+    assert!(r.replay_failures.is_empty(), "{:?}", r.replay_failures);
+    assert!(r.replay_final_tip_error_m <= 5e-4 && r.replay_residual_vibration_m <= 5e-4);
+    assert!(r.replay_path_rms_m <= 1.05e-3, "{}", r.replay_path_rms_m);
+    assert!(r.replay_error_estimate_m <= 5e-5 && r.replay_step_s <= 1.25e-4);
     // Issue requirement: the joints at rest at t_f.
     assert!(
         r.final_joint_rates.iter().all(|v| v.abs() < 1e-3),
@@ -70,18 +80,19 @@ fn default_problem_from_cold_start_and_replay() {
     }
     assert!(r.trajectory.samples[0].tau1.abs() < 1e-12);
 
-    // Warm start from the optimum: the SQP's test passes at once, t_f unchanged.
+    // Warm start from the optimum (corrected at once by the defect there): a few Newton
+    // steps, t_f within a millisecond.
     let again = optimize_from(&robot, &settings, &r.x, &mut |_| rqp::Action::Continue).unwrap();
     assert!(again.status.converged(), "{}", again.status);
     assert!(
-        (again.t_f - r.t_f).abs() < 1e-6,
+        (again.t_f - r.t_f).abs() < 1e-3,
         "{} vs {}",
         again.t_f,
         r.t_f
     );
     assert!(again.search.is_empty());
     assert!(
-        again.work.hessian_passes <= 2 * r.x.len(),
+        again.work.hessian_passes <= 12 * r.x.len(),
         "{} Hessian passes",
         again.work.hessian_passes
     );
@@ -99,8 +110,9 @@ fn default_problem_from_cold_start_and_replay() {
         from_short.t_f
     );
 
-    // Replay 1: the optimal torque law through `simulate` at the optimizer's step gives
-    // back the optimizer's end state (the same Newmark code path).
+    // The trajectory file is the executed motion: read back, its tip path is that of the
+    // torque law re-simulated independently (`simulate`, uniform steps of half the
+    // replay's), within the replay's error estimate.
     let model = flexslew::fem::FeModel::new(&robot);
     let q0 = flexslew::fem::inverse_kinematics(&robot, robot.maneuver.start, robot.maneuver.elbow)
         .unwrap();
@@ -116,50 +128,40 @@ fn default_problem_from_cold_start_and_replay() {
         .unwrap();
     let controls = Controls::new(settings.knots, settings.interpolation, [7.0, 2.25]);
     let law = torque_law(&controls, &r.knots, r.t_f);
-    let dt = r.t_f / settings.steps as f64;
-    let h = simulate(&model, &initial, &law, dt, r.t_f, settings.newmark).unwrap();
-    let n = h.t.len() - 1;
-    let b = robot.maneuver.end;
-    let err = (h.tip_x[n] - b[0]).hypot(h.tip_y[n] - b[1]);
-    assert!(
-        (err - r.final_tip_error_m).abs() < 1e-9,
-        "replayed tip error {err} vs {}",
-        r.final_tip_error_m
-    );
-
-    // Replay 2: the 1 kHz trajectory file, read back and its torques replayed (held per
-    // sample) through `simulate` at 1 ms, reproduces its own tip path.
+    let h = 0.5 * r.replay_step_s;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trajectory.csv");
     r.trajectory.write_csv(&path).unwrap();
     let traj = Trajectory::read_csv(&path).unwrap();
     assert_eq!(traj.samples.len(), r.trajectory.samples.len());
-    let samples = traj.samples.clone();
-    let held = move |t: f64| {
-        let i = ((t * 1000.0).round() as usize).min(samples.len() - 1);
-        [samples[i].tau1, samples[i].tau2]
-    };
-    let h1 = simulate(
-        &model,
-        &initial,
-        &held,
-        1e-3,
-        traj.duration(),
-        settings.newmark,
-    )
-    .unwrap();
+    let hist = simulate(&model, &initial, &law, h, traj.duration(), settings.newmark).unwrap();
+    let per_ms = (1e-3 / h).round() as usize;
     let mut worst: f64 = 0.0;
     for (i, s) in traj.samples.iter().enumerate() {
-        worst = worst.max((h1.tip_x[i] - s.tip_x).hypot(h1.tip_y[i] - s.tip_y));
+        let k = i * per_ms;
+        assert!((hist.t[k] - s.t).abs() < 1e-9);
+        worst = worst.max((hist.tip_x[k] - s.tip_x).hypot(hist.tip_y[k] - s.tip_y));
     }
-    assert!(worst < 1e-9, "1 kHz replay differs by {worst} m");
-    // The 1 kHz re-simulation differs from the optimizer's 200 steps only by the
-    // integrator's discretization error.
     assert!(
-        r.replay_final_tip_error_m < 2e-3,
-        "1 kHz end error {} m",
-        r.replay_final_tip_error_m
+        worst <= 3.0 * r.replay_error_estimate_m + 1e-5,
+        "trajectory vs independent replay: {worst} m (estimate {} m)",
+        r.replay_error_estimate_m
     );
+    // ... and it agrees with the summary at t_f: the first sample at or after t_f is within
+    // one sample's motion of the replay's final state.
+    let end = traj.samples.iter().find(|s| s.t >= r.t_f - 1e-12).unwrap();
+    let b = robot.maneuver.end;
+    let e = (end.tip_x - b[0]).hypot(end.tip_y - b[1]);
+    assert!(e <= r.replay_residual_vibration_m + 1e-12, "{e}");
+    for j in 0..2 {
+        let q = [end.q1dot, end.q2dot][j];
+        assert!(
+            (q - r.replay_final_joint_rates[j]).abs() < 0.05,
+            "joint {j}: {q} rad/s at {} s vs {} rad/s at t_f",
+            end.t,
+            r.replay_final_joint_rates[j]
+        );
+    }
 }
 
 #[test]
@@ -180,6 +182,10 @@ fn rest_conditions_and_their_residual_vibration() {
                             ..SqpSettings::default()
                         },
                         rqp_iterations: 0,
+                        refine: RefineSettings {
+                            max_levels: 1,
+                            ..RefineSettings::default()
+                        },
                         ..OptimizeSettings::default()
                     };
                     (rest, solve(robot, &settings))
@@ -217,6 +223,10 @@ fn a_diagonal_line_converges() {
             ..SqpSettings::default()
         },
         rqp_iterations: 0,
+        refine: RefineSettings {
+            max_levels: 1,
+            ..RefineSettings::default()
+        },
         ..OptimizeSettings::default()
     };
     let r = solve(&robot, &settings);

@@ -37,6 +37,10 @@ pub struct Args {
     /// the joints may then still turn at t_f).
     #[arg(long)]
     pub no_joint_rates: bool,
+    /// Solves at most: the first, then re-solves while the replay in continuous time does
+    /// not hold (1: judge the first optimum only).
+    #[arg(long, default_value_t = OptimizeSettings::default().refine.max_levels)]
+    pub max_levels: usize,
     /// SQP iterations allowed.
     #[arg(long, default_value_t = OptimizeSettings::default().sqp.max_iterations)]
     pub sqp_iterations: usize,
@@ -144,6 +148,7 @@ pub fn settings(args: &Args) -> OptimizeSettings {
         ..OptimizeSettings::default()
     };
     s.sqp.max_iterations = args.sqp_iterations;
+    s.refine.max_levels = args.max_levels;
     if args.cutoff_hz.is_some() {
         s.refine.adaptive_rest = false;
     }

@@ -121,8 +121,12 @@ impl Default for SqpSettings {
 /// the converged simulation there, and each level moves the optimum toward one that holds
 /// in continuous time at the cost of one fine simulation. Without it, the step count is
 /// doubled (up to `max_steps`) when the final tip error, the path RMS or the modes
-/// already at rest fail. The solve stops when the replay holds, after `max_levels`
-/// solves, or when no rule applies.
+/// already at rest fail. A corrected level with the same rest rows starts from the last
+/// optimum restored at its t_f, or not at all (a correction the knots cannot absorb at
+/// that t_f ends the refinement: the continuation in t_f costs more than the whole first
+/// solve); a level with new rest rows may take the continuation. The solve stops when
+/// the replay holds, after `max_levels` solves, when no rule applies, or when a level
+/// fails (its predecessor's result is then reported, the failure in its reason).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineSettings {
     /// Correct the transcription by the converged simulation's defect. Default true.
@@ -137,7 +141,7 @@ pub struct RefineSettings {
     pub ring_threshold_m: f64,
     /// Highest mode brought to rest, per knot rate (K − 1)/t_f. Default 2.
     pub max_rest_hz_per_knot_rate: f64,
-    /// Solves at most (the first included). Default 5.
+    /// Solves at most (the first included; 1: no re-solve). Default 3.
     pub max_levels: usize,
 }
 
@@ -149,7 +153,7 @@ impl Default for RefineSettings {
             adaptive_rest: true,
             ring_threshold_m: 1e-4,
             max_rest_hz_per_knot_rate: 2.0,
-            max_levels: 5,
+            max_levels: 3,
         }
     }
 }

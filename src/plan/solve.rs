@@ -219,7 +219,7 @@ fn refine(
     let mut work = WorkCounts::default();
     let mut iterations = 0;
     let mut defect: Option<Defect> = None;
-    let mut r = solve(robot, &s, warm, None, progress)?;
+    let mut r = solve(robot, &s, warm, defect.as_ref(), false, progress)?;
     loop {
         work.add(&r.work);
         iterations += r.iterations;
@@ -245,16 +245,57 @@ fn refine(
         let Some((next, correct)) = next_level(&s, &r) else {
             break;
         };
+        // A level with the same rest rows must start from the last optimum restored at
+        // its t_f (a correction too large for that ends the refinement); new rest rows may
+        // take the continuation from it.
+        let warm_only = next.cutoff_hz == s.cutoff_hz;
         s = next;
         if correct {
             // The corrections at the optimum, for the next level's transcription.
             let setup = set_up(robot, &s)?;
             let per_step = (r.t_f / (s.steps as f64 * r.replay_step_s)).ceil() as usize;
-            defect = Some(setup.problem.sim.defect_at(&r.x, per_step)?);
+            match setup.problem.sim.defect_at(&r.x, per_step) {
+                Ok(d) => defect = Some(d),
+                Err(_) => break,
+            }
         } else {
             defect = None;
         }
-        r = solve(robot, &s, Some(&r.x), defect.as_ref(), progress)?;
+        let failure = match solve(robot, &s, Some(&r.x), defect.as_ref(), warm_only, progress) {
+            Ok(next) if next.status.feasible() => {
+                r = next;
+                None
+            }
+            Ok(next) => {
+                work.add(&next.work);
+                Some(next.status.to_string())
+            }
+            Err(e) => Some(e.to_string()),
+        };
+        match failure {
+            None => {}
+            Some(e) => {
+                // The last level's result stands, with why the next one did not hold.
+                let why = format!(
+                    "refinement stopped: the level with {} steps, cutoff {:.1} Hz{} failed: {e}",
+                    s.steps,
+                    s.cutoff_hz,
+                    if defect.is_some() { ", corrected" } else { "" }
+                );
+                r.status = match r.status {
+                    PlanStatus::Converged { reason } => PlanStatus::Feasible {
+                        reason: format!("{reason}; {why}"),
+                    },
+                    PlanStatus::Feasible { reason } => PlanStatus::Feasible {
+                        reason: format!("{reason}; {why}"),
+                    },
+                    PlanStatus::Infeasible { reason } => PlanStatus::Infeasible {
+                        reason: format!("{reason}; {why}"),
+                    },
+                };
+                break;
+            }
+        }
     }
     r.levels = levels;
     r.work = work;
@@ -305,6 +346,7 @@ fn solve(
     settings: &OptimizeSettings,
     warm: Option<&[f64]>,
     defect: Option<&Defect>,
+    warm_only: bool,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
@@ -328,6 +370,11 @@ fn solve(
     };
     let (x_start, used_guess, search_bracket) = match restored_start {
         Some(x) => (x, 0, [f64::NAN, f64::NAN]),
+        None if warm_only => {
+            return Err(PlanError::WarmStart(
+                "not restored to feasibility at its final time".into(),
+            ))
+        }
         None => {
             let from_warm = match warm {
                 Some(x0) => match continuation(

@@ -5,7 +5,7 @@ use super::{OptimizeSettings, RestCondition};
 use crate::Robot;
 use rqp::Problem;
 
-fn check_gradients(rest: RestCondition, interpolation: super::Interpolation) {
+fn check_gradients(rest: RestCondition, interpolation: super::Interpolation, corrected: bool) {
     let robot = Robot::sandia();
     let mut settings = OptimizeSettings {
         rest,
@@ -23,6 +23,13 @@ fn check_gradients(rest: RestCondition, interpolation: super::Interpolation) {
         *v += 0.2 * ((i as f64) * 1.7).sin();
     }
     x[0] *= 1.03;
+    if corrected {
+        // Corrections measured at a nearby point: constant shifts, so the gradients stay
+        // the transcription's (the path row's through the shifted distances).
+        let mut xc = x.clone();
+        xc[3] += 0.05;
+        p.sim.defect = Some(p.sim.defect_at(&xc, 3).unwrap());
+    }
     let d = p.dims();
     let mut e = rqp::Evaluation::new(d);
     p.evaluate(&x, rqp::Request::Values, &mut e).unwrap();
@@ -70,12 +77,57 @@ fn check_gradients(rest: RestCondition, interpolation: super::Interpolation) {
 
 #[test]
 fn gradients_match_central_differences_modal() {
-    check_gradients(RestCondition::Modal, super::Interpolation::Linear);
+    check_gradients(RestCondition::Modal, super::Interpolation::Linear, false);
+}
+
+#[test]
+fn gradients_match_central_differences_modal_corrected() {
+    check_gradients(RestCondition::Modal, super::Interpolation::Linear, true);
+}
+
+/// The corrections of a defect measured at x make the transcription's rows at x those of
+/// the fine simulation (`fine_per_step` steps per step), within round-off.
+#[test]
+fn defect_makes_the_rows_those_of_the_fine_simulation() {
+    let robot = Robot::sandia();
+    let settings = OptimizeSettings {
+        steps: 100,
+        ..OptimizeSettings::default()
+    };
+    let setup = set_up(&robot, &settings).unwrap();
+    let mut sim = setup.problem.sim.clone();
+    let x = initial_guess(&robot, &settings, &sim.controls, 0.9).unwrap();
+    let plain = sim.run(&x, false).unwrap().clone();
+    let defect = sim.defect_at(&x, 4).unwrap();
+    let mut fine = super::Simulator::new(
+        sim.model.clone(),
+        sim.controls.clone(),
+        400,
+        sim.newmark_settings,
+        sim.theta0.clone(),
+        robot.maneuver.start,
+        robot.maneuver.end,
+    );
+    let f = fine.run(&x, false).unwrap().clone();
+    sim.defect = Some(defect);
+    let c = sim.run(&x, false).unwrap().clone();
+    let diff = (&c.theta - &f.theta).amax().max((&c.rate - &f.rate).amax());
+    let coarse = (&plain.theta - &f.theta).amax().max((&plain.rate - &f.rate).amax());
+    assert!(diff < 1e-12 && coarse > 1e-6, "corrected {diff}, plain {coarse}");
+    assert!(
+        (c.path_integral - f.path_integral).abs() < 1e-10 * f.path_integral.max(1e-12),
+        "{} vs {}",
+        c.path_integral,
+        f.path_integral
+    );
+    for k in 0..=100 {
+        assert!((c.path_d[k] - f.path_d[4 * k]).abs() < 1e-13);
+    }
 }
 
 #[test]
 fn gradients_match_central_differences_joints_cubic() {
-    check_gradients(RestCondition::Joints, super::Interpolation::Cubic);
+    check_gradients(RestCondition::Joints, super::Interpolation::Cubic, false);
 }
 
 /// A simulation that fails (a Newmark step that does not converge, on a very flexible

@@ -1,0 +1,182 @@
+//! Every reasonable maneuver from a cold start with the default settings, judged in
+//! continuous time: the reported status must agree with an independent replay of the
+//! optimal torque law (Eq. 2) on the design model at half the planner's replay step.
+//! A converged result must meet the acceptance test (final tip error ≤ 0.5 mm, residual
+//! motion over 2 s ≤ 0.5 mm, path RMS ≤ 1.05 × 1 mm); a result that is not converged must
+//! say which row fails. Release only (each is a full solve).
+
+use flexslew::dynamics::{simulate, Newmark};
+use flexslew::plan::output::torque_law;
+use flexslew::plan::{optimize, Controls, OptimizeResult, OptimizeSettings};
+use flexslew::robot::{PointMass, Place};
+use flexslew::Robot;
+use nalgebra::DVector;
+
+/// The default arm on the line from `a` to `b`.
+fn line(a: [f64; 2], b: [f64; 2]) -> Robot {
+    let mut robot = Robot::sandia();
+    robot.maneuver.start = a;
+    robot.maneuver.end = b;
+    robot
+}
+
+/// The default maneuver with a tip payload of `kg`.
+fn payload(kg: f64) -> Robot {
+    let mut robot = Robot::sandia();
+    robot.point_masses.retain(|p| p.at != Place::Tip);
+    robot.point_masses.push(PointMass {
+        at: Place::Tip,
+        mass: kg,
+    });
+    robot
+}
+
+/// Final tip error, residual motion (max distance from B over the window) and path RMS of
+/// the torque law re-simulated with `simulate` at step `h` (independent of the planner's
+/// replay: uniform steps from 0, torques evaluated at each step's end).
+fn independent_replay(robot: &Robot, r: &OptimizeResult, window: f64, h: f64) -> [f64; 3] {
+    let settings = OptimizeSettings::default();
+    let model = flexslew::fem::FeModel::new(robot);
+    let man = robot.maneuver;
+    let q0 = flexslew::fem::inverse_kinematics(robot, man.start, man.elbow).unwrap();
+    let mut nm = Newmark::new(&model, settings.newmark);
+    let initial = nm
+        .start(
+            &model,
+            0.0,
+            model.undeformed(q0),
+            DVector::zeros(model.n),
+            [0.0, 0.0],
+        )
+        .unwrap();
+    let tau = [robot.motors[0].torque_max, robot.motors[1].torque_max];
+    let controls = Controls::new(settings.knots, settings.interpolation, tau);
+    let law = torque_law(&controls, &r.knots, r.t_f);
+    let hist = simulate(&model, &initial, &law, h, r.t_f + window, settings.newmark).unwrap();
+    let (a, b) = (man.start, man.end);
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let nrm = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+    let (mut tip_err, mut resid, mut sum) = (f64::NAN, 0.0_f64, 0.0);
+    for i in 0..hist.t.len() {
+        let p = [hist.tip_x[i], hist.tip_y[i]];
+        if hist.t[i] <= r.t_f {
+            let d = nrm[0] * (p[0] - a[0]) + nrm[1] * (p[1] - a[1]);
+            sum += d * d * h;
+        } else {
+            let e = (p[0] - b[0]).hypot(p[1] - b[1]);
+            if tip_err.is_nan() {
+                tip_err = e;
+            }
+            resid = resid.max(e);
+        }
+    }
+    [tip_err, resid, (sum / r.t_f).sqrt()]
+}
+
+fn check(name: &str, robot: &Robot) {
+    let settings = OptimizeSettings::default();
+    let r = optimize(robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize runs");
+    let v = settings.verify;
+    eprintln!(
+        "{name}: {} t_f {:.4} s (rigid {:.4} s), replay at {:.4} ms: tip {:.3} mm, residual {:.3} mm, path RMS {:.4} mm; levels {:?}; {:.1} s",
+        r.status,
+        r.t_f,
+        r.rigid_bound_t_f,
+        r.replay_step_s * 1e3,
+        r.replay_final_tip_error_m * 1e3,
+        r.replay_residual_vibration_m * 1e3,
+        r.replay_path_rms_m * 1e3,
+        r.levels.iter().map(|l| (l.steps, l.cutoff_hz, l.t_f)).collect::<Vec<_>>(),
+        r.solve_seconds
+    );
+    assert!(r.status.feasible(), "{name}: {}", r.status);
+    assert!(r.t_f >= r.rigid_bound_t_f, "{name}: t_f {} s below the rigid bound", r.t_f);
+    // The planner's replay against an independent one at half its step: they agree to
+    // within the replay's error estimate (and the sampling of the window, 1 step).
+    let [tip, resid, rms] = independent_replay(robot, &r, 2.0, 0.5 * r.replay_step_s);
+    let slack = 3.0 * r.replay_error_estimate_m + 2e-5;
+    assert!(
+        (resid - r.replay_residual_vibration_m).abs() <= slack,
+        "{name}: residual {resid} m independent vs {} m reported",
+        r.replay_residual_vibration_m
+    );
+    assert!(
+        (rms - r.replay_path_rms_m).abs() <= 0.01 * r.replay_path_rms_m + slack,
+        "{name}: path RMS {rms} m independent vs {} m reported",
+        r.replay_path_rms_m
+    );
+    assert!(tip.is_finite());
+    // The acceptance test on the independent figures (the final tip error from the
+    // planner's replay, which ends a step at t_f).
+    let holds = resid <= v.residual_tolerance + slack
+        && r.replay_final_tip_error_m <= v.tip_tolerance
+        && rms <= v.path_factor * 1e-3 + slack;
+    let fails = resid > v.residual_tolerance - slack
+        || r.replay_final_tip_error_m > v.tip_tolerance
+        || rms > v.path_factor * 1e-3 - slack;
+    if r.status.converged() {
+        assert!(holds, "{name}: converged, but the replay does not hold");
+        assert!(r.replay_failures.is_empty());
+    } else if !r.replay_failures.is_empty() {
+        // Honest status: the failing rows are named, and they do fail.
+        assert!(fails, "{name}: reported failing, but the replay holds");
+        assert!(r.status.reason().contains("does not hold"), "{}", r.status);
+    } else {
+        // The replay holds; no optimality test passed.
+        assert!(
+            !matches!(r.newton_status, Some(rqp::Status::Converged))
+                && !matches!(r.rqp_status, Some(rqp::Status::Converged)),
+            "{name}: {}",
+            r.status
+        );
+    }
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn default_line() {
+    check("default line", &Robot::sandia());
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn reverse_line() {
+    check("reverse", &line([0.8, 0.5], [0.8, -0.5]));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn diagonal_line() {
+    check("diagonal", &line([0.9, -0.3], [0.5, 0.4]));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn short_line_200_mm() {
+    check("0.2 m line", &line([0.8, -0.1], [0.8, 0.1]));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn short_line_20_mm() {
+    check("20 mm line", &line([0.8, -0.01], [0.8, 0.01]));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn long_line_near_the_workspace_edge() {
+    // Ends 1.051 m from the hub (the arm reaches 1.072 m).
+    check("edge line", &line([0.95, -0.45], [0.95, 0.45]));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn tip_payload_half_kg() {
+    check("0.5 kg payload", &payload(0.5));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore)]
+fn tip_payload_one_kg() {
+    check("1.0 kg payload", &payload(1.0));
+}
