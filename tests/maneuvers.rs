@@ -8,7 +8,7 @@
 use flexslew::dynamics::{simulate, Newmark};
 use flexslew::plan::output::torque_law;
 use flexslew::plan::{optimize, Controls, OptimizeResult, OptimizeSettings};
-use flexslew::robot::{PointMass, Place};
+use flexslew::robot::{Place, PointMass};
 use flexslew::Robot;
 use nalgebra::DVector;
 
@@ -90,7 +90,11 @@ fn check(name: &str, robot: &Robot) {
         r.solve_seconds
     );
     assert!(r.status.feasible(), "{name}: {}", r.status);
-    assert!(r.t_f >= r.rigid_bound_t_f, "{name}: t_f {} s below the rigid bound", r.t_f);
+    assert!(
+        r.t_f >= r.rigid_bound_t_f,
+        "{name}: t_f {} s below the rigid bound",
+        r.t_f
+    );
     // The planner's replay against an independent one at half its step: they agree to
     // within the replay's error estimate (and the sampling of the window, 1 step).
     let [tip, resid, rms] = independent_replay(robot, &r, 2.0, 0.5 * r.replay_step_s);

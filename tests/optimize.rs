@@ -50,9 +50,14 @@ fn default_problem_from_cold_start_and_replay() {
     // has it (0.8872 s); its optimum does not hold in continuous time, and the corrected
     // levels after it pay for the accuracy in t_f.
     let first = &r.levels[0];
-    assert!((first.t_f - 0.8872).abs() <= 1e-4, "first level t_f {} s", first.t_f);
+    assert!(
+        (first.t_f - 0.8872).abs() <= 1e-4,
+        "first level t_f {} s",
+        first.t_f
+    );
     assert!(!first.corrected && first.replay_residual_vibration_m > 5e-4);
-    assert!(r.levels.len() >= 2 && r.levels.last().unwrap().corrected);
+    let last = r.levels.last().unwrap();
+    assert!(r.levels.len() >= 2 && last.steps >= 400 && !last.corrected);
     assert!(
         matches!(r.newton_status, Some(rqp::Status::Converged)),
         "{:?}",
@@ -80,28 +85,39 @@ fn default_problem_from_cold_start_and_replay() {
     }
     assert!(r.trajectory.samples[0].tau1.abs() < 1e-12);
 
-    // Warm start from the optimum (corrected at once by the defect there): a few Newton
-    // steps, t_f within a millisecond.
-    let again = optimize_from(&robot, &settings, &r.x, &mut |_| rqp::Action::Continue).unwrap();
+    // Warm start from the optimum in its own transcription: the Newton method's test
+    // passes at once, t_f unchanged, and the replay holds again.
+    let at_last = OptimizeSettings {
+        steps: last.steps,
+        ..OptimizeSettings::default()
+    };
+    let again = optimize_from(&robot, &at_last, &r.x, &mut |_| rqp::Action::Continue).unwrap();
     assert!(again.status.converged(), "{}", again.status);
     assert!(
-        (again.t_f - r.t_f).abs() < 1e-3,
+        (again.t_f - r.t_f).abs() < 1e-6,
         "{} vs {}",
         again.t_f,
         r.t_f
     );
-    assert!(again.search.is_empty());
+    assert!(again.search.is_empty() && again.levels.len() == 1);
     assert!(
-        again.work.hessian_passes <= 12 * r.x.len(),
+        again.work.hessian_passes <= 2 * r.x.len(),
         "{} Hessian passes",
         again.work.hessian_passes
     );
+    let first_level = OptimizeSettings {
+        refine: RefineSettings {
+            max_levels: 1,
+            ..RefineSettings::default()
+        },
+        ..OptimizeSettings::default()
+    };
     // A warm start that cannot be restored at its t_f (5 % below the optimum) goes through
     // the continuation from it and still ends feasible, near the same optimum.
     let mut short = r.x.clone();
     short[0] *= 0.95;
     let from_short =
-        optimize_from(&robot, &settings, &short, &mut |_| rqp::Action::Continue).unwrap();
+        optimize_from(&robot, &first_level, &short, &mut |_| rqp::Action::Continue).unwrap();
     assert_feasible(&from_short, "warm start below the optimum");
     assert!(!from_short.search.is_empty());
     assert!(

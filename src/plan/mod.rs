@@ -115,13 +115,14 @@ impl Default for SqpSettings {
 /// ([`verify::mode_rings`]). A flexible mode above the cutoff whose tip motion exceeds
 /// `ring_threshold_m` and whose frequency is at most `max_rest_hz_per_knot_rate` × (K − 1)
 /// / t_f (so that the knot grid can still shape it) is added to the modal rest rows (the
-/// cutoff moves to midway between it and the next mode). With `defect_correction`, the
-/// next transcription carries the difference between a converged simulation (at the
+/// cutoff moves to midway between it and the next mode). When the replay's final tip
+/// error, path RMS or the motion of the modes already at rest fails (the transcription's
+/// error), the step count is doubled, up to `max_steps` (by default; on the default line
+/// the 400-step optimum holds). With `defect_correction` instead, the next transcription
+/// carries the difference between a converged simulation (at the
 /// replay's step) and itself at the optimum ([`sim::Defect`]): its rows are then those of
 /// the converged simulation there, and each level moves the optimum toward one that holds
-/// in continuous time at the cost of one fine simulation. Without it, the step count is
-/// doubled (up to `max_steps`) when the final tip error, the path RMS or the modes
-/// already at rest fail. A corrected level with the same rest rows starts from the last
+/// in continuous time at the cost of one fine simulation. A corrected level with the same rest rows starts from the last
 /// optimum restored at its t_f, or not at all (a correction the knots cannot absorb at
 /// that t_f ends the refinement: the continuation in t_f costs more than the whole first
 /// solve); a level with new rest rows may take the continuation. The solve stops when
@@ -129,7 +130,9 @@ impl Default for SqpSettings {
 /// fails (its predecessor's result is then reported, the failure in its reason).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineSettings {
-    /// Correct the transcription by the converged simulation's defect. Default true.
+    /// Correct the transcription by the converged simulation's defect instead of doubling
+    /// its steps. Default false (measured: with 200-step sensitivities the corrected path
+    /// row cannot be met; `docs/minimum-time.md`).
     pub defect_correction: bool,
     /// Without defect correction: largest step count of the doubled transcription.
     /// Default 1600.
@@ -148,7 +151,7 @@ pub struct RefineSettings {
 impl Default for RefineSettings {
     fn default() -> Self {
         RefineSettings {
-            defect_correction: true,
+            defect_correction: false,
             max_steps: 1600,
             adaptive_rest: true,
             ring_threshold_m: 1e-4,

@@ -11,9 +11,9 @@
 
 use super::controls::Controls;
 use super::homotopy::InnerSolve;
+use super::problem::PathTolerance;
 use super::problem::SlewProblem;
 use super::result::{OptimizeResult, Shape, WorkCounts};
-use super::problem::PathTolerance;
 use super::verify::{mode_rings, ReplayCase};
 use super::OptimizeSettings;
 use super::PlanStatus;

@@ -22,10 +22,10 @@ use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
 use super::result::{Level, OptimizeResult, WorkCounts};
-use super::verify::ModeRing;
 use super::rigid::RigidArm;
 use super::sim::{Defect, Simulator};
 use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
+use super::verify::ModeRing;
 use super::{OptimizeSettings, PlanError, PlanStatus};
 use crate::fem::FeModel;
 use crate::Robot;
@@ -248,7 +248,7 @@ fn refine(
         // A level with the same rest rows must start from the last optimum restored at
         // its t_f (a correction too large for that ends the refinement); new rest rows may
         // take the continuation from it.
-        let warm_only = next.cutoff_hz == s.cutoff_hz;
+        let warm_only = correct && next.cutoff_hz == s.cutoff_hz;
         s = next;
         if correct {
             // The corrections at the optimum, for the next level's transcription.

@@ -112,8 +112,13 @@ fn defect_makes_the_rows_those_of_the_fine_simulation() {
     sim.defect = Some(defect);
     let c = sim.run(&x, false).unwrap().clone();
     let diff = (&c.theta - &f.theta).amax().max((&c.rate - &f.rate).amax());
-    let coarse = (&plain.theta - &f.theta).amax().max((&plain.rate - &f.rate).amax());
-    assert!(diff < 1e-12 && coarse > 1e-6, "corrected {diff}, plain {coarse}");
+    let coarse = (&plain.theta - &f.theta)
+        .amax()
+        .max((&plain.rate - &f.rate).amax());
+    assert!(
+        diff < 1e-12 && coarse > 1e-6,
+        "corrected {diff}, plain {coarse}"
+    );
     assert!(
         (c.path_integral - f.path_integral).abs() < 1e-10 * f.path_integral.max(1e-12),
         "{} vs {}",

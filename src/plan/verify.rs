@@ -149,11 +149,11 @@ impl ReplayCase<'_> {
         let mut accel_i = DVector::zeros(n);
         let mut prev = st.clone();
         let sample = |prev: &State,
-                          st: &State,
-                          samples: &mut Vec<TrajectorySample>,
-                          theta_i: &mut DVector<f64>,
-                          rate_i: &mut DVector<f64>,
-                          accel_i: &mut DVector<f64>| {
+                      st: &State,
+                      samples: &mut Vec<TrajectorySample>,
+                      theta_i: &mut DVector<f64>,
+                      rate_i: &mut DVector<f64>,
+                      accel_i: &mut DVector<f64>| {
             let hh = st.t - prev.t;
             while samples.len() < n_out {
                 let ts = samples.len() as f64 * dt_out;
