@@ -112,22 +112,20 @@ impl Default for SqpSettings {
 /// condition widened by the rule below (part of [`OptimizeSettings`]).
 ///
 /// After each solve the replay's state at t_f is projected on the design modes at B
-/// ([`verify::mode_rings`]). A flexible mode above the cutoff whose tip motion exceeds
-/// `ring_threshold_m` and whose frequency is at most `max_rest_hz_per_knot_rate` × (K − 1)
-/// / t_f (so that the knot grid can still shape it) is added to the modal rest rows (the
-/// cutoff moves to midway between it and the next mode). When the replay's final tip
-/// error, path RMS or the motion of the modes already at rest fails (the transcription's
-/// error), the step count is doubled, up to `max_steps` (by default; on the default line
-/// the 400-step optimum holds). With `defect_correction` instead, the next transcription
-/// carries the difference between a converged simulation (at the
-/// replay's step) and itself at the optimum ([`sim::Defect`]): its rows are then those of
-/// the converged simulation there, and each level moves the optimum toward one that holds
-/// in continuous time at the cost of one fine simulation. A corrected level with the same rest rows starts from the last
-/// optimum restored at its t_f, or not at all (a correction the knots cannot absorb at
-/// that t_f ends the refinement: the continuation in t_f costs more than the whole first
-/// solve); a level with new rest rows may take the continuation. The solve stops when
-/// the replay holds, after `max_levels` solves, when no rule applies, or when a level
-/// fails (its predecessor's result is then reported, the failure in its reason).
+/// ([`verify::mode_rings`]). When the replay's final tip error or path RMS fails, or a
+/// mode already at rest (rigid ones included) carries more than `ring_threshold_m` of tip
+/// motion, the transcription is in error: its step count is doubled, up to `max_steps`
+/// (on the default line the 400-step optimum holds). Otherwise, a flexible mode above the
+/// cutoff whose tip motion exceeds `ring_threshold_m` and whose frequency is at most
+/// `max_rest_hz_per_knot_rate` × (K − 1) / t_f (so that the knot grid can still shape it)
+/// joins the modal rest rows (the cutoff moves to midway between it and the next mode).
+/// With `defect_correction`, the next transcription instead carries the difference
+/// between a converged simulation (at the replay's step) and itself at the optimum
+/// ([`sim::Defect`]), so that its rows there are those of the converged simulation; such
+/// a level with the same rest rows starts from the last optimum restored at its t_f, or
+/// not at all. The solve stops when the replay holds, after `max_levels` solves, when no
+/// rule applies, or when a level fails (its predecessor's result is then reported, the
+/// failure in its reason).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineSettings {
     /// Correct the transcription by the converged simulation's defect instead of doubling
