@@ -345,6 +345,378 @@ fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSetti
     changed.then_some((next, false))
 }
 
+fn solve(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    warm: Option<&[f64]>,
+    defect: Option<&Defect>,
+    warm_only: bool,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
+    let start = Instant::now();
+    let Setup { mut problem, rigid } = set_up_with(robot, settings, defect)?;
+    let mut iterations = 0;
+    let mut stopped = false;
+    let mut all_solves = Vec::new();
+    // A warm start restored at its t_f; else the continuation from it, else the cold
+    // start's (a warm start under a stricter rest condition, say).
+    let restored_start = match warm {
+        Some(x0) => {
+            check_start(&problem, x0)?;
+            let mut rs = newton_settings(settings);
+            rs.newton.restoration_iterations = WARM_RESTORATION;
+            match rqp::restore(&mut problem, x0, &rs) {
+                Ok(r) if r.feasible => Some(r.x),
+                _ => None,
+            }
+        }
+        None => None,
+    };
+    let (x_start, used_guess, search_bracket) = match restored_start {
+        Some(x) => (x, 0, [f64::NAN, f64::NAN]),
+        None if warm_only => {
+            return Err(PlanError::WarmStart(
+                "not restored to feasibility at its final time".into(),
+            ))
+        }
+        None => {
+            let from_warm = match warm {
+                Some(x0) => match continuation(
+                    robot,
+                    settings,
+                    &mut problem,
+                    &mut all_solves,
+                    Some(x0),
+                    progress,
+                ) {
+                    Ok(found) => Some(found),
+                    Err(PlanError::NoFeasiblePoint { .. }) => None,
+                    Err(e) => return Err(e),
+                },
+                None => None,
+            };
+            let (outcome, guess) = match from_warm {
+                Some(found) => found,
+                None => continuation(
+                    robot,
+                    settings,
+                    &mut problem,
+                    &mut all_solves,
+                    None,
+                    progress,
+                )?,
+            };
+            iterations += outcome.iterations;
+            stopped = outcome.stopped;
+            let x = outcome.x.clone().unwrap_or(outcome.last.clone());
+            (x, guess, [outcome.t_lo, outcome.t_hi])
+        }
+    };
+    finish(
+        settings,
+        problem,
+        rigid.t_f,
+        x_start,
+        used_guess,
+        search_bracket,
+        all_solves,
+        iterations,
+        stopped,
+        start,
+        progress,
+    )
+}
+
+/// A warm start must have the layout's length, finite entries, t_f and the knots inside
+/// their bounds.
+fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
+    let expected = problem.sim.layout.len();
+    let (t_lo, t_hi) = problem.t_bounds;
+    let reason = if x0.len() != expected {
+        format!(
+            "{} entries, expected {expected} (t_f and {} free knots per joint)",
+            x0.len(),
+            problem.sim.layout.free
+        )
+    } else if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        format!("entry {i} is {}", x0[i])
+    } else if !(t_lo..=t_hi).contains(&x0[0]) {
+        format!("t_f = {} s is outside [{t_lo:.4}, {t_hi:.4}] s", x0[0])
+    } else if let Some(i) = (1..x0.len()).find(|&i| x0[i].abs() > ALPHA_BOUND) {
+        format!("knot entry {i} = {} rad is outside ±π", x0[i])
+    } else {
+        return Ok(());
+    };
+    Err(PlanError::WarmStart(reason))
+}
+
+/// Restoration steps a warm start may take at its t_f.
+const WARM_RESTORATION: usize = 20;
+
+/// Fixed-t_f solves the continuation from a warm start may take (t_f up by about 25 %).
+const WARM_SOLVES: usize = 8;
+
+/// The continuation from each initial guess in turn (the rigid-arm guesses, or `start`)
+/// until one reaches a feasible point; the outcome and the guess's number.
+fn continuation(
+    robot: &Robot,
+    settings: &OptimizeSettings,
+    problem: &mut SlewProblem,
+    all_solves: &mut Vec<InnerSolve>,
+    start: Option<&[f64]>,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<(SearchOutcome, usize), PlanError> {
+    let mut iterations = 0;
+    let guesses = match start {
+        Some(x) => vec![x.to_vec()],
+        None => settings
+            .guess_torque_fractions
+            .iter()
+            .map(|&f| initial_guess(robot, settings, &problem.sim.controls, f))
+            .collect::<Result<_, _>>()?,
+    };
+    for (guess, x0) in guesses.into_iter().enumerate() {
+        let mut report = |s: &InnerSolve| {
+            progress(&Progress {
+                guess,
+                phase: Phase::Search,
+                t_f: s.t_f,
+                path_rms_m: s.path_rms_m,
+                violation: s.row_violation,
+                solve: Some(s),
+                info: None,
+            })
+        };
+        let mut search_settings = settings.search;
+        if start.is_some() {
+            // From a warm start, a few steps up in t_f; beyond them the cold start is tried.
+            search_settings.max_solves = search_settings.max_solves.min(WARM_SOLVES);
+        }
+        let mut out = search(problem, &x0, &search_settings, true, &mut report)?;
+        iterations += out.iterations;
+        all_solves.extend(out.solves.iter().copied());
+        if out.x.is_some() || out.stopped {
+            out.iterations = iterations;
+            return Ok((out, guess));
+        }
+    }
+    Err(PlanError::NoFeasiblePoint {
+        t_max: problem.t_bounds.1,
+        best_rms_m: all_solves
+            .iter()
+            .filter(|s| s.feasible)
+            .map(|s| s.path_rms_m)
+            .fold(f64::INFINITY, f64::min),
+        row_violation: all_solves
+            .iter()
+            .map(|s| s.row_violation)
+            .fold(f64::INFINITY, f64::min),
+    })
+}
+
+/// The Newton method's settings: [`super::SqpSettings`] on [`rqp::Settings`].
+pub(crate) fn newton_settings(settings: &OptimizeSettings) -> rqp::Settings {
+    let q = &settings.sqp;
+    rqp::Settings {
+        method: rqp::Method::Newton,
+        max_iterations: q.max_iterations.max(1),
+        max_evaluations: usize::MAX,
+        tol_stationarity: q.optimality_tolerance.max(f64::MIN_POSITIVE),
+        tol_feasibility: settings.feasibility_tolerance,
+        newton: rqp::NewtonSettings {
+            hessian: rqp::HessianSource::Differences,
+            hessian_step: q.hessian_step,
+            gain_tolerance: q.gain_tolerance,
+            stall_iterations: q.stall_iterations,
+            initial_damping: q.initial_damping,
+            // The path row stays in the model (minimum-time optima have it active) unless
+            // its multiplier is negative with a large slack, as when other rows decide t_f.
+            active_slack: f64::INFINITY,
+            inactive_slack: q.inactive_slack,
+            restoration_max_step: settings.search.max_knot_step,
+            restoration_iterations: q.restoration_iterations,
+        },
+        ..settings.solver.clone()
+    }
+}
+
+/// The progress callback as an observer of a solver phase.
+fn observer<'a>(
+    progress: &'a mut dyn FnMut(&Progress) -> rqp::Action,
+    guess: usize,
+    phase: Phase,
+) -> impl FnMut(&rqp::IterationInfo) -> rqp::Action + 'a {
+    move |info: &rqp::IterationInfo| {
+        progress(&Progress {
+            guess,
+            phase,
+            t_f: info.x[0],
+            path_rms_m: f64::NAN,
+            violation: info.violation,
+            solve: None,
+            info: Some(info),
+        })
+    }
+}
+
+/// The solver's status in words.
+fn describe(method: &str, status: &Option<rqp::Status>, iterations: usize) -> String {
+    match status {
+        Some(s) => format!("{method} {s:?} after {iterations} iterations"),
+        None => format!("{method} skipped"),
+    }
+}
+
+/// The Newton method (and, if it did not converge, the quasi-Newton method) from
+/// `x_start`, then the result.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    settings: &OptimizeSettings,
+    mut problem: SlewProblem,
+    rigid_bound_t_f: f64,
+    x_start: Vec<f64>,
+    used_guess: usize,
+    search_bracket: [f64; 2],
+    all_solves: Vec<InnerSolve>,
+    mut iterations: usize,
+    mut stopped: bool,
+    start: Instant,
+    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
+) -> Result<OptimizeResult, PlanError> {
+    let tol = settings.feasibility_tolerance;
+    // The Newton method from the continuation's feasible point, with its step limits.
+    let (t_step, knot_step) = (problem.t_step, problem.knot_step);
+    problem.t_step = f64::INFINITY;
+    problem.t_step_fraction = settings.sqp.max_time_step;
+    problem.knot_step = settings.sqp.max_knot_step;
+    let (mut newton_status, mut newton_iterations, mut newton_converged) = (None, 0, false);
+    let mut x_search = x_start.clone();
+    if !stopped {
+        let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
+        // A simulation that fails at the start point itself leaves the point as it is.
+        if let Ok(sol) =
+            rqp::solve_with_observer(&mut problem, &x_start, &newton_settings(settings), &mut obs)
+        {
+            newton_iterations = sol.iterations;
+            stopped = sol.status == rqp::Status::UserStop;
+            if sol.constraint_violation <= tol && sol.x[0] <= x_start[0] {
+                x_search = sol.x.clone();
+                newton_converged = sol.converged();
+            }
+            newton_status = Some(sol.status);
+        }
+    }
+    problem.t_step = t_step;
+    problem.t_step_fraction = f64::INFINITY;
+    problem.knot_step = knot_step;
+    iterations += newton_iterations;
+    // The quasi-Newton method from the Newton method's point, when that did not converge.
+    problem.path = settings.path;
+    let mut solver = settings.solver.clone();
+    solver.method = rqp::Method::Bfgs;
+    solver.max_iterations = settings.rqp_iterations.max(1);
+    let mut rqp_status = None;
+    let mut rqp_iterations = 0;
+    let mut qp_solves = 0;
+    let mut x_final = x_search.clone();
+    let mut rqp_converged = false;
+    if settings.rqp_iterations > 0 && !newton_converged && !stopped {
+        let mut obs = observer(&mut *progress, used_guess, Phase::Bfgs);
+        if let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &solver, &mut obs) {
+            rqp_iterations = sol.iterations;
+            qp_solves = sol.counts.qp_solves;
+            stopped = sol.status == rqp::Status::UserStop;
+            let feasible = row_check(&mut problem, &sol.x, tol)?.0;
+            if feasible && sol.x[0] <= x_search[0] + settings.search.t_tolerance {
+                x_final = sol.x.clone();
+                rqp_converged = sol.converged();
+            }
+            rqp_status = Some(sol.status);
+        }
+    }
+    iterations += rqp_iterations;
+    let (feasible, values) = row_check(&mut problem, &x_final, tol)?;
+    let reason = format!(
+        "{}; {}{}",
+        describe("Newton", &newton_status, newton_iterations),
+        describe("quasi-Newton", &rqp_status, rqp_iterations),
+        if stopped {
+            "; stopped by the progress callback"
+        } else {
+            ""
+        }
+    );
+    let status = if !feasible {
+        PlanStatus::Infeasible { reason }
+    } else if rqp_converged || newton_converged {
+        PlanStatus::Converged { reason }
+    } else {
+        PlanStatus::Feasible { reason }
+    };
+    let hessian_passes = problem.batch_passes;
+    let hessian_seconds = problem.batch_seconds;
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let counts = problem.sim.counts();
+    let work = WorkCounts {
+        simulations: counts.simulations,
+        sensitivity_passes: counts.sensitivity_passes,
+        newton_iterations: counts.newton_iterations,
+        solver_iterations: iterations,
+        qp_solves,
+        failed_evaluations: problem.failures,
+        simulation_seconds: counts.simulation_time.as_secs_f64(),
+        sensitivity_seconds: counts.sensitivity_time.as_secs_f64(),
+        hessian_passes,
+        hessian_seconds,
+        solver_seconds: (solve_seconds
+            - counts.simulation_time.as_secs_f64()
+            - counts.sensitivity_time.as_secs_f64()
+            - hessian_seconds)
+            .max(0.0),
+    };
+    let names = problem.row_names();
+    let tol = settings.feasibility_tolerance;
+    let n_eq = problem.n_eq();
+    let mut violations = Vec::new();
+    let mut constraints = Vec::new();
+    for (i, v) in values.iter().enumerate() {
+        constraints.push((names[i].clone(), *v));
+        let bad = if i < n_eq { v.abs() > tol } else { *v < -tol };
+        if bad {
+            violations.push(format!(
+                "{}: {v:.3e} ({})",
+                names[i],
+                if i < n_eq {
+                    "should be 0"
+                } else {
+                    "should be ≥ 0"
+                }
+            ));
+        }
+    }
+    output::finish(
+        settings,
+        &mut problem,
+        &x_final,
+        output::Meta {
+            status,
+            newton_status,
+            newton_iterations,
+            rigid_bound_t_f,
+            iterations,
+            solve_seconds,
+            work,
+            constraints,
+            violations,
+            search: all_solves,
+            search_bracket,
+            rqp_status,
+            rqp_iterations,
+            stopped,
+        },
+    )
+}
+
 /// Constraint values at x (equalities, then the path row) and whether all are met.
 fn row_check(
     problem: &mut SlewProblem,
