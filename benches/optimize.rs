@@ -1,5 +1,5 @@
-//! Cold solve of the default minimum-time problem (Eq. 2, 3), and one simulation
-//! with and without sensitivities (where the time of a solve goes).
+//! Cold solve of the default minimum-time problem (Eq. 2, 3) with its replay in continuous
+//! time and the refinement levels, and where the time of a solve goes.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexslew::plan::{optimize, OptimizeSettings};
@@ -22,6 +22,14 @@ fn cold_solve(c: &mut Criterion) {
     // Where the time goes, from one solve's work counts.
     let r = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).unwrap();
     let w = r.work;
+    eprintln!(
+        "levels (steps, t_f s, replay residual m): {:?}; replay holds: {}",
+        r.levels
+            .iter()
+            .map(|l| (l.steps, l.t_f, l.replay_residual_vibration_m))
+            .collect::<Vec<_>>(),
+        r.replay_failures.is_empty()
+    );
     eprintln!(
         "t_f {:.4} s; solve {:.2} s = simulation {:.2} s + sensitivities {:.2} s + Newton Hessian {:.2} s ({} passes on all threads) + solvers {:.2} s; {} simulations ({} with sensitivities) outside the Hessian, {} iterations",
         r.t_f,
