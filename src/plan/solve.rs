@@ -318,7 +318,7 @@ fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSetti
         || modes
             .iter()
             .take_while(|m| m.hz < s.cutoff_hz)
-            .any(|m| ringing(m));
+            .any(&ringing);
     if transcription && !q.defect_correction && 2 * s.steps <= q.max_steps {
         // A finer transcription first: on a coarse grid the modes above the cutoff may
         // ring only in the transcription's error.

@@ -313,7 +313,9 @@ impl Replay {
     pub fn failures(&self, settings: &VerifySettings, path_rms_tolerance: f64) -> Vec<String> {
         let mut out = Vec::new();
         let mm = |v: f64| v * 1e3;
-        if !(self.final_tip_error_m <= settings.tip_tolerance) {
+        // NaN fails too.
+        let over = |v: f64, limit: f64| v.is_nan() || v > limit;
+        if over(self.final_tip_error_m, settings.tip_tolerance) {
             out.push(format!(
                 "final tip error {:.3} mm > {:.3} mm by {:.3} mm",
                 mm(self.final_tip_error_m),
@@ -321,7 +323,7 @@ impl Replay {
                 mm(self.final_tip_error_m - settings.tip_tolerance)
             ));
         }
-        if !(self.residual_vibration_m <= settings.residual_tolerance) {
+        if over(self.residual_vibration_m, settings.residual_tolerance) {
             out.push(format!(
                 "residual vibration {:.3} mm > {:.3} mm by {:.3} mm",
                 mm(self.residual_vibration_m),
@@ -330,7 +332,7 @@ impl Replay {
             ));
         }
         let limit = settings.path_factor * path_rms_tolerance;
-        if !(self.path_rms_m <= limit) {
+        if over(self.path_rms_m, limit) {
             out.push(format!(
                 "path RMS {:.4} mm > {:.4} mm by {:.4} mm",
                 mm(self.path_rms_m),
