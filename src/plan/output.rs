@@ -248,14 +248,19 @@ pub(crate) fn finish(
         samples: replay.samples.clone(),
     };
     traj.samples.retain(|s| s.t <= duration + 1e-9);
+    let failed = |reason: String| PlanStatus::Feasible {
+        reason: format!(
+            "the replay at a {:.4} ms step does not hold: {}; {reason}",
+            replay.step_s * 1e3,
+            replay_failures.join("; ")
+        ),
+    };
     let status = match meta.status {
-        PlanStatus::Converged { reason } if !replay_failures.is_empty() => PlanStatus::Feasible {
-            reason: format!(
-                "the replay at a {:.4} ms step does not hold: {}; {reason}",
-                replay.step_s * 1e3,
-                replay_failures.join("; ")
-            ),
-        },
+        PlanStatus::Converged { reason } | PlanStatus::Feasible { reason }
+            if !replay_failures.is_empty() =>
+        {
+            failed(reason)
+        }
         s => s,
     };
     let tau_max = controls.torque_max;
