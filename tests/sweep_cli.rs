@@ -95,9 +95,7 @@ fn rows_match_optimize_and_a_rerun_resumes() {
     let replay: f64 = good["replay_residual_vibration_m"].parse().unwrap();
     assert_eq!(
         replay,
-        single["replay_1khz"]["residual_vibration_m"]
-            .as_f64()
-            .unwrap()
+        single["replay_residual_vibration_m"].as_f64().unwrap()
     );
 
     // A crash mid-write leaves half a line: the re-run drops it and runs nothing.

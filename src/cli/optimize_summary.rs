@@ -253,6 +253,33 @@ pub fn final_block(r: &OptimizeResult, s: &OptimizeSettings) -> String {
     );
     let _ = writeln!(
         o,
+        "  replay                 {:>8.4} ms step (error estimate {:.3} mm), {} levels, last {} steps",
+        r.replay_step_s * 1e3,
+        r.replay_error_estimate_m * 1e3,
+        r.levels.len(),
+        r.steps
+    );
+    let _ = writeln!(
+        o,
+        "  replay at t_f          {:>8.3} mm tip error; joint rates [{:.1e}, {:.1e}] rad/s",
+        r.replay_final_tip_error_m * 1e3,
+        r.replay_final_joint_rates[0],
+        r.replay_final_joint_rates[1]
+    );
+    let _ = writeln!(
+        o,
+        "  replay path / after    {:>8.3} mm RMS, {:.3} mm max; {:.3} mm from B after t_f; {}",
+        r.replay_path_rms_m * 1e3,
+        r.replay_path_max_m * 1e3,
+        r.replay_residual_vibration_m * 1e3,
+        if r.replay_failures.is_empty() {
+            "holds".to_string()
+        } else {
+            format!("fails: {}", r.replay_failures.join("; "))
+        }
+    );
+    let _ = writeln!(
+        o,
         "  time                   {:>8.2} s  (simulation {:.2} s, sensitivities {:.2} s, Hessian {:.2} s, rest {:.2} s)",
         r.solve_seconds, w.simulation_seconds, w.sensitivity_seconds, w.hessian_seconds, w.solver_seconds
     );
