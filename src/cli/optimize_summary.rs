@@ -257,7 +257,7 @@ pub fn final_block(r: &OptimizeResult, s: &OptimizeSettings) -> String {
         r.replay_step_s * 1e3,
         r.replay_error_estimate_m * 1e3,
         r.levels.len(),
-        r.steps
+        r.levels.last().map_or(s.steps, |l| l.steps)
     );
     let _ = writeln!(
         o,

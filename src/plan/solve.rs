@@ -437,7 +437,7 @@ fn solve(
             (x, guess, [outcome.t_lo, outcome.t_hi])
         }
     };
-    let mut result = finish(
+    let result = finish(
         settings,
         problem,
         rigid.t_f,
