@@ -30,13 +30,18 @@ pub struct Args {
     /// Rest condition at t_f: modal, joints (the paper's Eq. 3) or exact.
     #[arg(long, default_value = OptimizeSettings::default().rest.name())]
     pub rest: RestCondition,
-    /// Modal rest: flexible modes below this frequency are brought to rest, Hz.
-    #[arg(long, default_value_t = OptimizeSettings::default().cutoff_hz)]
-    pub cutoff_hz: f64,
+    /// Modal rest: flexible modes below this frequency are brought to rest, Hz [default:
+    /// 25, raised to the modes the replay shows ringing]. Given, it is kept as it is.
+    #[arg(long)]
+    pub cutoff_hz: Option<f64>,
     /// Modal rest without the joint-rate rows q̇_1 = q̇_2 = 0 (the modal rows alone;
     /// the joints may then still turn at t_f).
     #[arg(long)]
     pub no_joint_rates: bool,
+    /// Solves at most: the first, then re-solves while the replay in continuous time does
+    /// not hold (1: judge the first optimum only).
+    #[arg(long, default_value_t = OptimizeSettings::default().refine.max_levels)]
+    pub max_levels: usize,
     /// SQP iterations allowed.
     #[arg(long, default_value_t = OptimizeSettings::default().sqp.max_iterations)]
     pub sqp_iterations: usize,
@@ -137,11 +142,17 @@ pub fn settings(args: &Args) -> OptimizeSettings {
         knots: args.knots,
         steps: args.steps,
         rest: args.rest,
-        cutoff_hz: args.cutoff_hz,
+        cutoff_hz: args
+            .cutoff_hz
+            .unwrap_or(OptimizeSettings::default().cutoff_hz),
         interpolation: args.interpolation,
         ..OptimizeSettings::default()
     };
     s.sqp.max_iterations = args.sqp_iterations;
+    s.refine.max_levels = args.max_levels;
+    if args.cutoff_hz.is_some() {
+        s.refine.adaptive_rest = false;
+    }
     if args.no_joint_rates {
         s.modal_joint_rates = false;
     }

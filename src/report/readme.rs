@@ -41,7 +41,12 @@ pub fn recorded_run(dir: &Path) -> Result<Value, String> {
         "path_rms_m",
         "path_max_m",
         "residual_vibration_m",
-        "replay_1khz",
+        "replay_final_tip_error_m",
+        "replay_residual_vibration_m",
+        "replay_path_rms_m",
+        "replay_step_s",
+        "replay_failures",
+        "steps",
         "shape",
     ];
     let mut o = serde_json::Map::new();
@@ -107,7 +112,9 @@ pub fn results_markdown(rec: &Value) -> String {
          iterations; then {} Newton iterations); {} simulations ({} for the Hessian); the \
          minimum-time solve took {} s and the whole run {} s (wall time on a shared machine). \
          Path RMS {} mm (max {} mm) from the line on [0, t_f]; tip {} m from B at t_f; \
-         largest tip distance from B after t_f with zero torque {} mm ({} mm in the 1 kHz replay).",
+         largest tip distance from B after t_f with zero torque {} mm in the transcription; in the \
+         replay at a {} ms step (the check of `converged`), tip {} mm from B at t_f, {} mm at \
+         most after t_f, path RMS {} mm.",
         n(rec, "/summary/t_f", 1.0, 4),
         n(rec, "/summary/rigid_bound_t_f", 1.0, 4),
         s(rec, "/optimize/status"),
@@ -134,7 +141,10 @@ pub fn results_markdown(rec: &Value) -> String {
             _ => "n/a".into(),
         },
         n(rec, "/optimize/residual_vibration_m", 1e3, 3),
-        n(rec, "/optimize/replay_1khz/residual_vibration_m", 1e3, 1),
+        n(rec, "/optimize/replay_step_s", 1e3, 4),
+        n(rec, "/optimize/replay_final_tip_error_m", 1e3, 2),
+        n(rec, "/optimize/replay_residual_vibration_m", 1e3, 2),
+        n(rec, "/optimize/replay_path_rms_m", 1e3, 3),
     );
     let _ = writeln!(o);
     let _ = writeln!(
