@@ -34,6 +34,7 @@ pub mod controls;
 pub mod homotopy;
 pub mod output;
 pub mod problem;
+mod refine;
 pub mod rest;
 pub mod result;
 pub mod rigid;

@@ -21,11 +21,10 @@ use super::homotopy::{search, InnerSolve, SearchOutcome};
 use super::output;
 use super::problem::SlewProblem;
 use super::rest::{RestCondition, RestRows};
-use super::result::{HistoryEntry, Level, OptimizeResult, WorkCounts};
+use super::result::{HistoryEntry, OptimizeResult, WorkCounts};
 use super::rigid::RigidArm;
 use super::sim::{Defect, Simulator};
 use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
-use super::verify::ModeRing;
 use super::{OptimizeSettings, PlanError, PlanStatus};
 use crate::fem::FeModel;
 use crate::Robot;
@@ -193,7 +192,7 @@ pub fn optimize(
     settings: &OptimizeSettings,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
-    refine(robot, settings, None, progress)
+    super::refine::refine(robot, settings, None, progress)
 }
 
 /// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
@@ -207,170 +206,10 @@ pub fn optimize_from(
     x0: &[f64],
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
-    refine(robot, settings, Some(x0), progress)
+    super::refine::refine(robot, settings, Some(x0), progress)
 }
 
-/// The solve, then the re-solves of [`super::RefineSettings`] while the replay does not
-/// hold; the last result, with every level's record and the work of all of them.
-fn refine(
-    robot: &Robot,
-    settings: &OptimizeSettings,
-    warm: Option<&[f64]>,
-    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
-) -> Result<OptimizeResult, PlanError> {
-    let start = Instant::now();
-    // Every report, over all levels, is also kept as the result's history.
-    let mut history = Vec::new();
-    let mut record = |p: &Progress| {
-        history.push(history_entry(p, history.last()));
-        progress(p)
-    };
-    let mut r = refine_levels(robot, settings, warm, &mut record)?;
-    r.history = history;
-    r.solve_seconds = start.elapsed().as_secs_f64();
-    Ok(r)
-}
-
-/// The levels of [`refine`].
-fn refine_levels(
-    robot: &Robot,
-    settings: &OptimizeSettings,
-    warm: Option<&[f64]>,
-    progress: &mut dyn FnMut(&Progress) -> rqp::Action,
-) -> Result<OptimizeResult, PlanError> {
-    let start = Instant::now();
-    let mut s = settings.clone();
-    let mut levels = Vec::new();
-    let mut work = WorkCounts::default();
-    let mut iterations = 0;
-    let mut defect: Option<Defect> = None;
-    let mut r = solve(robot, &s, warm, defect.as_ref(), false, progress)?;
-    loop {
-        work.add(&r.work);
-        iterations += r.iterations;
-        levels.push(Level {
-            steps: s.steps,
-            cutoff_hz: s.cutoff_hz,
-            t_f: r.t_f,
-            status: r.status.name().into(),
-            iterations: r.iterations,
-            solve_seconds: r.solve_seconds,
-            replay_final_tip_error_m: r.replay_final_tip_error_m,
-            replay_residual_vibration_m: r.replay_residual_vibration_m,
-            replay_path_rms_m: r.replay_path_rms_m,
-            corrected: defect.is_some(),
-        });
-        if r.replay_failures.is_empty()
-            || !r.status.feasible()
-            || r.stopped
-            || levels.len() >= settings.refine.max_levels
-        {
-            break;
-        }
-        let Some((next, correct)) = next_level(&s, &r) else {
-            break;
-        };
-        // A level with the same rest rows must start from the last optimum restored at
-        // its t_f (a correction too large for that ends the refinement); new rest rows may
-        // take the continuation from it.
-        let warm_only = correct && next.cutoff_hz == s.cutoff_hz;
-        s = next;
-        if correct {
-            // The corrections at the optimum, for the next level's transcription.
-            let setup = set_up(robot, &s)?;
-            let per_step = (r.t_f / (s.steps as f64 * r.replay_step_s)).ceil() as usize;
-            match setup.problem.sim.defect_at(&r.x, per_step) {
-                Ok(d) => defect = Some(d),
-                Err(_) => break,
-            }
-        } else {
-            defect = None;
-        }
-        let failure = match solve(robot, &s, Some(&r.x), defect.as_ref(), warm_only, progress) {
-            Ok(next) if next.status.feasible() => {
-                r = next;
-                None
-            }
-            Ok(next) => {
-                work.add(&next.work);
-                Some(next.status.to_string())
-            }
-            Err(e) => Some(e.to_string()),
-        };
-        match failure {
-            None => {}
-            Some(e) => {
-                // The last level's result stands, with why the next one did not hold.
-                let why = format!(
-                    "refinement stopped: the level with {} steps, cutoff {:.1} Hz{} failed: {e}",
-                    s.steps,
-                    s.cutoff_hz,
-                    if defect.is_some() { ", corrected" } else { "" }
-                );
-                r.status = match r.status {
-                    PlanStatus::Converged { reason } => PlanStatus::Feasible {
-                        reason: format!("{reason}; {why}"),
-                    },
-                    PlanStatus::Feasible { reason } => PlanStatus::Feasible {
-                        reason: format!("{reason}; {why}"),
-                    },
-                    PlanStatus::Infeasible { reason } => PlanStatus::Infeasible {
-                        reason: format!("{reason}; {why}"),
-                    },
-                };
-                break;
-            }
-        }
-    }
-    r.levels = levels;
-    r.work = work;
-    r.iterations = iterations;
-    r.solve_seconds = start.elapsed().as_secs_f64();
-    Ok(r)
-}
-
-/// The settings of the next level by the rule of [`super::RefineSettings`], and whether its
-/// transcription is corrected by the [`Defect`] at the optimum (`None`: no rule applies).
-fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSettings, bool)> {
-    let q = &s.refine;
-    let mut next = s.clone();
-    let modes = &r.replay_modes;
-    let ringing = |m: &ModeRing| m.tip_amplitude_m > q.ring_threshold_m;
-    // The transcription's error shows in the rows it should have met: the final tip, the
-    // path, and the modes already at rest (the rigid modes included).
-    let transcription = r.replay_final_tip_error_m > s.verify.tip_tolerance
-        || r.replay_failures.iter().any(|f| f.starts_with("path"))
-        || modes
-            .iter()
-            .take_while(|m| m.hz < s.cutoff_hz)
-            .any(&ringing);
-    if transcription && !q.defect_correction && 2 * s.steps <= q.max_steps {
-        // A finer transcription first: on a coarse grid the modes above the cutoff may
-        // ring only in the transcription's error.
-        next.steps = 2 * s.steps;
-        return Some((next, false));
-    }
-    let mut changed = false;
-    if s.rest == RestCondition::Modal && q.adaptive_rest {
-        let limit = q.max_rest_hz_per_knot_rate * (s.knots - 1) as f64 / r.t_f;
-        let flexible = &modes[2.min(modes.len())..];
-        if let Some(i) = flexible
-            .iter()
-            .rposition(|m| m.hz >= s.cutoff_hz && m.hz <= limit && ringing(m))
-        {
-            let f = flexible[i].hz;
-            let above = flexible.get(i + 1).map_or(2.0 * f, |m| m.hz);
-            next.cutoff_hz = 0.5 * (f + above);
-            changed = true;
-        }
-    }
-    if q.defect_correction {
-        return Some((next, true));
-    }
-    changed.then_some((next, false))
-}
-
-fn solve(
+pub(crate) fn solve(
     robot: &Robot,
     settings: &OptimizeSettings,
     warm: Option<&[f64]>,
@@ -454,7 +293,7 @@ fn solve(
 }
 
 /// A progress report as a history entry (`last`: the entry before it).
-fn history_entry(p: &Progress, last: Option<&HistoryEntry>) -> HistoryEntry {
+pub(crate) fn history_entry(p: &Progress, last: Option<&HistoryEntry>) -> HistoryEntry {
     let phase = match p.phase {
         Phase::Search => "continuation",
         Phase::Newton => "newton",
