@@ -75,6 +75,9 @@ pub struct TruthStats {
 /// The most integrations of one sub-step to resolve joint friction's stick or slip.
 pub const FRICTION_ATTEMPTS: usize = 8;
 
+/// Control periods a sub-step response W of the joint friction is used for at most.
+const W_REFRESH_PERIODS: usize = 10;
+
 /// A stuck joint's rate at the end of a sub-step may be at most this, rad/s (a residual
 /// the next sub-step's holding torque removes; 1e-7 rad/s over a 3 s run is 3e-7 rad,
 /// far below an encoder count).
@@ -90,6 +93,10 @@ struct JointFriction {
     w: [[f64; 2]; 2],
     /// The step length `w` was evaluated for (NaN: none).
     w_dt: f64,
+    /// Control periods since `w` was evaluated.
+    w_age: usize,
+    /// A sub-step of the last period needed more than two integrations: `w` is refreshed.
+    w_stale: bool,
     /// The state at the start of the sub-step (to integrate it again).
     saved: State,
     saved_tau: [f64; 2],
@@ -251,6 +258,8 @@ impl TruthPlant {
                     torque: [0.0; 2],
                     w: [[0.0; 2]; 2],
                     w_dt: f64::NAN,
+                    w_age: 0,
+                    w_stale: true,
                     saved: state.clone(),
                     saved_tau: [0.0; 2],
                     jac_s: DMatrix::zeros(n, n),
@@ -464,6 +473,8 @@ impl TruthPlant {
             f.w[1][k] = dq[1];
         }
         f.w_dt = h;
+        f.w_age = 0;
+        f.w_stale = false;
         Ok(())
     }
 
@@ -475,7 +486,13 @@ impl TruthPlant {
         tau: [f64; 2],
         h: f64,
     ) -> Result<(), TestbedError> {
-        self.friction_response(f, h)?;
+        // W only predicts the friction torque that makes the law hold (each sub-step is
+        // checked against the law after its integration), so it is kept while it predicts
+        // well: refreshed every few periods and after a sub-step that needed a third try.
+        if f.w_stale || f.w_dt != h || f.w_age >= W_REFRESH_PERIODS {
+            self.friction_response(f, h)?;
+        }
+        f.w_age += 1;
         for _ in 0..self.substeps {
             let q_old = self.begin_substep();
             f.saved.t = self.state.t;
@@ -486,7 +503,9 @@ impl TruthPlant {
             let mut tf = f.torque;
             let mut stuck = [false; 2];
             let mut resolved = false;
+            let mut attempts = 0;
             for attempt in 0..FRICTION_ATTEMPTS {
+                attempts += 1;
                 if attempt > 0 {
                     self.state.t = f.saved.t;
                     self.state.theta.copy_from(&f.saved.theta);
@@ -518,6 +537,9 @@ impl TruthPlant {
                 if attempt + 1 < FRICTION_ATTEMPTS {
                     tf = next; // integrated on the next attempt
                 }
+            }
+            if attempts > 2 {
+                f.w_stale = true;
             }
             if !resolved {
                 self.stats.friction_unresolved += 1;
