@@ -14,8 +14,11 @@
 //!    steps in the knots). The residual Jacobian is the per-step ∂d_k/∂p of the forward
 //!    sensitivities.
 //! 2. [`search`]: from the rigid-arm guess, t_f is raised in steps until the path tolerance
-//!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3). (With
-//!    `first_feasible == false` it also brackets the smallest such t_f by regula falsi.)
+//!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3); a guess
+//!    that meets it with much slack (h ≤ [`SearchSettings::descend_h`]) has t_f lowered
+//!    instead while it stays feasible, so that the Newton method starts near the optimum
+//!    (at 41 knots the rigid-arm guess tracks to 0.18 mm). (With `first_feasible == false`
+//!    it also brackets the smallest such t_f by regula falsi.)
 //!
 //! The Newton method of [`rqp`] descends from that point to a KKT point of Eq. (3).
 
@@ -338,7 +341,7 @@ pub fn search(
     let mut iterations = 0;
     let mut x_work = x0.to_vec();
     let mut best: Option<Vec<f64>> = None; // feasible at t_hi
-    // Before a feasible point: the rows-feasible solve with the smallest h, and its h.
+                                           // Before a feasible point: the rows-feasible solve with the smallest h, and its h.
     let mut best_rows: Option<(f64, Vec<f64>)> = None;
     let (mut t_lo, mut t_hi) = (f64::NAN, f64::NAN);
     let (mut h_lo, mut h_hi) = (f64::NAN, f64::NAN);
