@@ -92,6 +92,11 @@ pub struct PipelineSettings {
     pub continue_infeasible: bool,
     /// The command line recorded in the report's provenance. Default `None` ("not recorded").
     pub command_line: Option<String>,
+    /// An optimum to reuse instead of solving the minimum-time problem: the result of
+    /// [`optimize`] on the same robot and `optimize` settings (the optimizer's design model
+    /// does not see the testbed's servos, sensors or truth model, so one optimum serves a
+    /// study of those). Default `None`: solve it.
+    pub optimum: Option<OptimizeResult>,
 }
 
 impl Default for PipelineSettings {
@@ -113,6 +118,7 @@ impl Default for PipelineSettings {
             hub_iteration_tolerance: 0.01,
             continue_infeasible: false,
             command_line: None,
+            optimum: None,
         }
     }
 }
@@ -523,28 +529,31 @@ pub fn run_pipeline(
     let t0 = Instant::now();
     let (mut solves, mut stopped) = (0, false);
     let os = &settings.optimize;
-    let optimum = optimize(robot, os, &mut |p| {
-        let (k, limit) = match p.phase {
-            crate::plan::Phase::Search => {
-                solves += 1;
-                (solves, os.search.max_solves)
-            }
-            crate::plan::Phase::Newton => {
-                (p.info.map_or(0, |i| i.iteration), os.sqp.max_iterations)
-            }
-            crate::plan::Phase::Bfgs => (p.info.map_or(0, |i| i.iteration), os.rqp_iterations),
-        };
-        let step = Step::Optimizer {
-            phase: p.phase,
-            k,
-            limit,
-            t_f: p.t_f,
-            violation: p.violation,
-        };
-        let action = progress(Event::Step(Stage::Optimize, step));
-        stopped |= action == rqp::Action::Stop;
-        action
-    });
+    let optimum = match &settings.optimum {
+        Some(given) => Ok(given.clone()),
+        None => optimize(robot, os, &mut |p| {
+            let (k, limit) = match p.phase {
+                crate::plan::Phase::Search => {
+                    solves += 1;
+                    (solves, os.search.max_solves)
+                }
+                crate::plan::Phase::Newton => {
+                    (p.info.map_or(0, |i| i.iteration), os.sqp.max_iterations)
+                }
+                crate::plan::Phase::Bfgs => (p.info.map_or(0, |i| i.iteration), os.rqp_iterations),
+            };
+            let step = Step::Optimizer {
+                phase: p.phase,
+                k,
+                limit,
+                t_f: p.t_f,
+                violation: p.violation,
+            };
+            let action = progress(Event::Step(Stage::Optimize, step));
+            stopped |= action == rqp::Action::Stop;
+            action
+        }),
+    };
     if stopped {
         return Err(PipelineError::Stopped {
             stage: Stage::Optimize,

@@ -1,0 +1,185 @@
+//! The servo-gain study of docs/testbed.md ("Choosing the servo gains"): one optimum per
+//! maneuver, then the whole testbed pipeline (A, B, identification, C by the identified
+//! operators, C by the servo-model inverse) for each candidate set of PD gains.
+//!
+//!     cargo run --release --example servo_gains -- MANEUVER CANDIDATE...
+//!
+//! MANEUVER is `default`, `reverse`, `diagonal`, `short` (the 0.2 m line) or `payload`
+//! (0.5 kg at the tip). A CANDIDATE is `F:Z` (both joints designed by the rule below for a
+//! loop natural frequency of F Hz and damping ratio Z), `F1:Z1/F2:Z2` (hub / elbow), or
+//! `kp1,kd1,kp2,kd2` (gains as given, N·m/rad and N·m·s/rad). One JSON object per candidate
+//! is printed on stdout.
+//!
+//! The rule (Eq. 6 with the joint's rigid inertia J): K_p = J ω², K_D = 2 ζ ω J − B_m, with
+//! J the largest rigid inertia the joint sees on the maneuver (hub: M_11(q_2) + J_m1 over the
+//! optimal q_2 history; elbow: M_22 + J_m2), so that the loop is at least as fast and as
+//! damped as designed everywhere on the maneuver.
+
+use flexslew::pipeline::{run_pipeline, PipelineSettings};
+use flexslew::plan::rigid::RigidArm;
+use flexslew::plan::{optimize, OptimizeSettings};
+use flexslew::robot::{Place, PointMass, Servo};
+use flexslew::Robot;
+use serde_json::json;
+use std::f64::consts::PI;
+
+fn maneuver(name: &str) -> Robot {
+    let mut r = Robot::sandia();
+    match name {
+        "default" => {}
+        "reverse" => {
+            r.maneuver.start = [0.8, 0.5];
+            r.maneuver.end = [0.8, -0.5];
+        }
+        "diagonal" => {
+            r.maneuver.start = [0.9, -0.3];
+            r.maneuver.end = [0.5, 0.4];
+        }
+        "short" => {
+            r.maneuver.start = [0.8, -0.1];
+            r.maneuver.end = [0.8, 0.1];
+        }
+        "payload" => {
+            r.point_masses.retain(|p| p.at != Place::Tip);
+            r.point_masses.push(PointMass {
+                at: Place::Tip,
+                mass: 0.5,
+            });
+        }
+        other => panic!("unknown maneuver {other}: default, reverse, diagonal, short, payload"),
+    }
+    r
+}
+
+/// PD gains of the rule for inertia `j`, natural frequency `f` Hz, damping ratio `z`.
+fn rule(j: f64, b_m: f64, f: f64, z: f64) -> Servo {
+    let w = 2.0 * PI * f;
+    Servo {
+        kp: j * w * w,
+        kd: (2.0 * z * w * j - b_m).max(1e-6),
+    }
+}
+
+fn parse_fz(s: &str) -> (f64, f64) {
+    let (f, z) = s.split_once(':').expect("F:Z");
+    (f.parse().expect("F"), z.parse().expect("Z"))
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let name = args.first().map_or("default", |s| s.as_str());
+    let robot = maneuver(name);
+    let settings = OptimizeSettings::default();
+    let t0 = std::time::Instant::now();
+    let optimum = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize");
+    eprintln!(
+        "{name}: t_f {:.4} s ({}), {:.1} s",
+        optimum.t_f,
+        optimum.status,
+        t0.elapsed().as_secs_f64()
+    );
+    let rigid = RigidArm::new(&robot);
+    let q2: Vec<f64> = optimum.trajectory.samples.iter().map(|s| s.q2).collect();
+    let m11 = |q2: f64| rigid.mass(q2)[0][0];
+    let (j1_min, j1_max) = q2.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), &q| {
+        (a.min(m11(q)), b.max(m11(q)))
+    });
+    let jm = [robot.motors[0].rotor_inertia, robot.motors[1].rotor_inertia];
+    let bm = [robot.motors[0].friction, robot.motors[1].friction];
+    let j = [j1_max + jm[0], rigid.mass(0.0)[1][1] + jm[1]];
+    eprintln!(
+        "{name}: hub rigid inertia {:.4}..{:.4} kg·m² (with J_m), elbow {:.4} kg·m²",
+        j1_min + jm[0],
+        j[0],
+        j[1]
+    );
+    // Sensor noise in the PD torque (Eq. 5): encoder quantization Δ/√12, tachometer noise
+    // and A/D step δ/√12 through the Euler low-pass (variance gain a / (2 − a)).
+    let s = &robot.sensors;
+    let dt = 1.0 / s.sample_rate_hz;
+    let enc = 2.0 * PI / s.encoder_counts_per_rev as f64 / 12f64.sqrt();
+    let step = s.tach_range / 2f64.powi(s.tach_bits as i32 - 1);
+    let a = dt * 2.0 * PI * s.tach_filter_hz;
+    let tach = (s.tach_noise_std.powi(2) + step * step / 12.0).sqrt() * (a / (2.0 - a)).sqrt();
+    for cand in &args[1..] {
+        let mut r = robot.clone();
+        let label = cand.clone();
+        if cand.contains(',') {
+            let v: Vec<f64> = cand.split(',').map(|x| x.parse().expect("gain")).collect();
+            r.servos = [
+                Servo {
+                    kp: v[0],
+                    kd: v[1],
+                },
+                Servo {
+                    kp: v[2],
+                    kd: v[3],
+                },
+            ];
+        } else {
+            let (h, e) = cand.split_once('/').unwrap_or((cand, cand));
+            let (fh, zh) = parse_fz(h);
+            let (fe, ze) = parse_fz(e);
+            r.servos = [rule(j[0], bm[0], fh, zh), rule(j[1], bm[1], fe, ze)];
+        }
+        let g = r.servos;
+        let ps = PipelineSettings {
+            report: false,
+            continue_infeasible: true,
+            optimum: Some(optimum.clone()),
+            ..PipelineSettings::default()
+        };
+        let out = std::env::temp_dir().join(format!("servo-gains-{}-{name}", std::process::id()));
+        let t1 = std::time::Instant::now();
+        let res = run_pipeline(&r, &ps, &out, &mut |_| rqp::Action::Continue);
+        let _ = std::fs::remove_dir_all(&out);
+        let res = match res {
+            Ok(x) => x,
+            Err(e) => {
+                println!("{}", json!({"maneuver": name, "candidate": label, "error": e.to_string()}));
+                continue;
+            }
+        };
+        // Natural frequency and damping ratio of Eq. (6) at the extremes of J.
+        let loop_at = |jj: f64, k: usize| {
+            let w = (g[k].kp / jj).sqrt();
+            [w / (2.0 * PI), (g[k].kd + bm[k]) / (2.0 * w * jj)]
+        };
+        let noise = |k: usize| {
+            ((g[k].kp * enc).powi(2) + (g[k].kd * tach).powi(2)).sqrt() / r.motors[k].torque_max
+        };
+        let m = |t: &flexslew::testbed::TestbedRun| {
+            let x = t.metrics;
+            json!({
+                "max_cm": 100.0 * x.max_tip_deviation_m,
+                "rms_cm": 100.0 * x.rms_tip_deviation_m,
+                "residual_mm": 1000.0 * x.residual_vibration_m,
+                "joints_deg": x.max_joint_error_deg,
+                "saturation_s": x.saturation_s,
+            })
+        };
+        let line = json!({
+            "maneuver": name,
+            "candidate": label,
+            "t_f": optimum.t_f,
+            "gains": [[g[0].kp, g[0].kd], [g[1].kp, g[1].kd]],
+            "hub_loop_hz_zeta": [loop_at(j[0], 0), loop_at(j1_min + jm[0], 0)],
+            "elbow_loop_hz_zeta": loop_at(j[1], 1),
+            "torque_noise_fraction": [noise(0), noise(1)],
+            "A": m(&res.a),
+            "B": m(&res.b),
+            "C_identified": m(&res.c_identified),
+            "C_servo_model": m(&res.c_servo_model),
+            "hub_fit": {"status": res.hub_fit.fit_status.to_string(), "r2": res.hub_fit.r2,
+                "poles": [res.hub_fit.poles[0].re, res.hub_fit.poles[0].im, res.hub_fit.poles[1].re, res.hub_fit.poles[1].im],
+                "zero": res.hub_fit.zero, "dc_gain": res.hub_fit.dc_gain,
+                "iterations": res.hub_iterations.len()},
+            "elbow_fit": res.elbow_fit.as_ref().map(|f| json!({"status": f.fit_status.to_string(), "r2": f.r2})),
+            "elbow_choice": res.elbow_candidates[res.elbow_choice].method,
+            "versine": {"status": format!("{:?}", res.versine.status), "evaluations": res.versine.evaluations},
+            "notes": res.notes,
+            "seconds": t1.elapsed().as_secs_f64(),
+        });
+        println!("{line}");
+    }
+}
