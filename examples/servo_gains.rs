@@ -8,7 +8,8 @@
 //! (0.5 kg at the tip). A CANDIDATE is `F:Z` (both joints designed by the rule below for a
 //! loop natural frequency of F Hz and damping ratio Z), `F1:Z1/F2:Z2` (hub / elbow), or
 //! `kp1,kd1,kp2,kd2` (gains as given, N·m/rad and N·m·s/rad). One JSON object per candidate
-//! is printed on stdout.
+//! is printed on stdout. With `SERVO_GAINS_QUICK=1` only A, B and C by the servo-model
+//! inverse are run (three testbed runs per candidate, no identification).
 //!
 //! The rule (Eq. 6 with the joint's rigid inertia J): K_p = J ω², K_D = 2 ζ ω J − B_m, with
 //! J the largest rigid inertia the joint sees on the maneuver (hub: M_11(q_2) + J_m1 over the
@@ -129,6 +130,10 @@ fn main() {
             optimum: Some(optimum.clone()),
             ..PipelineSettings::default()
         };
+        if std::env::var("SERVO_GAINS_QUICK").is_ok_and(|v| v == "1") {
+            quick(&r, &optimum.trajectory, name, &label, optimum.t_f);
+            continue;
+        }
         let out = std::env::temp_dir().join(format!("servo-gains-{}-{name}", std::process::id()));
         let t1 = std::time::Instant::now();
         let res = run_pipeline(&r, &ps, &out, &mut |_| rqp::Action::Continue);
@@ -158,7 +163,22 @@ fn main() {
                 "saturation_s": x.saturation_s,
             })
         };
+        // Measured torque noise: RMS of the period-to-period torque change / √2 over the
+        // whole run (white noise of σ gives σ; the planned torque's own change is small).
+        let jitter = |t: &flexslew::testbed::TestbedRun, k: usize| {
+            let tau: Vec<f64> = t
+                .log
+                .rows
+                .iter()
+                .map(|x| if k == 0 { x.tau1 } else { x.tau2 })
+                .collect();
+            let n = tau.len().max(2) - 1;
+            let ss: f64 = tau.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
+            (ss / n as f64 / 2.0).sqrt() / r.motors[k].torque_max
+        };
         let line = json!({
+            "torque_jitter_fraction_B": [jitter(&res.b, 0), jitter(&res.b, 1)],
+            "torque_jitter_fraction_C_servo_model": [jitter(&res.c_servo_model, 0), jitter(&res.c_servo_model, 1)],
             "maneuver": name,
             "candidate": label,
             "t_f": optimum.t_f,
@@ -182,4 +202,41 @@ fn main() {
         });
         println!("{line}");
     }
+}
+
+/// A, B and C by the servo-model inverse only.
+fn quick(r: &Robot, tr: &flexslew::trajectory::Trajectory, name: &str, label: &str, t_f: f64) {
+    use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings};
+    use flexslew::testbed::{run_testbed, Strategy, TestbedSettings};
+    let ts = TestbedSettings::default();
+    let cmd = precompensate(
+        tr,
+        &HubMethod::ServoModel(flexslew::precompensate::ServoModel::of(r, 0)),
+        &ElbowMethod::ServoModel(flexslew::precompensate::ServoModel::of(r, 1)),
+        &PrecompSettings {
+            smoothing_s: PipelineSettings::default().servo_model_smoothing_s,
+            ..PrecompSettings::for_robot(r)
+        },
+    )
+    .expect("servo-model commands");
+    let m = |s: Strategy| {
+        let x = run_testbed(r, tr, s, &ts).expect("testbed").metrics;
+        json!({
+            "max_cm": 100.0 * x.max_tip_deviation_m,
+            "rms_cm": 100.0 * x.rms_tip_deviation_m,
+            "residual_mm": 1000.0 * x.residual_vibration_m,
+            "joints_deg": x.max_joint_error_deg,
+            "saturation_s": x.saturation_s,
+        })
+    };
+    let g = r.servos;
+    println!(
+        "{}",
+        json!({
+            "maneuver": name, "candidate": label, "t_f": t_f,
+            "gains": [[g[0].kp, g[0].kd], [g[1].kp, g[1].kd]],
+            "A": m(Strategy::A), "B": m(Strategy::B),
+            "C_servo_model": m(Strategy::C(cmd.commands)),
+        })
+    );
 }
