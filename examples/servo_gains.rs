@@ -105,6 +105,14 @@ fn main() {
     for cand in &args[1..] {
         let mut r = robot.clone();
         let label = cand.clone();
+        // A trailing "+nosat": the same gains with the amplifier limit off (a diagnostic).
+        let cand = match cand.strip_suffix("+nosat") {
+            Some(c) => {
+                r.truth.amplifier_saturation = false;
+                c
+            }
+            None => cand.as_str(),
+        };
         if cand.contains(',') {
             let v: Vec<f64> = cand.split(',').map(|x| x.parse().expect("gain")).collect();
             r.servos = [
@@ -193,7 +201,11 @@ fn main() {
             "hub_fit": {"status": res.hub_fit.fit_status.to_string(), "r2": res.hub_fit.r2,
                 "poles": [res.hub_fit.poles[0].re, res.hub_fit.poles[0].im, res.hub_fit.poles[1].re, res.hub_fit.poles[1].im],
                 "zero": res.hub_fit.zero, "dc_gain": res.hub_fit.dc_gain,
-                "iterations": res.hub_iterations.len()},
+                "iterations": res.hub_iterations.len(),
+                "tf": [res.hub_fit.tf.k, res.hub_fit.tf.n0, res.hub_fit.tf.d1, res.hub_fit.tf.d0],
+                "changes": res.hub_iterations.iter().map(|h| h.change).collect::<Vec<_>>(),
+                "prior_max_cm": res.hub_iterations.iter().map(|h| 100.0 * h.prior_run.max_tip_deviation_m).collect::<Vec<_>>()},
+            "hub_only": m(&res.hub_only),
             "elbow_fit": res.elbow_fit.as_ref().map(|f| json!({"status": f.fit_status.to_string(), "r2": f.r2})),
             "elbow_choice": res.elbow_candidates[res.elbow_choice].method,
             "versine": {"status": format!("{:?}", res.versine.status), "evaluations": res.versine.evaluations},
