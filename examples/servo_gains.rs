@@ -115,16 +115,7 @@ fn main() {
         };
         if cand.contains(',') {
             let v: Vec<f64> = cand.split(',').map(|x| x.parse().expect("gain")).collect();
-            r.servos = [
-                Servo {
-                    kp: v[0],
-                    kd: v[1],
-                },
-                Servo {
-                    kp: v[2],
-                    kd: v[3],
-                },
-            ];
+            r.servos = [Servo { kp: v[0], kd: v[1] }, Servo { kp: v[2], kd: v[3] }];
         } else {
             let (h, e) = cand.split_once('/').unwrap_or((cand, cand));
             let (fh, zh) = parse_fz(h);
@@ -149,7 +140,10 @@ fn main() {
         let res = match res {
             Ok(x) => x,
             Err(e) => {
-                println!("{}", json!({"maneuver": name, "candidate": label, "error": e.to_string()}));
+                println!(
+                    "{}",
+                    json!({"maneuver": name, "candidate": label, "error": e.to_string()})
+                );
                 continue;
             }
         };

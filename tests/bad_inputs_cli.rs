@@ -288,7 +288,7 @@ fn robot_check_runs_what_the_stages_run() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["ok"], false);
     // kp = 0 fails the servo-model inverse, so `check` refuses it.
-    let kp0 = write("kp0.toml", "kp = 30.0", "kp = 0.0");
+    let kp0 = write("kp0.toml", "kp = 300.0", "kp = 0.0");
     let o = flexslew(&["robot", "check", kp0.to_str().unwrap()]);
     fails_with(&o, &["servo.hub.kp: got 0", "> 0"]);
     // A 1e12 kg payload is refused by its plausibility bound.

@@ -46,11 +46,13 @@ fn run_writes_the_whole_output_folder() {
             2
         );
     }
-    // Issue requirements measured on the default arm (README): C under the paper's 2.5 cm
-    // and under half of B. The joints: hub within the paper's 1.0°, the elbow within 1.5°
-    // (1.21° measured; the paper's 1.0° is not met, see the README).
+    // Issue requirements measured on the default arm with the default servos (2.5 Hz,
+    // ζ 0.7; docs/testbed.md, "Choosing the servo gains"): A 2.24 cm, B 8.58 cm, the best C
+    // 0.37 cm with joints 0.21° / 0.52°. Asserted: C within 1.0 cm and both joints within
+    // the paper's 1.0°, A at least 3× C, B above 2× C.
     let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
-    assert!(dev("C") < 0.025, "C {}", dev("C"));
+    assert!(dev("C") < 0.010, "C {}", dev("C"));
+    assert!(dev("A") >= 3.0 * dev("C"), "A {} C {}", dev("A"), dev("C"));
     assert!(dev("C") < 0.5 * dev("B"), "C {} B {}", dev("C"), dev("B"));
     let joints = |s: &str, j: usize| {
         v["strategies"][s]["max_joint_error_deg"][j]
@@ -58,7 +60,7 @@ fn run_writes_the_whole_output_folder() {
             .unwrap()
     };
     assert!(
-        joints("C", 0) < 1.0 && joints("C", 1) < 1.5,
+        joints("C", 0) < 1.0 && joints("C", 1) < 1.0,
         "{}",
         v["strategies"]["C"]
     );
@@ -112,18 +114,20 @@ fn run_writes_the_whole_output_folder() {
         assert!(statuses.contains(&e["status"].as_str().unwrap()));
     }
     // C by the identified operators (the hub operator fitted on the whole log without the
-    // saturated samples, the identify–invert step iterated, the elbow by Eq. 9), measured on
-    // the default line with the default truth model (friction, EI and tip-mass error) and
-    // planning at 90 % of the torque limits: 10.40 cm, joints 3.34° / 15.04° (B 17.19 cm; the
-    // paper's 2.5 cm and 1.0° are not reached, see docs/identification.md). Margins ~20 %.
+    // saturated samples, the identify–invert step iterated, the elbow by Eq. 9 or the
+    // windowed Eq. 7 inverse), measured on the default line with the default truth model
+    // (friction, EI and tip-mass error), planning at 90 % of the torque limits and the
+    // default servos: 1.95 cm, joints 1.65° / 2.66° (the paper's 2.5 cm is met, its 1.0° is
+    // not: the hub saturates for 0.6 s and the elbow route misses, docs/testbed.md).
+    // Margins about 20 %.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
     let ci_j = |j: usize| ci["max_joint_error_deg"][j].as_f64().unwrap();
     assert!(
-        ci_dev < 0.125 && ci_dev < 0.75 * dev("B"),
+        ci_dev < 0.025 && ci_dev < 0.5 * dev("B"),
         "C identified {ci_dev}"
     );
-    assert!(ci_j(0) < 4.0 && ci_j(1) < 18.0, "{ci}");
+    assert!(ci_j(0) < 2.0 && ci_j(1) < 3.2, "{ci}");
     let iters = v["hub_iterations"].as_array().unwrap();
     assert!(
         !iters.is_empty() && iters[0]["fit"]["status"] == "ok",

@@ -74,7 +74,13 @@ fn sandia_in_code() -> Robot {
                 planning_fraction: 0.9,
             },
         ],
-        servos: [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }],
+        servos: [
+            Servo {
+                kp: 300.0,
+                kd: 27.0,
+            },
+            Servo { kp: 27.0, kd: 2.4 },
+        ],
         sensors: Sensors {
             sample_rate_hz: 1000.0,
             encoder_counts_per_rev: 4096,
@@ -299,7 +305,7 @@ fn nan_and_inf() {
         "motor.hub.torque_max",
         &pos,
     );
-    refused_mutation("kd = 0.3", "kd = inf", "servo.elbow.kd", &["finite"]);
+    refused_mutation("kd = 2.4", "kd = inf", "servo.elbow.kd", &["finite"]);
     refused_mutation("damping = 0.002", "damping = nan", "truth.damping", &pos);
     refused_mutation(
         "tach_range = 10.0",
@@ -452,16 +458,16 @@ fn motors_and_servos() {
         &["≥ 0"],
     );
     refused_mutation(
-        "kp = 30.0",
-        "kp = -30.0",
+        "kp = 300.0",
+        "kp = -300.0",
         "servo.hub.kp",
         &["> 0", "N·m/rad"],
     );
-    refused_mutation("kd = 3.0", "kd = -3.0", "servo.hub.kd", &["> 0"]);
+    refused_mutation("kd = 27.0", "kd = -27.0", "servo.hub.kd", &["> 0"]);
     // Gains of zero are refused: the servo-model inverse (K_D/K_p is its time constant)
     // and the testbed's PD law need both.
-    refused_mutation("kp = 4.0", "kp = 0.0", "servo.elbow.kp", &["got 0", "> 0"]);
-    refused_mutation("kd = 3.0", "kd = 0", "servo.hub.kd", &["got 0", "> 0"]);
+    refused_mutation("kp = 27.0", "kp = 0.0", "servo.elbow.kp", &["got 0", "> 0"]);
+    refused_mutation("kd = 27.0", "kd = 0", "servo.hub.kd", &["got 0", "> 0"]);
     // A payload of 1e12 kg, a motor of 1e9 N·m: beyond the plausibility bounds.
     refused_mutation(
         "mass = 0.1               # assumed: tip payload",

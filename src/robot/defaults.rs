@@ -18,8 +18,16 @@ pub const FRICTION: [f64; 2] = [0.05, 0.02];
 pub const PLANNING_FRACTION: [f64; 2] = [0.9, 0.9];
 
 /// PD servo gains (Eq. 5) of the hub and elbow (assumed, not in the paper):
-/// hub K_p = 30 N·m/rad, K_D = 3 N·m·s/rad; elbow K_p = 4, K_D = 0.3.
-pub const SERVOS: [Servo; 2] = [Servo { kp: 30.0, kd: 3.0 }, Servo { kp: 4.0, kd: 0.3 }];
+/// hub K_p = 300 N·m/rad, K_D = 27 N·m·s/rad; elbow K_p = 27, K_D = 2.4: 2.5 Hz loops with
+/// damping ratio 0.7 on the default arm's rigid inertias (`docs/testbed.md`, "Choosing the
+/// servo gains").
+pub const SERVOS: [Servo; 2] = [
+    Servo {
+        kp: 300.0,
+        kd: 27.0,
+    },
+    Servo { kp: 27.0, kd: 2.4 },
+];
 
 /// The elbow branch when a `[maneuver]` section leaves it out: q2 > 0.
 pub const ELBOW_BRANCH: ElbowBranch = ElbowBranch::Positive;

@@ -358,6 +358,78 @@ pub fn run_servo_loop<P: Plant>(
 mod tests {
     use super::*;
     use crate::commands::CommandSample;
+    use crate::robot::Servo;
+
+    /// A free inertia, no friction: the plant of the derivative loop at high frequency.
+    struct Inertia {
+        j: f64,
+        q: [f64; 2],
+        qd: [f64; 2],
+    }
+
+    impl Plant for Inertia {
+        fn joint_angles(&self) -> [f64; 2] {
+            self.q
+        }
+        fn joint_rates(&self) -> [f64; 2] {
+            self.qd
+        }
+        fn tip(&self) -> [f64; 2] {
+            [0.0; 2]
+        }
+        fn advance(&mut self, tau: [f64; 2], dt: f64) -> Result<(), TestbedError> {
+            for i in 0..2 {
+                self.q[i] += self.qd[i] * dt + 0.5 * tau[i] / self.j * dt * dt;
+                self.qd[i] += tau[i] / self.j * dt;
+            }
+            Ok(())
+        }
+    }
+
+    /// The sampled rate loop on an inertia J (held torque, Euler tachometer filter with
+    /// a = T·2π f_c) is stable exactly for K_D T / J < 4/a − 2 (Jury's test on its 2 × 2
+    /// recursion: det = 1 − a, 1 + trace + det = 4 − 2a − a K_D T / J): the limit that the
+    /// 1 kHz rate puts on the derivative gains (docs/testbed.md, "Choosing the servo gains").
+    #[test]
+    fn derivative_gain_limit_of_the_sampled_loop() {
+        let mut robot = Robot::sandia();
+        let (t, j) = (1.0 / robot.sensors.sample_rate_hz, 0.0131);
+        let a = t * 2.0 * std::f64::consts::PI * robot.sensors.tach_filter_hz;
+        let limit = j * (4.0 / a - 2.0) / t;
+        assert!((limit - 57.2).abs() < 0.1, "{limit}");
+        let settings = TestbedSettings {
+            noise: false,
+            quantization: false,
+            ..TestbedSettings::default()
+        };
+        let hold = JointCommands {
+            samples: vec![CommandSample {
+                t: 0.0,
+                q1c: 0.0,
+                q1cdot: 0.0,
+                q2c: 0.0,
+                q2cdot: 0.0,
+            }],
+        };
+        let hub_max = robot.motors[0].torque_max;
+        let mut final_torque = |factor: f64| {
+            let kd = factor * limit;
+            robot.servos = [Servo { kp: 1e-9, kd }, Servo { kp: 1e-9, kd }];
+            let mut plant = Inertia {
+                j,
+                q: [0.0; 2],
+                qd: [1e-3; 2],
+            };
+            let out = run_servo_loop(&mut plant, &robot, Drive::Servo(&hold), 0.0, 400, &settings)
+                .unwrap();
+            let last = &out.log.rows[300..];
+            last.iter().map(|r| r.tau1.abs()).fold(0.0, f64::max)
+        };
+        // 0.9 of the limit: complex poles of modulus √(1 − a), the torque dies out; 1.1: a
+        // real pole beyond −1, the torque alternates sign every period up to the clip.
+        assert!(final_torque(0.9) < 1e-9, "{}", final_torque(0.9));
+        assert_eq!(final_torque(1.1), hub_max);
+    }
 
     #[test]
     fn command_interpolation_and_hold() {
