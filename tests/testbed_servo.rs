@@ -113,9 +113,10 @@ fn max_error_vs_eq6(rate_hz: f64, step: [f64; 2], ramp: [f64; 2], span: f64) -> 
 
 /// Step: θ_c jumps to S at t = 0 with θ̇_c = 0 (the default hub and elbow gains,
 /// loads J = 1.377 kg·m² (arm about the hub, clamp, rotor) and 0.1 kg·m²; both underdamped,
-/// ζ ≈ 0.24 and 0.25). The 1 kHz zero-order hold acts as a delay of about T/2 = 0.5 ms,
-/// so the expected deviation is about (T/2)·max|θ̇| ≈ 0.5 ms · 3.5 S/s ≈ 0.2% of S for the
-/// hub and 0.3% for the elbow: within the 1% asked, and falling ten times at 10 kHz.
+/// ζ ≈ 0.67 and 0.74, ω_n ≈ 14.8 and 16.4 rad/s). The 1 kHz zero-order hold acts as a
+/// delay of about T/2 = 0.5 ms, so the expected deviation is about
+/// (T/2)·max|θ̇| ≈ 0.5 ms · 6.5 S/s ≈ 0.3% of S for either joint: within the 1% asked, and
+/// falling ten times at 10 kHz.
 #[test]
 fn step_response_follows_eq6() {
     let s = [0.5, -0.3];
@@ -142,12 +143,15 @@ fn step_response_follows_eq6() {
 }
 
 /// Ramp: θ_c = v t, θ̇_c = v from rest. The error is measured against the dynamic part of
-/// the response, max |θ_c − θ_exact| over the run (about 0.2 v s), a stricter scale than
-/// the ramp's amplitude; the hold's deviation is about (T/2)·v, 0.3% of it.
+/// the response, max |θ_c − θ_exact| over the run (about 0.03 v s with the default gains),
+/// a stricter scale than the ramp's amplitude; the hold's deviation is at most (T/2)·v,
+/// 1.6% of it at the hub and 1.8% at the elbow (measured: 0.8% and 1.0%), and first order
+/// in T.
 #[test]
 fn ramp_response_follows_eq6() {
     let v = [1.0, -2.0];
     let e1 = max_error_vs_eq6(1000.0, [0.0; 2], v, 3.0);
+    let e10 = max_error_vs_eq6(10_000.0, [0.0; 2], v, 3.0);
     for i in 0..2 {
         let (kp, kd) = (Robot::sandia().servos[i].kp, Robot::sandia().servos[i].kd);
         let b = Robot::sandia().motors[i].friction;
@@ -164,7 +168,14 @@ fn ramp_response_follows_eq6() {
             i + 1,
             100.0 * rel
         );
-        assert!(rel < 0.01, "joint {}: {rel}", i + 1);
+        assert!(rel < 0.02, "joint {}: {rel}", i + 1);
+        assert!(
+            e10[i] < e1[i] / 5.0,
+            "joint {}: {} vs {}",
+            i + 1,
+            e10[i],
+            e1[i]
+        );
     }
 }
 
@@ -349,14 +360,14 @@ fn saturation_is_clipped_and_counted() {
         samples: vec![
             CommandSample {
                 t: 0.0,
-                q1c: 1.0,
+                q1c: 0.1,
                 q1cdot: 0.0,
                 q2c: 0.0,
                 q2cdot: 0.0,
             },
             CommandSample {
                 t: 2.0,
-                q1c: 1.0,
+                q1c: 0.1,
                 q1cdot: 0.0,
                 q2c: 0.0,
                 q2cdot: 0.0,
@@ -382,7 +393,8 @@ fn saturation_is_clipped_and_counted() {
     let rows = &out.log.rows[..2000];
     assert!(rows.iter().all(|r| r.tau1.abs() <= limit));
     let at_limit = rows.iter().filter(|r| r.tau1.abs() == limit).count();
-    // K_p · 1 rad = 30 N·m at first: saturated for a while, not for the whole run.
+    // K_p · 0.1 rad = 30 N·m at first (the default K_p, 300 N·m/rad): saturated for a
+    // while, not for the whole run.
     assert_eq!(rows[0].tau1, limit);
     assert!(at_limit > 10 && at_limit < 1500, "{at_limit}");
     assert_eq!(out.saturated_periods, [at_limit, 0]);

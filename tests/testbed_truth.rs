@@ -236,16 +236,17 @@ fn strategies_a_and_b_on_the_test_trajectory() {
     let end = b.log.rows[rows - 1];
     let (bx, by) = (robot.maneuver.end[0], robot.maneuver.end[1]);
     // Servos holding q*(t_f) pull the tip back toward B: the servo loop's slowest decay,
-    // e^(−ζ ω_n t) with ζ ω_n = (B_m + K_D)/(2J) ≈ 1.1 /s for the hub, leaves about 20% of
-    // the overshoot (whose peak comes some 0.5 s after t_f) at the end of the 2 s of
-    // settling (measured: 23%); asserted below 30%.
+    // e^(−ζ ω_n t) with ζ ω_n = (B_m + K_D)/(2J) ≈ 10 /s for the hub with the default
+    // gains, has died out by the end of the 2 s of settling; what is left is the friction
+    // dead band and the links' lightly damped ringing (measured: 2.0 mm, 2% of the largest
+    // distance from B after t_f); asserted below 10%.
     let end_dist = (end.tip_x - bx).hypot(end.tip_y - by);
     println!(
         "strategy B: tip {:.1} mm from B at the end of settling",
         1e3 * end_dist
     );
     assert!(
-        end_dist < 0.3 * b.metrics.residual_vibration_m,
+        end_dist < 0.1 * b.metrics.residual_vibration_m,
         "{end_dist} m"
     );
     for r in [&a, &b] {
