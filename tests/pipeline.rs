@@ -47,7 +47,7 @@ fn run_writes_the_whole_output_folder() {
         );
     }
     // Issue requirements measured on the default arm with the default servos (2.5 Hz,
-    // ζ 0.7; docs/testbed.md, "Choosing the servo gains"): A 2.24 cm, B 8.58 cm, the best C
+    // ζ 0.7; docs/testbed.md, "Choosing the servo gains"): A 2.24 cm, B 8.52 cm, the best C
     // 0.37 cm with joints 0.21° / 0.52°. Asserted: C within 1.0 cm and both joints within
     // the paper's 1.0°, A at least 3× C, B above 2× C.
     let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
@@ -117,7 +117,7 @@ fn run_writes_the_whole_output_folder() {
     // saturated samples, the identify–invert step iterated, the elbow by Eq. 9 or the
     // windowed Eq. 7 inverse), measured on the default line with the default truth model
     // (friction, EI and tip-mass error), planning at 90 % of the torque limits and the
-    // default servos: 1.95 cm, joints 1.65° / 2.66° (the paper's 2.5 cm is met, its 1.0° is
+    // default servos: 1.93 cm, joints 1.65° / 2.67° (the paper's 2.5 cm is met, its 1.0° is
     // not: the hub saturates for 0.6 s and the elbow route misses, docs/testbed.md).
     // Margins about 20 %.
     let ci = &v["strategies"]["C_identified"];

@@ -378,9 +378,9 @@ mod tests {
             [0.0; 2]
         }
         fn advance(&mut self, tau: [f64; 2], dt: f64) -> Result<(), TestbedError> {
-            for i in 0..2 {
-                self.q[i] += self.qd[i] * dt + 0.5 * tau[i] / self.j * dt * dt;
-                self.qd[i] += tau[i] / self.j * dt;
+            for ((q, qd), t) in self.q.iter_mut().zip(&mut self.qd).zip(tau) {
+                *q += *qd * dt + 0.5 * t / self.j * dt * dt;
+                *qd += t / self.j * dt;
             }
             Ok(())
         }
