@@ -45,7 +45,9 @@ fn refine_levels(
     let mut work = WorkCounts::default();
     let mut iterations = 0;
     let mut defect: Option<Defect> = None;
-    let mut r = solve(robot, &s, warm, defect.as_ref(), false, progress)?;
+    // The Newton method's last Hessian, carried to the next level (same decision vector).
+    let mut hessian = None;
+    let mut r = solve(robot, &s, warm, defect.as_ref(), false, &mut hessian, progress)?;
     loop {
         work.add(&r.work);
         iterations += r.iterations;
@@ -60,6 +62,7 @@ fn refine_levels(
             replay_residual_vibration_m: r.replay_residual_vibration_m,
             replay_path_rms_m: r.replay_path_rms_m,
             corrected: defect.is_some(),
+            work: r.work,
         });
         if r.replay_failures.is_empty()
             || !r.status.feasible()
@@ -87,7 +90,15 @@ fn refine_levels(
         } else {
             defect = None;
         }
-        let failure = match solve(robot, &s, Some(&r.x), defect.as_ref(), warm_only, progress) {
+        let failure = match solve(
+            robot,
+            &s,
+            Some(&r.x),
+            defect.as_ref(),
+            warm_only,
+            &mut hessian,
+            progress,
+        ) {
             Ok(next) if next.status.feasible() => {
                 r = next;
                 None

@@ -41,6 +41,8 @@ pub struct Level {
     pub replay_path_rms_m: f64,
     /// The transcription carried the defect corrections of the level before.
     pub corrected: bool,
+    /// This level's work (the result's `work` is the sum over the levels).
+    pub work: WorkCounts,
 }
 
 impl WorkCounts {

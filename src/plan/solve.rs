@@ -28,6 +28,7 @@ use super::topp::{time_optimal, time_optimal_first_order, RigidOptimum};
 use super::{OptimizeSettings, PlanError, PlanStatus};
 use crate::fem::FeModel;
 use crate::Robot;
+use nalgebra::DMatrix;
 use std::time::Instant;
 
 /// Which part of the solve a progress report comes from.
@@ -197,7 +198,8 @@ pub fn optimize(
 
 /// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
 /// [`OptimizeResult::x`]), e.g. an earlier optimum solved again under other settings: the
-/// SQP starts from `x0` restored to feasibility at its t_f, or, when that fails (a
+/// SQP starts from `x0` restored to feasibility at its t_f (or at t_f raised by up to
+/// 1.6 %, in steps), or, when that fails (a
 /// stricter rest condition, say), from the continuation in t_f that starts at `x0`, and if
 /// that finds no feasible point either, from the cold start's continuation.
 pub fn optimize_from(
@@ -209,12 +211,17 @@ pub fn optimize_from(
     super::refine::refine(robot, settings, Some(x0), progress)
 }
 
+/// One solve from a cold start or from `warm`. `hessian`: in, the Hessian of the
+/// Lagrangian of an earlier solve of a nearby problem (the last level's, same decision
+/// vector), which the Newton method then starts from and holds ([`HELD_HESSIAN`]); out,
+/// the Newton method's last Hessian (`None` if it formed none).
 pub(crate) fn solve(
     robot: &Robot,
     settings: &OptimizeSettings,
     warm: Option<&[f64]>,
     defect: Option<&Defect>,
     warm_only: bool,
+    hessian: &mut Option<DMatrix<f64>>,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
@@ -227,12 +234,7 @@ pub(crate) fn solve(
     let restored_start = match warm {
         Some(x0) => {
             check_start(&problem, x0)?;
-            let mut rs = newton_settings(settings);
-            rs.newton.restoration_iterations = WARM_RESTORATION;
-            match rqp::restore(&mut problem, x0, &rs) {
-                Ok(r) if r.feasible => Some(r.x),
-                _ => None,
-            }
+            restore_warm(settings, &mut problem, x0)
         }
         None => None,
     };
@@ -279,6 +281,7 @@ pub(crate) fn solve(
     let result = finish(
         settings,
         problem,
+        hessian,
         rigid.t_f,
         x_start,
         used_guess,
@@ -347,8 +350,50 @@ fn check_start(problem: &SlewProblem, x0: &[f64]) -> Result<(), PlanError> {
     Err(PlanError::WarmStart(reason))
 }
 
-/// Restoration steps a warm start may take at its t_f.
-const WARM_RESTORATION: usize = 20;
+/// Restoration steps a warm start may take at its t_f (a finer transcription's start, on
+/// the default line, needs 23–34).
+const WARM_RESTORATION: usize = 40;
+
+/// Relative raises of t_f tried, in turn, when a warm start cannot be restored at its own
+/// t_f (a finer transcription's path row may need a little more time than the coarse
+/// optimum's: on the default line the 200-step optimum is restored at 400 steps with
+/// +0.1 %, where the continuation took +3 %).
+const WARM_RAISES: [f64; 3] = [1e-3, 4e-3, 1.6e-2];
+
+/// The Newton method from a warm start with the last level's Hessian: held (updated by
+/// SR1) and taken afresh from differences every 8 iterations (never: the Newton method
+/// stalls at 400 and 800 steps on the default line; on rejection too: 8 difference
+/// Hessians per level instead of 1–3).
+pub(crate) const HELD_HESSIAN: rqp::HessianRefresh = rqp::HessianRefresh::Held { max_age: 8 };
+
+/// Initial Levenberg–Marquardt shift of the Newton method with a held Hessian (the cold
+/// start's 1e-4 costs the first iteration of a finer level about five rejected steps).
+const WARM_DAMPING: f64 = 0.3;
+
+/// `x0` restored to feasibility at its t_f or, failing that, at t_f raised by each of
+/// [`WARM_RAISES`] in turn (within the bounds); `None` if none is feasible.
+fn restore_warm(
+    settings: &OptimizeSettings,
+    problem: &mut SlewProblem,
+    x0: &[f64],
+) -> Option<Vec<f64>> {
+    let mut rs = newton_settings(settings);
+    rs.newton.restoration_iterations = WARM_RESTORATION;
+    let t_hi = problem.t_bounds.1;
+    let mut x = x0.to_vec();
+    for raise in std::iter::once(0.0).chain(WARM_RAISES) {
+        x[0] = x0[0] * (1.0 + raise);
+        if x[0] > t_hi {
+            break;
+        }
+        if let Ok(r) = rqp::restore(problem, &x, &rs) {
+            if r.feasible {
+                return Some(r.x);
+            }
+        }
+    }
+    None
+}
 
 /// Fixed-t_f solves the continuation from a warm start may take (t_f up by about 25 %).
 const WARM_SOLVES: usize = 8;
@@ -432,6 +477,7 @@ pub(crate) fn newton_settings(settings: &OptimizeSettings) -> rqp::Settings {
             inactive_slack: q.inactive_slack,
             restoration_max_step: settings.search.max_knot_step,
             restoration_iterations: q.restoration_iterations,
+            ..rqp::NewtonSettings::default()
         },
         ..settings.solver.clone()
     }
@@ -470,6 +516,7 @@ fn describe(method: &str, status: &Option<rqp::Status>, iterations: usize) -> St
 fn finish(
     settings: &OptimizeSettings,
     mut problem: SlewProblem,
+    hessian: &mut Option<DMatrix<f64>>,
     rigid_bound_t_f: f64,
     x_start: Vec<f64>,
     used_guess: usize,
@@ -490,10 +537,16 @@ fn finish(
     let mut x_search = x_start.clone();
     if !stopped {
         let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
+        let mut ns = newton_settings(settings);
+        let n = x_start.len();
+        if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
+            ns.newton.initial_hessian = Some(h);
+            ns.newton.refresh = HELD_HESSIAN;
+            ns.newton.initial_damping = WARM_DAMPING;
+        }
         // A simulation that fails at the start point itself leaves the point as it is.
-        if let Ok(sol) =
-            rqp::solve_with_observer(&mut problem, &x_start, &newton_settings(settings), &mut obs)
-        {
+        if let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_start, &ns, &mut obs) {
+            *hessian = sol.hessian.clone();
             newton_iterations = sol.iterations;
             stopped = sol.status == rqp::Status::UserStop;
             if sol.constraint_violation <= tol && sol.x[0] <= x_start[0] {

@@ -39,7 +39,9 @@
 
 use crate::eval::Evaluator;
 use crate::problem::Evaluation;
-use crate::settings::{HessianSource, NewtonSettings, RestoreRows, RestoreSettings};
+use crate::settings::{
+    HessianRefresh, HessianSource, NewtonSettings, RestoreRows, RestoreSettings,
+};
 use crate::solver::kkt;
 use crate::{Action, IterationInfo, Observer, Problem, Settings, Solution, SolveError, Status};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -646,6 +648,32 @@ impl Newton<'_> {
     }
 }
 
+impl Newton<'_> {
+    /// ∇L = ∇f − Aᵀy at p for the rows and multipliers of `rows` (the least-squares row in
+    /// its Gauss–Newton form, as the difference Hessian takes it).
+    fn lagrangian_gradient(&self, p: &Point, rows: &Rows) -> DVector<f64> {
+        let (a, _) = self.active_rows(p, &rows.ineq);
+        DVector::from_column_slice(&p.e.grad_f) - a.transpose() * &rows.y
+    }
+
+    /// The symmetric rank-one update of `h` by the step from `from` to `to` (both with
+    /// derivatives) and the change of ∇L at the multipliers of `rows`: `h + r rᵀ / (rᵀ s)`,
+    /// `r = Δ∇L − h s`, skipped when `|rᵀ s| < 1e-8 ‖r‖ ‖s‖` (Nocedal & Wright, Eq. 6.24
+    /// and 6.26).
+    fn sr1_update(&self, h: DMatrix<f64>, from: &Point, to: &Point, rows: &Rows) -> DMatrix<f64> {
+        let s = DVector::from_column_slice(&to.x) - DVector::from_column_slice(&from.x);
+        let y = self.lagrangian_gradient(to, rows) - self.lagrangian_gradient(from, rows);
+        let r = y - &h * &s;
+        let den = r.dot(&s);
+        if !(den.abs() > 1e-8 * r.norm() * s.norm()) || !den.is_finite() {
+            return h;
+        }
+        let mut h = h;
+        h.ger(1.0 / den, &r, &r, 1.0);
+        h
+    }
+}
+
 /// `a` with a unit row for each variable in `pinned` (held fixed by the step), `b` with
 /// zeros.
 fn with_pinned(
@@ -966,6 +994,16 @@ impl Newton<'_> {
         let mut model: Option<(Rows, NullSpaceQp)> = None;
         // The rows of the last model, for the multipliers at the end.
         let mut last_rows: Option<Rows> = None;
+        // The Hessian carried to the next model (HessianRefresh), with its age in
+        // iterations (that of the current model's in model_age); the last model's
+        // Hessian, for the solution.
+        let mut held: Option<(DMatrix<f64>, usize)> = self
+            .ns
+            .initial_hessian
+            .as_ref()
+            .map(|h| ((h + h.transpose()) * 0.5, 0));
+        let mut model_age = 0;
+        let mut last_hessian: Option<DMatrix<f64>> = None;
         let status = loop {
             let (rows, qp) = match model.take() {
                 Some(m) => m,
@@ -995,13 +1033,34 @@ impl Newton<'_> {
                         last_rows = Some(rows);
                         break Status::Stalled;
                     }
-                    let hess = match self.hessian(ev, &cur, &rows) {
-                        Ok(h) => h,
-                        Err(msg) => {
-                            last_rows = Some(rows);
-                            break Status::EvaluationFailure(msg);
+                    let reuse = match (held.take(), self.ns.refresh) {
+                        (Some((h, age)), HessianRefresh::Held { max_age })
+                            if age < max_age =>
+                        {
+                            Some((h, age))
                         }
+                        (Some((h, 0)), HessianRefresh::EveryIteration) => Some((h, 0)),
+                        _ => None,
                     };
+                    let hess = match reuse {
+                        Some((h, age)) => {
+                            ev.counts.held_hessians += 1;
+                            model_age = age;
+                            h
+                        }
+                        None => match self.hessian(ev, &cur, &rows) {
+                            Ok(h) => {
+                                ev.counts.hessians += 1;
+                                model_age = 0;
+                                h
+                            }
+                            Err(msg) => {
+                                last_rows = Some(rows);
+                                break Status::EvaluationFailure(msg);
+                            }
+                        },
+                    };
+                    last_hessian = Some(hess.clone());
                     let grad = DVector::from_column_slice(&cur.e.grad_f);
                     let qp = NullSpaceQp::new(&rows.ap, hess, grad.clone());
                     predicted_gain = -grad.dot(&qp.step(&rows.bp, 0.0));
@@ -1103,6 +1162,11 @@ impl Newton<'_> {
             if largest_cap == 0.0 || step_norm < 0.5 * largest_cap {
                 damping /= 3.0;
             }
+            if let HessianRefresh::Held { .. } = self.ns.refresh {
+                let h = self.sr1_update(qp.hess, &cur, &pt, &rows);
+                last_hessian = Some(h.clone());
+                held = Some((h, model_age + 1));
+            }
             cur = pt;
             if stop {
                 break Status::UserStop;
@@ -1122,7 +1186,9 @@ impl Newton<'_> {
         } else {
             status
         };
-        self.finish(ev, Some(cur), Some(rows), status, iterations, steps)
+        let mut sol = self.finish(ev, Some(cur), Some(rows), status, iterations, steps);
+        sol.hessian = last_hessian;
+        sol
     }
 
     fn finish<P: Problem + ?Sized>(
@@ -1150,6 +1216,7 @@ impl Newton<'_> {
                 counts: ev.counts,
                 constraint_violation: f64::INFINITY,
                 kkt: Default::default(),
+                hessian: None,
             };
         };
         let (lambda, mu, z) = match &rows {
@@ -1170,6 +1237,7 @@ impl Newton<'_> {
             iterations,
             counts: ev.counts,
             kkt: k,
+            hessian: None,
         }
     }
 }

@@ -61,6 +61,12 @@ pub struct Counts {
     pub hessian_evaluations: usize,
     /// Newton method: restoration steps taken.
     pub restoration_steps: usize,
+    /// Newton method: Hessians taken from the source (difference Hessians count once
+    /// here and `n` times in `hessian_evaluations`).
+    pub hessians: usize,
+    /// Newton method: models built on a held Hessian ([`crate::HessianRefresh`], the
+    /// initial one included).
+    pub held_hessians: usize,
 }
 
 /// The result of a solve.
@@ -92,6 +98,11 @@ pub struct Solution {
     pub constraint_violation: f64,
     /// KKT residuals at `x` with the returned multipliers.
     pub kkt: KktResidual,
+    /// Newton method: the Hessian of the Lagrangian of the last iteration (of the problem
+    /// as written: its own multipliers), to seed a
+    /// later solve ([`crate::NewtonSettings::initial_hessian`]); `None` for the BFGS method
+    /// or when no Hessian was formed.
+    pub hessian: Option<nalgebra::DMatrix<f64>>,
 }
 
 /// One violated constraint, as listed by [`Solution::violations`].

@@ -37,6 +37,28 @@ pub enum HessianSource {
     Differences,
 }
 
+/// When the Newton method takes a new Hessian of the Lagrangian from its
+/// [`HessianSource`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HessianRefresh {
+    /// At every iteration (the default): Newton's method.
+    #[default]
+    EveryIteration,
+    /// Held: the Hessian in use (the first one [`NewtonSettings::initial_hessian`], when
+    /// given) is carried to the next iteration with a symmetric rank-one (SR1) update by
+    /// the accepted step and the change of the Lagrangian's gradient (a quasi-Newton method
+    /// seeded with a true Hessian), and taken afresh from the source once it has been
+    /// carried `max_age` iterations. A rejected step grows the damping as with a fresh
+    /// Hessian (the Hessian is not refreshed: on the minimum-time problem rejections come
+    /// from the restoration, not from the model). For a problem solved again from a nearby
+    /// optimum (a finer transcription, say), whose Hessian hardly differs, it saves the `n`
+    /// evaluations of a difference Hessian on most iterations.
+    Held {
+        /// Iterations a Hessian is carried at most before it is taken afresh.
+        max_age: usize,
+    },
+}
+
 /// Settings of the Newton method ([`Method::Newton`]). Its convergence test uses
 /// [`Settings::tol_stationarity`] (on the active rows' least-squares multipliers, relative
 /// to `max(1, ||grad f||_inf)`) and [`Settings::tol_feasibility`] (the problem's own units).
@@ -70,6 +92,12 @@ pub struct NewtonSettings {
     pub restoration_max_step: f64,
     /// Restoration steps allowed per restoration. Default 12.
     pub restoration_iterations: usize,
+    /// When the Hessian is taken afresh. Default [`HessianRefresh::EveryIteration`].
+    pub refresh: HessianRefresh,
+    /// The Hessian of the Lagrangian of the first iteration (`n × n`, finite; symmetrized),
+    /// e.g. [`crate::Solution::hessian`] of an earlier solve of a nearby problem, instead of
+    /// one from the source. Default `None`.
+    pub initial_hessian: Option<nalgebra::DMatrix<f64>>,
 }
 
 impl Default for NewtonSettings {
@@ -84,6 +112,8 @@ impl Default for NewtonSettings {
             inactive_slack: 0.0,
             restoration_max_step: 0.3,
             restoration_iterations: 12,
+            refresh: HessianRefresh::EveryIteration,
+            initial_hessian: None,
         }
     }
 }
@@ -340,6 +370,14 @@ impl Settings {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v, "a finite number >= 0");
             }
+        }
+        if let Some(h) = &self.newton.initial_hessian {
+            if let Some(v) = h.iter().find(|v| !v.is_finite()) {
+                return bad("newton.initial_hessian", *v, "finite entries");
+            }
+        }
+        if let HessianRefresh::Held { max_age: 0 } = self.newton.refresh {
+            return bad("newton.refresh.max_age", 0.0, "an integer >= 1");
         }
         for (field, v) in [
             (

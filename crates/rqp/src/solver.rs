@@ -53,6 +53,15 @@ pub fn solve_with_observer<P: Problem + ?Sized>(
         raw,
     } = prepare(problem, x0, settings)?;
     if settings.method == Method::Newton {
+        if let Some(h) = &settings.newton.initial_hessian {
+            if h.shape() != (x.len(), x.len()) {
+                return Err(SolveError::Dimension {
+                    what: "newton.initial_hessian rows and columns",
+                    expected: x.len(),
+                    got: if h.nrows() == x.len() { h.ncols() } else { h.nrows() },
+                });
+            }
+        }
         let newton = Newton::new(&*ev.problem, settings, lower, upper, &raw);
         return Ok(newton.iterate(&mut ev, x, observer));
     }
@@ -580,6 +589,7 @@ impl<'s> Run<'s> {
             counts: ev.counts,
             constraint_violation: p.viol,
             kkt: k,
+            hessian: None,
         }
     }
 }
