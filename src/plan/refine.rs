@@ -47,7 +47,15 @@ fn refine_levels(
     let mut defect: Option<Defect> = None;
     // The Newton method's last Hessian, carried to the next level (same decision vector).
     let mut hessian = None;
-    let mut r = solve(robot, &s, warm, defect.as_ref(), false, &mut hessian, progress)?;
+    let mut r = solve(
+        robot,
+        &s,
+        warm,
+        defect.as_ref(),
+        false,
+        &mut hessian,
+        progress,
+    )?;
     loop {
         work.add(&r.work);
         iterations += r.iterations;

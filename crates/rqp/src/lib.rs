@@ -81,5 +81,7 @@ pub use newton::{restore, Restoration, Restored, RestoredPoint};
 pub use observer::{Action, IterationInfo, Observer, Silent, TablePrinter};
 pub use problem::{Dims, EvalError, Evaluation, LeastSquares, Problem, Request};
 pub use result::{Counts, KktResidual, Solution, Status, Violation};
-pub use settings::{HessianRefresh, HessianSource, Method, NewtonSettings, RestoreRows, RestoreSettings, Settings};
+pub use settings::{
+    HessianRefresh, HessianSource, Method, NewtonSettings, RestoreRows, RestoreSettings, Settings,
+};
 pub use solver::{solve, solve_with_observer};

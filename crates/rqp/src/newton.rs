@@ -665,7 +665,7 @@ impl Newton<'_> {
         let y = self.lagrangian_gradient(to, rows) - self.lagrangian_gradient(from, rows);
         let r = y - &h * &s;
         let den = r.dot(&s);
-        if !(den.abs() > 1e-8 * r.norm() * s.norm()) || !den.is_finite() {
+        if den.abs() <= 1e-8 * r.norm() * s.norm() || !den.is_finite() {
             return h;
         }
         let mut h = h;
@@ -1034,9 +1034,7 @@ impl Newton<'_> {
                         break Status::Stalled;
                     }
                     let reuse = match (held.take(), self.ns.refresh) {
-                        (Some((h, age)), HessianRefresh::Held { max_age })
-                            if age < max_age =>
-                        {
+                        (Some((h, age)), HessianRefresh::Held { max_age }) if age < max_age => {
                             Some((h, age))
                         }
                         (Some((h, 0)), HessianRefresh::EveryIteration) => Some((h, 0)),

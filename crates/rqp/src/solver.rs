@@ -58,7 +58,11 @@ pub fn solve_with_observer<P: Problem + ?Sized>(
                 return Err(SolveError::Dimension {
                     what: "newton.initial_hessian rows and columns",
                     expected: x.len(),
-                    got: if h.nrows() == x.len() { h.ncols() } else { h.nrows() },
+                    got: if h.nrows() == x.len() {
+                        h.ncols()
+                    } else {
+                        h.nrows()
+                    },
                 });
             }
         }

@@ -73,7 +73,10 @@ fn a_seeded_held_hessian_resolves_a_nearby_problem_with_a_quarter_of_the_hessian
         )
         .unwrap();
         assert_eq!(sol.status, Status::Converged, "{name}");
-        let h = sol.hessian.clone().expect("the Newton method returns its Hessian");
+        let h = sol
+            .hessian
+            .clone()
+            .expect("the Newton method returns its Hessian");
         let eps = 1e-3 * sol.f.abs().max(1.0);
         let mut tilted = Tilted { hs: first, eps };
         let cold = rqp::solve(
@@ -86,9 +89,15 @@ fn a_seeded_held_hessian_resolves_a_nearby_problem_with_a_quarter_of_the_hessian
         assert_eq!(cold.status, Status::Converged, "{name} cold");
         assert_eq!(seeded.status, Status::Converged, "{name} seeded");
         // The same optimum (the tilted problem's), to the tolerance the solver meets.
-        assert!((seeded.f - cold.f).abs() <= 1e-7 * cold.f.abs().max(1.0), "{name}");
+        assert!(
+            (seeded.f - cold.f).abs() <= 1e-7 * cold.f.abs().max(1.0),
+            "{name}"
+        );
         for (a, b) in seeded.x.iter().zip(&cold.x) {
-            assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{name}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= 1e-4 * b.abs().max(1.0),
+                "{name}: {a} vs {b}"
+            );
         }
         // A held Hessian is a quasi-Newton method: as fast where the Hessian hardly changes
         // along the way, slower on the strongly nonlinear HS26 (12 against 8) and HS100
@@ -162,9 +171,16 @@ fn a_seed_from_a_wrong_matrix_is_corrected_by_the_updates_and_refreshes() {
 fn a_bad_seed_or_age_is_an_error_naming_it() {
     let mut p = suite().into_iter().find(|p| p.name == "HS28").unwrap();
     let x0 = p.x0.clone();
-    let wrong = differences(HessianRefresh::EveryIteration, Some(DMatrix::identity(2, 2)));
+    let wrong = differences(
+        HessianRefresh::EveryIteration,
+        Some(DMatrix::identity(2, 2)),
+    );
     match rqp::solve(&mut p, &x0, &wrong) {
-        Err(SolveError::Dimension { what, expected, got }) => {
+        Err(SolveError::Dimension {
+            what,
+            expected,
+            got,
+        }) => {
             assert!(what.contains("initial_hessian"), "{what}");
             assert_eq!((expected, got), (3, 2));
         }
