@@ -123,6 +123,7 @@ fn a_seeded_held_hessian_resolves_a_nearby_problem_with_a_quarter_of_the_hessian
         cold_total += cold.counts.hessian_evaluations;
         held_total += seeded.counts.hessian_evaluations;
     }
+    println!("difference evaluations: {held_total} seeded, {cold_total} cold");
     assert!(
         4 * held_total <= cold_total,
         "difference evaluations: {held_total} seeded, {cold_total} cold"
