@@ -1,9 +1,12 @@
 //! Every reasonable maneuver from a cold start with the default settings, judged in
-//! continuous time: the reported status must agree with an independent replay of the
-//! optimal torque law (Eq. 2) on the design model at half the planner's replay step.
-//! A converged result must meet the acceptance test (final tip error ≤ 0.5 mm, residual
-//! motion over 2 s ≤ 0.5 mm, path RMS ≤ 1.05 × 1 mm); a result that is not converged must
-//! say which row fails. Release only (each is a full solve).
+//! continuous time: each must end `converged`, and an independent replay of its optimal
+//! torque law (Eq. 2) on the design model, at half the planner's replay step, must agree
+//! with the reported figures and meet the acceptance test (final tip error ≤ 0.5 mm,
+//! residual motion over 2 s ≤ 0.5 mm, path RMS ≤ 1.05 × 1 mm), within the replays' error.
+//!
+//! Release only (each is a full solve). The cheap cases run by default; the others are
+//! `#[ignore]`d to keep CI within its budget and run with
+//! `cargo test --release --test maneuvers -- --ignored --nocapture`.
 
 use flexslew::dynamics::{simulate, Newmark};
 use flexslew::plan::output::torque_law;
@@ -49,7 +52,10 @@ fn independent_replay(robot: &Robot, r: &OptimizeResult, window: f64, h: f64) ->
             [0.0, 0.0],
         )
         .unwrap();
-    let tau = [robot.motors[0].torque_max, robot.motors[1].torque_max];
+    let tau = [
+        robot.motors[0].planning_torque(),
+        robot.motors[1].planning_torque(),
+    ];
     let controls = Controls::new(settings.knots, settings.interpolation, tau);
     let law = torque_law(&controls, &r.knots, r.t_f);
     let hist = simulate(&model, &initial, &law, h, r.t_f + window, settings.newmark).unwrap();
@@ -73,7 +79,10 @@ fn independent_replay(robot: &Robot, r: &OptimizeResult, window: f64, h: f64) ->
     [tip_err, resid, (sum / r.t_f).sqrt()]
 }
 
-fn check(name: &str, robot: &Robot) {
+/// `rigid_bound_below`: whether the rigid arm's bound must lie below t_f. It need not on a
+/// line not much longer than the path tolerance: the tip may then leave the line (1 mm RMS
+/// on a 20 mm line) and the flexible arm beats the rigid arm held to it.
+fn check(name: &str, robot: &Robot, rigid_bound_below: bool) {
     let settings = OptimizeSettings::default();
     let r = optimize(robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize runs");
     let v = settings.verify;
@@ -89,12 +98,16 @@ fn check(name: &str, robot: &Robot) {
         r.levels.iter().map(|l| (l.steps, l.cutoff_hz, l.t_f)).collect::<Vec<_>>(),
         r.solve_seconds
     );
-    assert!(r.status.feasible(), "{name}: {}", r.status);
-    assert!(
-        r.t_f >= r.rigid_bound_t_f,
-        "{name}: t_f {} s below the rigid bound",
-        r.t_f
-    );
+    assert!(r.status.converged(), "{name}: {}", r.status);
+    assert!(r.replay_failures.is_empty(), "{name}: {:?}", r.replay_failures);
+    if rigid_bound_below {
+        assert!(
+            r.t_f >= r.rigid_bound_t_f,
+            "{name}: t_f {} s below the rigid bound {} s",
+            r.t_f,
+            r.rigid_bound_t_f
+        );
+    }
     // The planner's replay against an independent one at half its step: they agree to
     // within the replay's error estimate (and the sampling of the window, 1 step).
     let [tip, resid, rms] = independent_replay(robot, &r, 2.0, 0.5 * r.replay_step_s);
@@ -112,75 +125,66 @@ fn check(name: &str, robot: &Robot) {
     assert!(tip.is_finite());
     // The acceptance test on the independent figures (the final tip error from the
     // planner's replay, which ends a step at t_f).
-    let holds = resid <= v.residual_tolerance + slack
-        && r.replay_final_tip_error_m <= v.tip_tolerance
-        && rms <= v.path_factor * 1e-3 + slack;
-    let fails = resid > v.residual_tolerance - slack
-        || r.replay_final_tip_error_m > v.tip_tolerance
-        || rms > v.path_factor * 1e-3 - slack;
-    if r.status.converged() {
-        assert!(holds, "{name}: converged, but the replay does not hold");
-        assert!(r.replay_failures.is_empty());
-    } else if !r.replay_failures.is_empty() {
-        // Honest status: the failing rows are named, and they do fail.
-        assert!(fails, "{name}: reported failing, but the replay holds");
-        assert!(r.status.reason().contains("does not hold"), "{}", r.status);
-    } else {
-        // The replay holds; no optimality test passed.
-        assert!(
-            !matches!(r.newton_status, Some(rqp::Status::Converged))
-                && !matches!(r.rqp_status, Some(rqp::Status::Converged)),
-            "{name}: {}",
-            r.status
-        );
-    }
+    assert!(
+        r.replay_final_tip_error_m <= v.tip_tolerance,
+        "{name}: final tip error {} m",
+        r.replay_final_tip_error_m
+    );
+    assert!(
+        resid <= v.residual_tolerance + slack,
+        "{name}: residual motion {resid} m over the window"
+    );
+    assert!(
+        rms <= v.path_factor * 1e-3 + slack,
+        "{name}: path RMS {rms} m"
+    );
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn default_line() {
-    check("default line", &Robot::sandia());
+    check("default line", &Robot::sandia(), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn reverse_line() {
-    check("reverse", &line([0.8, 0.5], [0.8, -0.5]));
+    check("reverse", &line([0.8, 0.5], [0.8, -0.5]), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn diagonal_line() {
-    check("diagonal", &line([0.9, -0.3], [0.5, 0.4]));
+    check("diagonal", &line([0.9, -0.3], [0.5, 0.4]), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn short_line_200_mm() {
-    check("0.2 m line", &line([0.8, -0.1], [0.8, 0.1]));
+    check("0.2 m line", &line([0.8, -0.1], [0.8, 0.1]), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn short_line_20_mm() {
-    check("20 mm line", &line([0.8, -0.01], [0.8, 0.01]));
+    check("20 mm line", &line([0.8, -0.01], [0.8, 0.01]), false);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn long_line_near_the_workspace_edge() {
     // Ends 1.051 m from the hub (the arm reaches 1.072 m).
-    check("edge line", &line([0.95, -0.45], [0.95, 0.45]));
+    check("edge line", &line([0.95, -0.45], [0.95, 0.45]), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn tip_payload_half_kg() {
-    check("0.5 kg payload", &payload(0.5));
+    check("0.5 kg payload", &payload(0.5), true);
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn tip_payload_one_kg() {
-    check("1.0 kg payload", &payload(1.0));
+    check("1.0 kg payload", &payload(1.0), true);
 }

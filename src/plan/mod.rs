@@ -113,13 +113,19 @@ impl Default for SqpSettings {
 /// condition widened by the rule below (part of [`OptimizeSettings`]).
 ///
 /// After each solve the replay's state at t_f is projected on the design modes at B
-/// ([`verify::mode_rings`]). When the replay's final tip error or path RMS fails, or a
-/// mode already at rest (rigid ones included) carries more than `ring_threshold_m` of tip
-/// motion, the transcription is in error: its step count is doubled, up to `max_steps`
-/// (on the default line the 400-step optimum holds). Otherwise, a flexible mode above the
-/// cutoff whose tip motion exceeds `ring_threshold_m` and whose frequency is at most
+/// ([`verify::mode_rings`]). A row the transcription met is **broken** when the replay's
+/// final tip error or path RMS fails, or a mode already at rest (rigid ones included)
+/// carries more than `ring_threshold_m` of tip motion. A broken row is the
+/// transcription's error only if the transcription's own error estimate says so: the same
+/// torques on twice the steps bring that row at least `explained_share` of the way from
+/// the transcription's value to the replay's. Then the step count is doubled, up to
+/// `max_steps` (on the default line the 800-step optimum holds). Otherwise (no broken row,
+/// or one the finer grid does not see, such as the rigid-mode drift that ringing modes
+/// above the cutoff drive after a short slew), a flexible mode above the cutoff whose tip
+/// motion exceeds `ring_threshold_m` and whose frequency is at most
 /// `max_rest_hz_per_knot_rate` × (K − 1) / t_f (so that the knot grid can still shape it)
-/// joins the modal rest rows (the cutoff moves to midway between it and the next mode).
+/// joins the modal rest rows (the cutoff moves to midway between the highest such mode
+/// and the next mode).
 /// With `defect_correction`, the next transcription instead carries the difference
 /// between a converged simulation (at the replay's step) and itself at the optimum
 /// ([`sim::Defect`]), so that its rows there are those of the converged simulation; such
@@ -145,6 +151,10 @@ pub struct RefineSettings {
     pub max_rest_hz_per_knot_rate: f64,
     /// Solves at most (the first included; 1: no re-solve). Default 3.
     pub max_levels: usize,
+    /// The transcription's own error estimate must account for at least this share of a
+    /// broken row before the steps are doubled (the same torques on twice the steps bring
+    /// the row this far from the transcription's value towards the replay's). Default 0.5.
+    pub explained_share: f64,
 }
 
 impl Default for RefineSettings {
@@ -156,6 +166,7 @@ impl Default for RefineSettings {
             ring_threshold_m: 1e-4,
             max_rest_hz_per_knot_rate: 2.0,
             max_levels: 3,
+            explained_share: 0.5,
         }
     }
 }
@@ -474,6 +485,14 @@ impl OptimizeSettings {
             if !(x.is_finite() && x > 0.0) {
                 return bad(field, x.to_string(), "a positive, finite number");
             }
+        }
+        let share = self.refine.explained_share;
+        if !(share > 0.0 && share <= 1.0) {
+            return bad(
+                "refine.explained_share",
+                share.to_string(),
+                "a fraction in (0, 1]",
+            );
         }
         if self.refine.max_levels == 0 {
             return bad("refine.max_levels", "0".into(), "an integer ≥ 1");

@@ -6,8 +6,9 @@ use super::rest::RestCondition;
 use super::result::{Level, OptimizeResult, WorkCounts};
 use super::sim::Defect;
 use super::solve::{history_entry, set_up, solve, Progress};
-use super::verify::ModeRing;
+use super::verify::{mode_rings, ModeRing};
 use super::{OptimizeSettings, PlanError, PlanStatus};
+use crate::dynamics::State;
 use crate::Robot;
 use std::time::Instant;
 
@@ -68,7 +69,7 @@ fn refine_levels(
         {
             break;
         }
-        let Some((next, correct)) = next_level(&s, &r) else {
+        let Some((next, correct)) = next_level(robot, &s, &r)? else {
             break;
         };
         // A level with the same rest rows must start from the last optimum restored at
@@ -132,26 +133,38 @@ fn refine_levels(
 
 /// The settings of the next level by the rule of [`super::RefineSettings`], and whether its
 /// transcription is corrected by the [`Defect`] at the optimum (`None`: no rule applies).
-fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSettings, bool)> {
+fn next_level(
+    robot: &Robot,
+    s: &OptimizeSettings,
+    r: &OptimizeResult,
+) -> Result<Option<(OptimizeSettings, bool)>, PlanError> {
     let q = &s.refine;
     let mut next = s.clone();
     let modes = &r.replay_modes;
     let ringing = |m: &ModeRing| m.tip_amplitude_m > q.ring_threshold_m;
-    // The transcription's error shows in the rows it should have met: the final tip, the
-    // path, and the modes already at rest (the rigid modes included).
-    let transcription = r.replay_final_tip_error_m > s.verify.tip_tolerance
-        || r.replay_failures.iter().any(|f| f.starts_with("path"))
-        || modes
+    // The rows the transcription promised and the replay breaks: the final tip, the path,
+    // and the modes already at rest (the rigid modes included).
+    let broken = Broken {
+        tip: r.replay_final_tip_error_m > s.verify.tip_tolerance,
+        path: r.replay_failures.iter().any(|f| f.starts_with("path")),
+        modes: modes
             .iter()
-            .take_while(|m| m.hz < s.cutoff_hz)
-            .any(&ringing);
-    if transcription && !q.defect_correction && 2 * s.steps <= q.max_steps {
-        // A finer transcription first: on a coarse grid the modes above the cutoff may
-        // ring only in the transcription's error.
-        next.steps = 2 * s.steps;
-        return Some((next, false));
-    }
+            .enumerate()
+            .filter(|(i, m)| (*i < 2 || m.hz < s.cutoff_hz) && ringing(m))
+            .map(|(i, _)| i)
+            .collect(),
+    };
     let mut changed = false;
+    if broken.any() && !q.defect_correction && 2 * s.steps <= q.max_steps {
+        // A finer transcription only where the transcription's own error estimate, the
+        // same torques on twice the steps, reproduces the broken rows; a failure that the
+        // finer grid does not see is not the grid's.
+        if finer_grid_explains(robot, s, r, &broken)? {
+            next.steps = 2 * s.steps;
+            changed = true;
+        }
+    }
+    // In the same level, the modes that ring above the cutoff join the rest rows.
     if s.rest == RestCondition::Modal && q.adaptive_rest {
         let limit = q.max_rest_hz_per_knot_rate * (s.knots - 1) as f64 / r.t_f;
         let flexible = &modes[2.min(modes.len())..];
@@ -166,7 +179,67 @@ fn next_level(s: &OptimizeSettings, r: &OptimizeResult) -> Option<(OptimizeSetti
         }
     }
     if q.defect_correction {
-        return Some((next, true));
+        return Ok(Some((next, true)));
     }
-    changed.then_some((next, false))
+    Ok(changed.then_some((next, false)))
+}
+
+/// The rows a replay breaks that the transcription had met.
+struct Broken {
+    tip: bool,
+    path: bool,
+    /// Indices into [`OptimizeResult::replay_modes`] of the modes at rest that ring.
+    modes: Vec<usize>,
+}
+
+impl Broken {
+    fn any(&self) -> bool {
+        self.tip || self.path || !self.modes.is_empty()
+    }
+}
+
+/// Whether the transcription with twice the steps, run at the optimum `r.x`, brings some
+/// broken row at least [`super::RefineSettings::explained_share`] of the way from the
+/// transcription's value to the replay's: the final tip error, the path RMS, or a mode's
+/// tip motion (projected as in [`super::verify::mode_rings`]; the transcription met that
+/// mode's rest rows, so its own value is taken as zero).
+fn finer_grid_explains(
+    robot: &Robot,
+    s: &OptimizeSettings,
+    r: &OptimizeResult,
+    broken: &Broken,
+) -> Result<bool, PlanError> {
+    let mut fine = s.clone();
+    fine.steps = 2 * s.steps;
+    let mut setup = set_up(robot, &fine)?;
+    let problem = &mut setup.problem;
+    let pass = problem.sim.run(&r.x, false)?;
+    let state = State {
+        t: r.t_f,
+        theta: pass.theta.clone(),
+        rate: pass.rate.clone(),
+        accel: pass.accel.clone(),
+    };
+    let path_rms = (pass.path_integral / r.t_f).sqrt();
+    let model = &problem.sim.model;
+    let tip = model.tip(&state.theta);
+    let target = problem.target;
+    let tip_error = (tip[0] - target[0]).hypot(tip[1] - target[1]);
+    let rings = mode_rings(model, &problem.rest.theta_end, &state, s.vibration_window)?;
+    let share = s.refine.explained_share;
+    // The finer grid closes at least `share` of the gap to the replay (a finer grid that
+    // moves the row as far the other way, as the stiff brackets' modes make it on a short
+    // slew, does not).
+    let explains = |fine: f64, own: f64, replay: f64| {
+        (fine - replay).abs() <= (1.0 - share) * (own - replay).abs()
+    };
+    Ok(
+        (broken.tip && explains(tip_error, r.final_tip_error_m, r.replay_final_tip_error_m))
+            || (broken.path && explains(path_rms, r.path_rms_m, r.replay_path_rms_m))
+            || broken.modes.iter().any(|&i| {
+                rings.get(i).is_some_and(|m| {
+                    explains(m.tip_amplitude_m, 0.0, r.replay_modes[i].tip_amplitude_m)
+                })
+            }),
+    )
 }
