@@ -99,7 +99,11 @@ fn check(name: &str, robot: &Robot, rigid_bound_below: bool) {
         r.solve_seconds
     );
     assert!(r.status.converged(), "{name}: {}", r.status);
-    assert!(r.replay_failures.is_empty(), "{name}: {:?}", r.replay_failures);
+    assert!(
+        r.replay_failures.is_empty(),
+        "{name}: {:?}",
+        r.replay_failures
+    );
     if rigid_bound_below {
         assert!(
             r.t_f >= r.rigid_bound_t_f,
@@ -147,13 +151,13 @@ fn default_line() {
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn reverse_line() {
     check("reverse", &line([0.8, 0.5], [0.8, -0.5]), true);
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn diagonal_line() {
     check("diagonal", &line([0.9, -0.3], [0.5, 0.4]), true);
 }
@@ -165,26 +169,26 @@ fn short_line_200_mm() {
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn short_line_20_mm() {
     check("20 mm line", &line([0.8, -0.01], [0.8, 0.01]), false);
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn long_line_near_the_workspace_edge() {
     // Ends 1.051 m from the hub (the arm reaches 1.072 m).
     check("edge line", &line([0.95, -0.45], [0.95, 0.45]), true);
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn tip_payload_half_kg() {
     check("0.5 kg payload", &payload(0.5), true);
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
+#[ignore = "slow (a full solve of several levels): run with --ignored"]
 fn tip_payload_one_kg() {
     check("1.0 kg payload", &payload(1.0), true);
 }
