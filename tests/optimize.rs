@@ -91,8 +91,7 @@ fn default_problem_from_cold_start_and_replay() {
     assert!(r.trajectory.samples[0].tau1.abs() < 1e-12);
 
     // Warm start from the optimum in its own transcription and rest rows: the Newton
-    // method's test
-    // passes at once, t_f unchanged, and the replay holds again.
+    // method's test passes at once, t_f unchanged, and the replay holds again.
     let at_last = OptimizeSettings {
         steps: last.steps,
         cutoff_hz: last.cutoff_hz,
