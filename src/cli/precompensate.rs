@@ -161,6 +161,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             serde_json::json!({"method": "versine", "K2": v.k2, "Omega": v.omega, "t0": v.t0})
         }
         ElbowMethod::WindowInverse(tf) => serde_json::json!({"method": "window_inverse", "tf": tf}),
+        ElbowMethod::WindowInverseWithLoad(op) => {
+            serde_json::json!({"method": "window_inverse_with_load", "tf": op.tf, "g": op.g})
+        }
         ElbowMethod::ServoModel(m) => serde_json::json!({"method": "servo_model", "servo": m}),
     };
     if args.json {
@@ -171,6 +174,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "tail_s": p.tail_s,
             "hub": match hub {
                 HubMethod::Inverse(tf) => serde_json::json!({"method": "inverse", "tf": tf}),
+                HubMethod::InverseWithLoad(op) => {
+                    serde_json::json!({"method": "inverse_with_load", "tf": op.tf, "g": op.g})
+                }
                 HubMethod::ServoModel(m) => serde_json::json!({"method": "servo_model", "servo": m}),
                 HubMethod::Optimal => serde_json::json!({"method": "optimal"}),
             },

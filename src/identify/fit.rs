@@ -437,44 +437,15 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
     let tf = from_logs(&res.x);
     p.simulate(&tf);
     let m = used.len();
-    let sse: f64 = used.iter().map(|&i| (p.sim[i] - y[i]).powi(2)).sum();
-    let mean = yw.iter().sum::<f64>() / m as f64;
-    let sst: f64 = yw.iter().map(|v| (v - mean).powi(2)).sum();
-    let rms_error = (sse / m as f64).sqrt();
+    let q = quality(&p.sim, y, &used);
+    let rms_error = q.rms;
     // JᵀJ symmetrized (the inverse of a symmetric matrix by LU is symmetric only to
-    // round-off), its eigenvalues for the condition number.
+    // round-off).
     let jtj = 0.5 * (res.jtj + res.jtj.transpose());
-    let eig = jtj.symmetric_eigenvalues();
-    let (emin, emax) = eig
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
-    let condition_number = if emin > 0.0 && emax > 0.0 {
-        (emax / emin).sqrt()
-    } else {
-        f64::INFINITY
-    };
-    let (correlation, relative_std) = match jtj.try_inverse() {
-        Some(c) if (0..4).all(|i| c[(i, i)] > 0.0) => {
-            let c = 0.5 * (c + c.transpose());
-            let mut corr = [[0.0; 4]; 4];
-            for (i, row) in corr.iter_mut().enumerate() {
-                for (j, v) in row.iter_mut().enumerate() {
-                    *v = if i == j {
-                        1.0
-                    } else {
-                        c[(i, j)] / (c[(i, i)] * c[(j, j)]).sqrt()
-                    };
-                }
-            }
-            let s2 = 2.0 * res.cost / (m.saturating_sub(4).max(1)) as f64;
-            let rel = [0, 1, 2, 3].map(|i| (s2 * c[(i, i)]).sqrt());
-            (Some(corr), Some(rel))
-        }
-        _ => (None, None),
-    };
+    let (condition_number, correlation, relative_std) = covariance(&jtj, res.cost, m);
     let coefs = [tf.k, tf.n0, tf.d1, tf.d0];
     let std_error = relative_std.map(|r| std::array::from_fn(|i| r[i] * coefs[i]));
-    let r2 = 1.0 - sse / sst;
+    let r2 = q.r2;
     let fit_status = classify(
         s,
         res.status,
@@ -482,6 +453,7 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         &p.lower,
         &p.upper,
         &coefs,
+        &NAMES,
         relative_std.as_ref(),
         condition_number,
         r2,
@@ -494,7 +466,7 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
             ("d1", tf.d1),
             ("d0", tf.d0),
             ("rms_error", rms_error),
-            ("R²", 1.0 - sse / sst),
+            ("R²", r2),
         ],
     )
     .map_err(IdentifyError::Output)?;
@@ -506,7 +478,7 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
         zero: tf.zero(),
         dc_gain: tf.dc_gain(),
         rms_error,
-        nrmse: rms_error / range,
+        nrmse: q.nrmse,
         r2,
         correlation,
         relative_std,
@@ -528,25 +500,26 @@ pub fn identify(log: &ServoLog, s: &IdentifySettings) -> Result<Fit, IdentifyErr
 /// bound, not converged, degenerate (singular, a relative standard error above the limit),
 /// ill-conditioned, poor fit, ok.
 #[allow(clippy::too_many_arguments)]
-fn classify(
+pub(super) fn classify<const N: usize>(
     s: &IdentifySettings,
     lm_status: LmStatus,
-    x: &SVector<f64, 4>,
-    lower: &SVector<f64, 4>,
-    upper: &SVector<f64, 4>,
-    coefs: &[f64; 4],
-    relative_std: Option<&[f64; 4]>,
+    x: &SVector<f64, N>,
+    lower: &SVector<f64, N>,
+    upper: &SVector<f64, N>,
+    coefs: &[f64; N],
+    names: &[&str; N],
+    relative_std: Option<&[f64; N]>,
     condition: f64,
     r2: f64,
 ) -> FitStatus {
     // "At a bound": within 1e-6 of it in the logarithm (the box projects trial points,
     // so a coefficient pushed beyond sits on the bound itself).
-    for j in 0..4 {
+    for j in 0..N {
         for (b, side) in [(lower[j], "lower"), (upper[j], "upper")] {
             if (x[j] - b).abs() <= 1e-6 {
                 return FitStatus::Degenerate(format!(
                     "{} = {} at the {side} bound {} of the search box (the data do not hold it inside the range the sampling can show)",
-                    NAMES[j],
+                    names[j],
                     fmt_num(coefs[j]),
                     fmt_num(b.exp())
                 ));
@@ -563,10 +536,10 @@ fn classify(
             "the Gauss–Newton matrix is singular: the coefficients are not identifiable from the data".into(),
         );
     };
-    if let Some(j) = (0..4).find(|&j| rel[j].is_nan() || rel[j] > s.max_relative_std) {
+    if let Some(j) = (0..N).find(|&j| rel[j].is_nan() || rel[j] > s.max_relative_std) {
         return FitStatus::Degenerate(format!(
             "{} = {} has a relative standard error of {} % (above {} %)",
-            NAMES[j],
+            names[j],
             fmt_num(coefs[j]),
             fmt_num(100.0 * rel[j]),
             fmt_num(100.0 * s.max_relative_std)
@@ -589,8 +562,75 @@ fn classify(
     FitStatus::Ok
 }
 
+/// The error figures of a simulated output against the measured one on the samples `used`.
+pub(super) struct Quality {
+    pub rms: f64,
+    pub nrmse: f64,
+    pub r2: f64,
+}
+
+/// SSE, RMS error, RMS error / peak-to-peak and R² = 1 − SSE/SST (SST about the mean) of
+/// `sim` against `y` on the samples `used` (not empty).
+pub(super) fn quality(sim: &[f64], y: &[f64], used: &[usize]) -> Quality {
+    let m = used.len().max(1) as f64;
+    let sse: f64 = used.iter().map(|&i| (sim[i] - y[i]).powi(2)).sum();
+    let mean = used.iter().map(|&i| y[i]).sum::<f64>() / m;
+    let sst: f64 = used.iter().map(|&i| (y[i] - mean).powi(2)).sum();
+    let (mn, mx) = used
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &i| {
+            (a.min(y[i]), b.max(y[i]))
+        });
+    let rms = (sse / m).sqrt();
+    Quality {
+        rms,
+        nrmse: rms / (mx - mn),
+        r2: 1.0 - sse / sst,
+    }
+}
+
+/// From the (symmetric) Gauss–Newton matrix in the log-coefficients at the optimum, the
+/// cost ½‖r‖² and the number of samples: the condition number of the Jacobian
+/// (√(λ_max/λ_min) of JᵀJ, ∞ if singular), the correlation matrix and the relative standard
+/// errors (residual variance times the inverse; `None` if singular).
+#[allow(clippy::type_complexity)]
+pub(super) fn covariance<const N: usize>(
+    jtj: &nalgebra::SMatrix<f64, N, N>,
+    cost: f64,
+    samples: usize,
+) -> (f64, Option<[[f64; N]; N]>, Option<[f64; N]>) {
+    let jtj = DMatrix::<f64>::from_fn(N, N, |i, j| jtj[(i, j)]);
+    let eig = jtj.clone().symmetric_eigenvalues();
+    let (emin, emax) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+    let condition = if emin > 0.0 && emax > 0.0 {
+        (emax / emin).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    match jtj.try_inverse() {
+        Some(c) if (0..N).all(|i| c[(i, i)] > 0.0) => {
+            let c = 0.5 * (&c + c.transpose());
+            let corr = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    if i == j {
+                        1.0
+                    } else {
+                        c[(i, j)] / (c[(i, i)] * c[(j, j)]).sqrt()
+                    }
+                })
+            });
+            let s2 = 2.0 * cost / (samples.saturating_sub(N).max(1)) as f64;
+            let rel = std::array::from_fn(|i| (s2 * c[(i, i)]).sqrt());
+            (condition, Some(corr), Some(rel))
+        }
+        _ => (condition, None, None),
+    }
+}
+
 /// Sample range [lo, hi) of the window.
-fn window_indices(log: &ServoLog, w: Option<(f64, f64)>) -> Result<(usize, usize), IdentifyError> {
+pub(super) fn window_indices(log: &ServoLog, w: Option<(f64, f64)>) -> Result<(usize, usize), IdentifyError> {
     let (lo, hi) = match w {
         None => (0, log.len()),
         Some((t0, t1)) => {

@@ -18,10 +18,12 @@
 //! ```
 pub mod fit;
 pub mod lm;
+pub mod load;
 pub mod log;
 pub mod tf;
 
 pub use fit::{identify, search_box, Fit, FitStatus, IdentifyError, IdentifySettings, StartKind};
 pub use lm::{LmSettings, LmStatus};
+pub use load::{identify_with_load, LoadFit, LoadOperator};
 pub use log::{LogColumns, LogError, ServoLog};
 pub use tf::{Discrete, TfError, TransferFunction, PAPER_HUB_TF};

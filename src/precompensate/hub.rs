@@ -12,7 +12,7 @@
 //! w(0) = θ_d(0)/n_0, so a trajectory starting at rest gives θ_c(0) = θ_d(0)/G(0).
 
 use crate::identify::tf::{check_step, hermite_chain, hermite_hold};
-use crate::identify::{TfError, TransferFunction};
+use crate::identify::{LoadOperator, TfError, TransferFunction};
 use nalgebra::{SMatrix, Vector1};
 
 /// θ_c and θ̇_c of G⁻¹θ_d on a uniform grid of step `h`, from `qd`, `qd_dot`, `qd_ddot`
@@ -68,4 +68,40 @@ pub fn settling_time(tf: &TransferFunction, err0: f64, tol: f64) -> f64 {
     } else {
         (err0.abs() / tol).ln() / tf.n0
     }
+}
+
+/// The load part of the inverse of a [`LoadOperator`]: (g/K) τ/(s + n_0) and its exact
+/// derivative (g/K)(τ − n_0 v), v = τ/(s + n_0) integrated exactly for τ linear between
+/// samples, from its steady state v(0) = τ(0)/n_0. Added to G⁻¹θ_d it gives the command
+/// under which θ_m = θ_d when the joint's load is τ.
+pub fn load_term(
+    op: &LoadOperator,
+    h: f64,
+    tau: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>), TfError> {
+    op.tf.validate()?;
+    check_step(h)?;
+    if !(op.g.is_finite() && op.g >= 0.0) {
+        return Err(TfError::Invalid {
+            field: "g",
+            value: op.g,
+            expected: "a finite load gain g ≥ 0",
+        });
+    }
+    let (n0, gain) = (op.tf.n0, op.g / op.tf.k);
+    let a = (-n0 * h).exp();
+    // v_{k+1} = a v_k + b0 τ_k + b1 (τ_{k+1} − τ_k) for τ linear over the step.
+    let b0 = -(-n0 * h).exp_m1() / n0;
+    let b1 = (h - b0) / (n0 * h);
+    let mut v = tau.first().map_or(0.0, |t| t / n0);
+    let mut out = Vec::with_capacity(tau.len());
+    let mut out_dot = Vec::with_capacity(tau.len());
+    for i in 0..tau.len() {
+        if i > 0 {
+            v = a * v + b0 * tau[i - 1] + b1 * (tau[i] - tau[i - 1]);
+        }
+        out.push(gain * v);
+        out_dot.push(gain * (tau[i] - n0 * v));
+    }
+    Ok((out, out_dot))
 }

@@ -36,15 +36,17 @@
 
 pub mod elbow;
 pub mod hub;
+pub mod learn;
 pub mod search;
 pub mod servo_model;
 
 pub use elbow::{active_window, blend, Versine, PAPER_VERSINE};
+pub use learn::{learning_step, LearnSettings, Learner};
 pub use search::{search_versine, SearchResult, SearchStatus, VersineSearch};
 pub use servo_model::ServoModel;
 
 use crate::commands::{CommandSample, JointCommands};
-use crate::identify::{TfError, TransferFunction};
+use crate::identify::{LoadOperator, TfError, TransferFunction};
 use crate::io::fmt_num;
 use crate::trajectory::Trajectory;
 
@@ -58,6 +60,9 @@ pub enum HubMethod {
     Optimal,
     /// θ_c = G⁻¹ q_1* with the identified hub operator.
     Inverse(TransferFunction),
+    /// θ_c = G⁻¹ q_1* + (g/K) τ_1*/(s + n_0): the inverse of an operator identified with
+    /// the planned torque as a second input ([`crate::identify::load`]).
+    InverseWithLoad(LoadOperator),
     /// The inverse of the known servo loop with the optimal torque τ_1* as its load
     /// ([`servo_model`]).
     ServoModel(ServoModel),
@@ -72,6 +77,9 @@ pub enum ElbowMethod {
     Versine(Versine),
     /// The inverse of an Eq. (7) operator identified on the elbow, inside the active window.
     WindowInverse(TransferFunction),
+    /// The inverse of an operator identified on the elbow with the planned torque τ_2* as
+    /// a second input ([`crate::identify::load`]), inside the active window.
+    WindowInverseWithLoad(LoadOperator),
     /// The inverse of the known servo loop with the optimal torque τ_2* as its load
     /// ([`servo_model`]), over the whole trajectory (no window).
     ServoModel(ServoModel),
@@ -269,10 +277,14 @@ pub fn precompensate(
         s.tail_tolerance * (mx - mn).max(f64::MIN_POSITIVE)
     };
     let mut needed: f64 = 0.0;
-    if let HubMethod::Inverse(tf) = hub {
-        let (qc, _) = hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
+    if let Some((tf, load)) = hub_operator(hub) {
+        let (qc, _) = hub::inverse(&tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
+        let extra = match load {
+            Some(op) => hub::load_term(&op, h, &tau1).map_err(hub_err)?.0[n - 1],
+            None => 0.0,
+        };
         let end = q1[n - 1] / tf.dc_gain();
-        needed = needed.max(hub::settling_time(tf, qc[n - 1] - end, tol(&q1)));
+        needed = needed.max(hub::settling_time(&tf, qc[n - 1] + extra - end, tol(&q1)));
     }
     if let Some(m) = hub_servo_model(hub) {
         let (e, _) = m.command_offset(h, &hub_motor_torque(&m, &tau1, &q1d, &q1dd));
@@ -310,6 +322,10 @@ pub fn precompensate(
     let (q1c, q1cd) = match hub {
         HubMethod::Optimal => (q1.clone(), q1d.clone()),
         HubMethod::Inverse(tf) => hub::inverse(tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?,
+        HubMethod::InverseWithLoad(op) => {
+            let (c, cd) = hub::inverse(&op.tf, h, &q1, &q1d, &q1dd).map_err(hub_err)?;
+            with_offset(&c, &cd, hub::load_term(op, h, &tau1).map_err(hub_err)?)
+        }
         HubMethod::ServoModel(m) => with_offset(
             &q1,
             &q1d,
@@ -329,13 +345,22 @@ pub fn precompensate(
         _ => (q2.clone(), q2d.clone()),
     };
     if let Some(win) = window {
+        let elbow_err = |error| PrecompError::Tf {
+            which: "elbow",
+            error,
+        };
         let inverse = match elbow_method {
-            ElbowMethod::WindowInverse(tf) => Some(hub::inverse(tf, h, &q2, &q2d, &q2dd).map_err(
-                |error| PrecompError::Tf {
-                    which: "elbow",
-                    error,
-                },
-            )?),
+            ElbowMethod::WindowInverse(tf) => {
+                Some(hub::inverse(tf, h, &q2, &q2d, &q2dd).map_err(elbow_err)?)
+            }
+            ElbowMethod::WindowInverseWithLoad(op) => {
+                let (c, cd) = hub::inverse(&op.tf, h, &q2, &q2d, &q2dd).map_err(elbow_err)?;
+                Some(with_offset(
+                    &c,
+                    &cd,
+                    hub::load_term(op, h, &tau2).map_err(elbow_err)?,
+                ))
+            }
             _ => None,
         };
         for i in 0..t.len() {
@@ -394,6 +419,11 @@ fn describe_hub(hub: &HubMethod) -> String {
     match hub {
         HubMethod::Optimal => "hub command q1* (no precompensation)".into(),
         HubMethod::Inverse(tf) => format!("hub inverse of Eq. (7) with {}", describe_tf(tf)),
+        HubMethod::InverseWithLoad(op) => format!(
+            "hub inverse of Eq. (7) with the planned torque as a load, {}, g = {}",
+            describe_tf(&op.tf),
+            fmt_num(op.g)
+        ),
         HubMethod::ServoModel(m) => format!("hub servo-model inverse with {}", describe_servo(m)),
     }
 }
@@ -412,6 +442,11 @@ fn describe_elbow(elbow: &ElbowMethod) -> String {
         ElbowMethod::WindowInverse(tf) => {
             format!("elbow windowed inverse of Eq. (7) with {}", describe_tf(tf))
         }
+        ElbowMethod::WindowInverseWithLoad(op) => format!(
+            "elbow windowed inverse of Eq. (7) with the planned torque as a load, {}, g = {}",
+            describe_tf(&op.tf),
+            f(op.g)
+        ),
         ElbowMethod::ServoModel(m) => {
             format!("elbow servo-model inverse with {}", describe_servo(m))
         }
@@ -438,6 +473,15 @@ fn describe_servo(m: &ServoModel) -> String {
         f(m.rotor_inertia),
         f(m.friction)
     )
+}
+
+/// The hub's identified operator and its load part, if the hub is inverted.
+fn hub_operator(hub: &HubMethod) -> Option<(TransferFunction, Option<LoadOperator>)> {
+    match hub {
+        HubMethod::Inverse(tf) => Some((*tf, None)),
+        HubMethod::InverseWithLoad(op) => Some((op.tf, Some(*op))),
+        _ => None,
+    }
 }
 
 fn hub_servo_model(hub: &HubMethod) -> Option<ServoModel> {
@@ -477,7 +521,7 @@ fn elbow_motor_torque(
 /// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
 /// s), the first and last values held beyond the ends. The same kernel applied to q, q̇, q̈
 /// keeps them each other's derivatives (away from the ends, where the arm is at rest).
-fn smooth(v: &mut [f64], h: f64, sigma: f64) {
+pub(crate) fn smooth(v: &mut [f64], h: f64, sigma: f64) {
     let half = (3.0 * sigma / h).ceil() as isize;
     let w: Vec<f64> = (-half..=half)
         .map(|k| (-0.5 * (k as f64 * h / sigma).powi(2)).exp())
