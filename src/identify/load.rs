@@ -397,3 +397,76 @@ fn start(p: &mut Problem, single: &TransferFunction, g_min: f64) -> (LoadOperato
     }
     (best.1, evals)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A known operator with a load: the command a ramp and hold, the load a torque pulse
+    /// pair (the arm's reaction to an acceleration and a deceleration).
+    fn case(tau_scale: f64) -> (ServoLog, Vec<f64>, LoadOperator) {
+        let h = 1e-3;
+        let truth = LoadOperator {
+            tf: TransferFunction {
+                k: 1000.0 / 3.0,
+                n0: 10.0,
+                d1: 1000.0 / 3.0 + 5.0,
+                d0: 10000.0 / 3.0,
+            },
+            g: 1.0 / 3.0 * 1000.0 / 1000.0 * 100.0,
+        };
+        let n = 2500;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * h).collect();
+        let u: Vec<f64> = t.iter().map(|&t| (t / 0.9).min(1.0)).collect();
+        let tau: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                let bump = |c: f64| (-((t - c) / 0.08f64).powi(2)).exp();
+                tau_scale * (bump(0.3) - bump(0.7))
+            })
+            .collect();
+        let mut y = truth.simulate(h, &u, &tau).unwrap();
+        // Encoder quantization (4096 counts/rev) and 0.5 mrad pseudo-random noise.
+        let q = 2.0 * std::f64::consts::PI / 4096.0;
+        let mut seed = 12345u64;
+        for v in &mut y {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let r = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt();
+            *v = ((*v + 5e-4 * r) / q).round() * q;
+        }
+        (ServoLog::new(t, u, y, "synthetic").unwrap(), tau, truth)
+    }
+
+    #[test]
+    fn a_known_operator_with_a_load_is_recovered_from_a_quantized_noisy_log() {
+        let (log, tau, truth) = case(3.0);
+        let fit = identify_with_load(&log, &tau, &IdentifySettings::default()).unwrap();
+        let (a, b) = (&fit.operator, &truth);
+        let pairs = [
+            (a.tf.k, b.tf.k),
+            (a.tf.n0, b.tf.n0),
+            (a.tf.d1, b.tf.d1),
+            (a.tf.d0, b.tf.d0),
+            (a.g, b.g),
+        ];
+        for (i, (x, y)) in pairs.iter().enumerate() {
+            assert!((x / y - 1.0).abs() < 0.05, "{}: {x} vs {y}", NAMES[i]);
+        }
+        assert!(fit.r2 > 0.999, "R² {}", fit.r2);
+        // The load's part of the motion is what the single-input fit cannot explain.
+        let single = crate::identify::identify(&log, &IdentifySettings::default()).unwrap();
+        assert!(fit.rms_error < 0.5 * single.rms_error, "{} vs {}", fit.rms_error, single.rms_error);
+    }
+
+    #[test]
+    fn a_log_without_a_load_leaves_g_undetermined_and_says_so() {
+        let (log, tau, _) = case(0.0);
+        let fit = identify_with_load(&log, &tau, &IdentifySettings::default());
+        // τ = 0: nothing to identify g from; the start's linear least squares is singular
+        // in g, and the fit ends with g on its lower bound or undetermined.
+        let fit = fit.unwrap();
+        assert!(!fit.fit_status.is_ok(), "{}", fit.fit_status);
+        let bad = identify_with_load(&log, &tau[1..], &IdentifySettings::default());
+        assert!(bad.unwrap_err().to_string().contains("one load value per log sample"));
+    }
+}

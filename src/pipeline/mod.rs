@@ -26,8 +26,8 @@ use crate::fem::{inverse_kinematics, FeModel};
 use crate::identify::{self, Fit, IdentifySettings};
 use crate::plan::{optimize, OptimizeResult, OptimizeSettings};
 use crate::precompensate::{
-    precompensate, search_versine, ElbowMethod, HubMethod, PrecompSettings, SearchResult,
-    ServoModel, Versine, VersineSearch,
+    learn, precompensate, search_versine, ElbowMethod, HubMethod, LearnSettings, Learner,
+    PrecompSettings, SearchResult, ServoModel, Versine, VersineSearch,
 };
 use crate::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
 use crate::trajectory::Trajectory;
@@ -85,6 +85,14 @@ pub struct PipelineSettings {
     pub hub_iterations: usize,
     /// See `hub_iterations`: relative change of the coefficients. Default 0.01.
     pub hub_iteration_tolerance: f64,
+    /// The learning route to C by the identified operators ([`crate::precompensate::learn`]):
+    /// from B's run, each run's low-passed encoder error is corrected by the inverse of the
+    /// operators identified on B (hub on its whole log, elbow in its active window; an
+    /// elbow operator that is not ok is replaced by the unit operator); the run with the
+    /// smallest maximum tip deviation on [0, t_f] is kept, and C by the identified operators
+    /// is the better of it and the single inverse (the paper's step). Default
+    /// [`LearnSettings::default`] (10 runs); `iterations` 0 switches it off.
+    pub learning: LearnSettings,
     /// Run the later stages on the optimizer's best point when it violates a constraint
     /// (the summary says so). Default false: stop with the optimizer's report. A feasible
     /// point that did not pass the optimality test always goes on (`optimize.converged` is
@@ -111,6 +119,7 @@ impl Default for PipelineSettings {
             saturation_recovery_s: 0.05,
             hub_iterations: 4,
             hub_iteration_tolerance: 0.01,
+            learning: LearnSettings::default(),
             continue_infeasible: false,
             command_line: None,
         }
@@ -179,6 +188,9 @@ impl PipelineSettings {
         self.versine_search
             .validate()
             .map_err(|e| setting_of("versine_search", e))?;
+        self.learning
+            .validate()
+            .map_err(|e| setting_of("learning", e))?;
         if self.report && !cfg!(feature = "plot") {
             return Err(PipelineError::Setting {
                 field: "report",
@@ -355,6 +367,15 @@ pub struct PipelineResult {
     pub hub_inverted: bool,
     /// The elbow operator identified on the hub-precompensated run (if the fit succeeded).
     pub elbow_fit: Option<Fit>,
+    /// Which route gave [`PipelineResult::c_identified`]: "paper_step" (the identified
+    /// operators inverted once, Eq. 7–9) or "learning" ([`PipelineSettings::learning`]).
+    pub identified_route: &'static str,
+    /// The paper's step's C run (the single inverse), whichever route is reported.
+    pub c_paper_step: crate::testbed::TestbedMetrics,
+    /// The learning route: the correction operator of each joint ("inverse", "unit" or
+    /// "none") and the metrics of each run (run 0 is B), empty if switched off.
+    pub learning_learners: [&'static str; 2],
+    pub learning_runs: Vec<crate::testbed::TestbedMetrics>,
     /// Why strategy C is the run it is, in words.
     pub c_reason: String,
     /// Notes on fallbacks taken (a fit not inverted, a candidate dropped), in words.
@@ -589,6 +610,7 @@ pub fn run_pipeline(
             }
         })?;
     let hub_inverted = hub_fit.fit_status.is_ok();
+    let first_hub_fit = hub_fit.clone();
     let hub = if hub_inverted {
         HubMethod::Inverse(hub_fit.tf)
     } else {
@@ -760,7 +782,74 @@ pub fn run_pipeline(
     emit(progress, Event::Started(Stage::TestbedC))?;
     let t0 = Instant::now();
     let c_cmd = precompensate(tr, &hub, &candidates[elbow_choice].elbow, &precomp)?;
-    let c_identified = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
+    let paper_c = testbed("C", Strategy::C(c_cmd.commands.clone()), &settings.testbed)?;
+    let c_paper_step = paper_c.metrics;
+    let (mut c_identified, mut commands_c_identified) = (paper_c, c_cmd.commands);
+    let mut identified_route = "paper_step";
+    // The learning route from B, with the operators identified on B.
+    let ls = settings.learning;
+    let elbow_on_b = match window {
+        Some(w) if ls.iterations > 0 => {
+            let mut es = settings.identify;
+            es.window = Some(w);
+            identify::identify(&fit_log(robot, settings, &b, 2)?, &es).ok()
+        }
+        _ => None,
+    };
+    let learners = [
+        if first_hub_fit.fit_status.is_ok() {
+            Learner::Inverse(first_hub_fit.tf)
+        } else {
+            Learner::None
+        },
+        match &elbow_on_b {
+            Some(f) if f.fit_status.is_ok() => Learner::Inverse(f.tf),
+            _ => Learner::Unit,
+        },
+    ];
+    let learner_name = |l: &Learner| match l {
+        Learner::Inverse(_) => "inverse",
+        Learner::Unit => "unit",
+        Learner::None => "none",
+    };
+    let learning_learners = [learner_name(&learners[0]), learner_name(&learners[1])];
+    let mut learning_runs = Vec::new();
+    if ls.iterations > 0 {
+        if learners[1] == Learner::Unit {
+            notes.push(format!(
+                "learning: the elbow operator identified on B is not ok ({}); the elbow's correction uses the unit operator",
+                elbow_on_b
+                    .as_ref()
+                    .map_or("not identified".to_string(), |f| f.fit_status.to_string())
+            ));
+        }
+        let learn_ts = TestbedSettings {
+            settle_time: ls.extend_s,
+            ..settings.testbed.clone()
+        };
+        let mut cmd = learn::extend(&crate::commands::JointCommands::from_trajectory(tr), ls.extend_s);
+        let mut run = b.clone();
+        let mut best: Option<(f64, crate::commands::JointCommands)> = None;
+        learning_runs.push(run.metrics);
+        for it in 1..=ls.iterations {
+            let error = learning_error(&run, tr, &cmd)?;
+            learn::learning_step(&mut cmd, [&error[0], &error[1]], learners, window, &ls)?;
+            run = testbed("C, learning", Strategy::C(cmd.clone()), &learn_ts)?;
+            emit(progress, Event::Tick(Stage::TestbedC, it))?;
+            learning_runs.push(run.metrics);
+            let d = run.metrics.max_tip_deviation_m;
+            if best.as_ref().is_none_or(|(bd, _)| d < *bd) {
+                best = Some((d, cmd.clone()));
+            }
+        }
+        if let Some((d, cmd)) = best {
+            if d < c_identified.metrics.max_tip_deviation_m {
+                c_identified = testbed("C", Strategy::C(cmd.clone()), &settings.testbed)?;
+                commands_c_identified = cmd;
+                identified_route = "learning";
+            }
+        }
+    }
     timed(Stage::TestbedC, progress, t0)?;
 
     emit(progress, Event::Started(Stage::ServoModel))?;
@@ -819,6 +908,10 @@ pub fn run_pipeline(
         hub_iterations: hub_history,
         hub_inverted,
         elbow_fit,
+        identified_route,
+        c_paper_step,
+        learning_learners,
+        learning_runs,
         c_reason,
         notes,
         versine,
@@ -826,7 +919,7 @@ pub fn run_pipeline(
         elbow_candidates: candidates,
         elbow_choice,
         elbow_window: window,
-        commands_c_identified: c_cmd.commands,
+        commands_c_identified,
         commands_c_servo_model: servo_cmd.commands,
         stage_seconds: Vec::new(),
         total_seconds: 0.0,
@@ -878,6 +971,33 @@ impl PipelineResult {
             _ => &self.commands_c_identified,
         }
     }
+}
+
+/// θ_d − θ_m of both joints at each sample of `cmd` from `run`'s encoder log (q* held after
+/// t_f); the log must cover the commands on the same time grid.
+fn learning_error(
+    run: &TestbedRun,
+    tr: &Trajectory,
+    cmd: &crate::commands::JointCommands,
+) -> Result<[Vec<f64>; 2], PipelineError> {
+    let rows = &run.log.rows;
+    let n = cmd.samples.len();
+    let last = tr.samples[tr.samples.len() - 1];
+    let h = if n > 1 { cmd.samples[1].t - cmd.samples[0].t } else { 1.0 };
+    if rows.len() < n || (0..n).any(|i| (rows[i].t - cmd.samples[i].t).abs() > 1e-6 * h) {
+        return Err(PipelineError::Setting {
+            field: "learning.extend_s",
+            value: format!("{} log rows for {n} command samples", rows.len()),
+            expected: "a testbed log on the commands' time grid covering them",
+        });
+    }
+    let mut e = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    for (i, r) in rows.iter().take(n).enumerate() {
+        let s = tr.samples.get(i).unwrap_or(&last);
+        e[0].push(s.q1 - r.q1_enc);
+        e[1].push(s.q2 - r.q2_enc);
+    }
+    Ok(e)
 }
 
 /// Largest relative change of the four coefficients from `a` to `b`.

@@ -225,6 +225,17 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "C_servo_model": metrics(&r.c_servo_model),
         },
         "C_method": r.c_method.name(),
+        "C_identified_route": r.identified_route,
+        "C_identified_routes": {
+            "paper_step": metrics_of(&r.c_paper_step),
+            "learning": {
+                "learners": { "hub": r.learning_learners[0], "elbow": r.learning_learners[1] },
+                "update": "u <- u + gain * G^-1 F (q* - q_enc), F a Gaussian low-pass, G identified on B's run (elbow inside its active window)",
+                "runs": r.learning_runs.iter().map(metrics_of).collect::<Vec<_>>(),
+                "kept": "the run with the smallest max_tip_deviation_m on [0, t_f]",
+            },
+            "reported": "the route with the smaller maximum tip deviation on [0, t_f]",
+        },
         "C_reason": r.c_reason,
         "metric_windows_s": {
             "max_tip_deviation_m": [0.0, t_f],
