@@ -1,8 +1,10 @@
-//! C by operators identified with the planned torque as a second input, measured on the
-//! default arm and line (ignored: tens of testbed runs; `FLEXSLEW_TRAJ=trajectory.csv
-//! cargo test --release --test identify_load_routes -- --ignored --nocapture`, and
-//! `FLEXSLEW_STIFF=1` for the stiffer servo gains hub K_p 120 K_D 12, elbow K_p 16 K_D 1.2).
-//! Printed, not asserted: the figures are the record in `docs/identification.md`.
+//! Two routes to C by the identified operators, measured on the default arm and line
+//! (ignored: tens of testbed runs each; `FLEXSLEW_TRAJ=trajectory.csv cargo test --release
+//! --test identify_load_routes -- --ignored --nocapture`, `FLEXSLEW_STIFF=1` for the stiffer
+//! servo gains hub K_p 120 K_D 12, elbow K_p 16 K_D 1.2): `load_routes`, operators with the
+//! planned torque as a second input, inverted and iterated; `learning_routes`, the
+//! pipeline's learning iteration with its knobs. Printed, not asserted: the figures are the
+//! record in `docs/identification.md`.
 use flexslew::identify::{identify, identify_with_load, IdentifySettings, LoadFit, ServoLog};
 use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings};
 use flexslew::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
@@ -35,9 +37,13 @@ fn planned(tr: &Trajectory, t: &[f64], j: u8) -> Vec<f64> {
     let h = tr.samples[1].t - tr.samples[0].t;
     t.iter()
         .map(|&t| {
-            tr.samples
-                .get((t / h).round() as usize)
-                .map_or(0.0, |s| if j == 1 { s.tau1 } else { s.tau2 })
+            tr.samples.get((t / h).round() as usize).map_or(0.0, |s| {
+                if j == 1 {
+                    s.tau1
+                } else {
+                    s.tau2
+                }
+            })
         })
         .collect()
 }
@@ -123,7 +129,10 @@ fn load_routes() {
     )
     .unwrap()
     .elbow_window;
-    println!("t_f {:.4} s, elbow window {window:?}, smoothing {smoothing}", tr.duration());
+    println!(
+        "t_f {:.4} s, elbow window {window:?}, smoothing {smoothing}",
+        tr.duration()
+    );
     let b = run_testbed(&robot, &tr, Strategy::B, &ts).unwrap();
     show("B", &b);
     let fit_on = |r: &TestbedRun, j: u8| {
@@ -182,109 +191,16 @@ fn load_routes() {
     let _ = hub;
 }
 
-/// Zero-phase Gaussian smoothing (as the precompensator's), ends held.
-fn smooth(v: &[f64], h: f64, sigma: f64) -> Vec<f64> {
-    let half = (3.0 * sigma / h).ceil() as isize;
-    let w: Vec<f64> = (-half..=half)
-        .map(|k| (-0.5 * (k as f64 * h / sigma).powi(2)).exp())
-        .collect();
-    let total: f64 = w.iter().sum();
-    let n = v.len() as isize;
-    (0..v.len())
-        .map(|i| {
-            let mut acc = 0.0;
-            for (j, wk) in w.iter().enumerate() {
-                let idx = (i as isize + j as isize - half).clamp(0, n - 1) as usize;
-                acc += wk * v[idx];
-            }
-            acc / total
-        })
-        .collect()
-}
-
-fn deriv(v: &[f64], h: f64) -> Vec<f64> {
-    let n = v.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            (v[b] - v[a]) / ((b - a) as f64 * h)
-        })
-        .collect()
-}
-
-/// One learning step: u ← u + G⁻¹ F (q* − y), F a Gaussian low-pass, for each joint with an
-/// operator (the elbow's blended into its window).
-#[allow(clippy::too_many_arguments)]
-fn ilc_step(
-    cmd: &mut flexslew::commands::JointCommands,
-    run: &TestbedRun,
-    tr: &Trajectory,
-    ops: [Option<flexslew::identify::TransferFunction>; 2],
-    window: Option<(f64, f64)>,
-    sigma: f64,
-    gain: f64,
-    unit_elbow: bool,
-) {
-    let h = tr.samples[1].t - tr.samples[0].t;
-    let n = cmd.samples.len();
-    let last = *tr.samples.last().unwrap();
-    for j in 0..2 {
-        let e: Vec<f64> = (0..n)
-            .map(|i| {
-                let s = tr.samples.get(i).copied().unwrap_or(last);
-                let r = &run.log.rows[i.min(run.log.rows.len() - 1)];
-                if j == 0 {
-                    s.q1 - r.q1_enc
-                } else {
-                    s.q2 - r.q2_enc
-                }
-            })
-            .collect();
-        let e: Vec<f64> = if std::env::var("FLEXSLEW_TAPER").is_ok() {
-            let t_f = last.t;
-            e.iter()
-                .enumerate()
-                .map(|(i, v)| {
-                    let x = ((i as f64 * h - t_f) / 0.2).clamp(0.0, 1.0);
-                    v * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
-                })
-                .collect()
-        } else {
-            e
-        };
-        let es = smooth(&e, h, sigma);
-        let ed = deriv(&es, h);
-        let edd = deriv(&ed, h);
-        let (du, dud) = match ops[j] {
-            Some(tf) => flexslew::precompensate::hub::inverse(&tf, h, &es, &ed, &edd).unwrap(),
-            None if j == 1 && unit_elbow => (es.clone(), ed.clone()),
-            None => continue,
-        };
-        for i in 0..n {
-            let t = cmd.samples[i].t;
-            let (b, bd) = if j == 1 {
-                match window {
-                    Some(w) => flexslew::precompensate::blend(t, w, 0.05),
-                    None => (0.0, 0.0),
-                }
-            } else {
-                (1.0, 0.0)
-            };
-            let s = &mut cmd.samples[i];
-            if j == 0 {
-                s.q1c += gain * du[i];
-                s.q1cdot += gain * dud[i];
-            } else {
-                s.q2c += gain * b * du[i];
-                s.q2cdot += gain * (b * dud[i] + bd * du[i]);
-            }
-        }
-    }
-}
-
+/// The learning route by hand (the pipeline's `learning`, with its knobs): from B, each
+/// run's encoder error low-passed and corrected by the inverse of the hub operator fitted on
+/// B (unit operator on the elbow unless its fit is ok). `FLEXSLEW_SIGMA` (default 0.05 s),
+/// `FLEXSLEW_GAIN` (0.5), `FLEXSLEW_ITERS` (10); `FLEXSLEW_REFIT=1` re-identifies on every
+/// run, `FLEXSLEW_DELTA=1` identifies on the change between the last two runs (each keeps
+/// the last ok operator).
 #[test]
 #[ignore]
-fn ilc_routes() {
+fn learning_routes() {
+    use flexslew::precompensate::learn::{extend, learning_step, LearnSettings, Learner};
     let mut robot = Robot::sandia();
     if std::env::var("FLEXSLEW_STIFF").is_ok() {
         robot.servos[0].kp = 120.0;
@@ -292,20 +208,29 @@ fn ilc_routes() {
         robot.servos[1].kp = 16.0;
         robot.servos[1].kd = 1.2;
     }
-    let tr = Trajectory::read_csv(std::path::Path::new(&std::env::var("FLEXSLEW_TRAJ").unwrap()))
-        .unwrap();
+    let tr = Trajectory::read_csv(std::path::Path::new(
+        &std::env::var("FLEXSLEW_TRAJ").unwrap(),
+    ))
+    .unwrap();
     let env = |k: &str, d: f64| {
         std::env::var(k)
             .ok()
             .and_then(|s| s.parse().ok())
             .unwrap_or(d)
     };
-    let sigma = env("FLEXSLEW_SIGMA", 0.02);
-    let gain = env("FLEXSLEW_GAIN", 1.0);
-    let iters = env("FLEXSLEW_ITERS", 8.0) as usize;
-    let unit_elbow = std::env::var("FLEXSLEW_UNIT_ELBOW").is_ok();
+    let ls = LearnSettings {
+        smoothing_s: env("FLEXSLEW_SIGMA", 0.05),
+        gain: env("FLEXSLEW_GAIN", 0.5),
+        iterations: env("FLEXSLEW_ITERS", 10.0) as usize,
+        ..LearnSettings::default()
+    };
+    let (refit, delta) = (
+        std::env::var("FLEXSLEW_REFIT").is_ok(),
+        std::env::var("FLEXSLEW_DELTA").is_ok(),
+    );
     let ts = TestbedSettings {
         node_log_every: 0,
+        settle_time: ls.extend_s,
         ..TestbedSettings::default()
     };
     let precomp = PrecompSettings::for_robot(&robot);
@@ -317,39 +242,30 @@ fn ilc_routes() {
     )
     .unwrap()
     .elbow_window;
-    // B's commands, extended by 1 s held at the end.
-    let mut cmd = flexslew::commands::JointCommands::from_trajectory(&tr);
-    let h = tr.samples[1].t - tr.samples[0].t;
-    let end = *cmd.samples.last().unwrap();
-    for k in 1..=1000 {
-        let mut s = end;
-        s.t = end.t + k as f64 * h;
-        s.q1cdot = 0.0;
-        s.q2cdot = 0.0;
-        cmd.samples.push(s);
-    }
+    let mut cmd = extend(
+        &flexslew::commands::JointCommands::from_trajectory(&tr),
+        ls.extend_s,
+    );
     let mut run = run_testbed(&robot, &tr, Strategy::C(cmd.clone()), &ts).unwrap();
-    show("B (extended)", &run);
-    let mut ops: [Option<flexslew::identify::TransferFunction>; 2] = [None, None];
-    let freeze = std::env::var("FLEXSLEW_FREEZE").is_ok();
-    let delta = std::env::var("FLEXSLEW_DELTA").is_ok();
+    show("B", &run);
+    let mut learners = [Learner::None, Learner::Unit];
     let mut prev: Option<TestbedRun> = None;
-    for it in 1..=iters {
+    for it in 1..=ls.iterations {
         for j in [1u8, 2] {
-            if freeze && it > 1 {
+            if it > 1 && !refit && !delta {
                 continue;
             }
             let mut log = log_of(&robot, &run, j);
-            if delta {
-                if let Some(p) = &prev {
-                    let pl = log_of(&robot, p, j);
-                    let n = log.len().min(pl.len());
-                    let du: Vec<f64> = (0..n).map(|i| log.command[i] - pl.command[i]).collect();
-                    let dy: Vec<f64> = (0..n).map(|i| log.measured[i] - pl.measured[i]).collect();
-                    let ex: Vec<bool> = (0..n).map(|i| log.is_excluded(i) || pl.is_excluded(i)).collect();
-                    log = ServoLog::new(log.t[..n].to_vec(), du, dy, "delta").unwrap();
-                    log.excluded = ex;
-                }
+            if let (true, Some(p)) = (delta, &prev) {
+                let pl = log_of(&robot, p, j);
+                let n = log.len().min(pl.len());
+                let du = (0..n).map(|i| log.command[i] - pl.command[i]).collect();
+                let dy = (0..n).map(|i| log.measured[i] - pl.measured[i]).collect();
+                let ex = (0..n)
+                    .map(|i| log.is_excluded(i) || pl.is_excluded(i))
+                    .collect();
+                log = ServoLog::new(log.t[..n].to_vec(), du, dy, "change").unwrap();
+                log.excluded = ex;
             }
             let s = IdentifySettings {
                 window: if j == 2 { window } else { None },
@@ -357,19 +273,36 @@ fn ilc_routes() {
             };
             match identify(&log, &s) {
                 Ok(f) if f.fit_status.is_ok() => {
-                    ops[usize::from(j - 1)] = Some(f.tf);
+                    learners[usize::from(j - 1)] = Learner::Inverse(f.tf);
                     println!(
                         "  joint {j}: ok R² {:.5} K {:.3} n0 {:.3} d1 {:.3} d0 {:.3}",
                         f.r2, f.tf.k, f.tf.n0, f.tf.d1, f.tf.d0
                     );
                 }
                 Ok(f) => println!("  joint {j}: {} (previous kept)", f.fit_status),
-                Err(e) => println!("  joint {j}: {e}"),
+                Err(e) => println!("  joint {j}: {e} (previous kept)"),
             }
         }
-        ilc_step(&mut cmd, &run, &tr, ops, window, sigma, gain, unit_elbow);
-        prev = Some(run.clone());
+        let n = cmd.samples.len();
+        let last = *tr.samples.last().unwrap();
+        let e: Vec<Vec<f64>> = (0..2)
+            .map(|j| {
+                (0..n)
+                    .map(|i| {
+                        let s = tr.samples.get(i).copied().unwrap_or(last);
+                        let r = &run.log.rows[i];
+                        if j == 0 {
+                            s.q1 - r.q1_enc
+                        } else {
+                            s.q2 - r.q2_enc
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        learning_step(&mut cmd, [&e[0], &e[1]], learners, window, &ls).unwrap();
+        prev = Some(run);
         run = run_testbed(&robot, &tr, Strategy::C(cmd.clone()), &ts).unwrap();
-        show(&format!("C, iteration {it}"), &run);
+        show(&format!("C, run {it}"), &run);
     }
 }

@@ -111,19 +111,33 @@ fn run_writes_the_whole_output_folder() {
     if let Some(e) = v["elbow"]["identified_tf"].as_object() {
         assert!(statuses.contains(&e["status"].as_str().unwrap()));
     }
-    // C by the identified operators (the hub operator fitted on the whole log without the
-    // saturated samples, the identify–invert step iterated, the elbow by Eq. 9), measured on
-    // the default line with the default truth model (friction, EI and tip-mass error) and
-    // planning at 90 % of the torque limits: 10.40 cm, joints 3.34° / 15.04° (B 17.19 cm; the
-    // paper's 2.5 cm and 1.0° are not reached, see docs/identification.md). Margins ~20 %.
+    // C by the identified operators: the better of the paper's step (12.22 cm measured) and
+    // the learning route (the inverse of the operators identified on B applied to each run's
+    // low-passed error, γ 0.5, σ 0.05 s, 10 runs), measured on the default line with the
+    // default truth model and planning at 90 % of the torque limits: learning, 3.44 cm,
+    // joints 5.10° / 6.81° (B 17.31 cm; the paper's 2.5 cm and 1.0° are not reached with
+    // the default servo gains, see docs/identification.md). Margins ~25 %.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
     let ci_j = |j: usize| ci["max_joint_error_deg"][j].as_f64().unwrap();
     assert!(
-        ci_dev < 0.125 && ci_dev < 0.75 * dev("B"),
+        ci_dev < 0.045 && ci_dev < 0.3 * dev("B"),
         "C identified {ci_dev}"
     );
-    assert!(ci_j(0) < 4.0 && ci_j(1) < 18.0, "{ci}");
+    assert!(ci_j(0) < 6.5 && ci_j(1) < 8.5, "{ci}");
+    assert_eq!(v["C_identified_route"], "learning");
+    let routes = &v["C_identified_routes"];
+    let paper = routes["paper_step"]["max_tip_deviation_m"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        ci_dev < 0.5 * paper,
+        "learning {ci_dev}, paper's step {paper}"
+    );
+    let runs = routes["learning"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 11, "B and 10 learning runs");
+    assert_eq!(runs[0]["max_tip_deviation_m"].as_f64(), Some(dev("B")));
+    assert_eq!(routes["learning"]["learners"]["hub"], "inverse");
     let iters = v["hub_iterations"].as_array().unwrap();
     assert!(
         !iters.is_empty() && iters[0]["fit"]["status"] == "ok",

@@ -630,7 +630,10 @@ pub(super) fn covariance<const N: usize>(
 }
 
 /// Sample range [lo, hi) of the window.
-pub(super) fn window_indices(log: &ServoLog, w: Option<(f64, f64)>) -> Result<(usize, usize), IdentifyError> {
+pub(super) fn window_indices(
+    log: &ServoLog,
+    w: Option<(f64, f64)>,
+) -> Result<(usize, usize), IdentifyError> {
     let (lo, hi) = match w {
         None => (0, log.len()),
         Some((t0, t1)) => {

@@ -43,14 +43,7 @@ impl LoadOperator {
     }
 }
 
-fn simulate_into(
-    d: &super::Discrete,
-    d0: f64,
-    g: f64,
-    u: &[f64],
-    tau: &[f64],
-    y: &mut [f64],
-) {
+fn simulate_into(d: &super::Discrete, d0: f64, g: f64, u: &[f64], tau: &[f64], y: &mut [f64]) {
     let (Some(&u0), Some(&t0)) = (u.first(), tau.first()) else {
         return;
     };
@@ -430,7 +423,9 @@ mod tests {
         let q = 2.0 * std::f64::consts::PI / 4096.0;
         let mut seed = 12345u64;
         for v in &mut y {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let r = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt();
             *v = ((*v + 5e-4 * r) / q).round() * q;
         }
@@ -455,7 +450,12 @@ mod tests {
         assert!(fit.r2 > 0.999, "R² {}", fit.r2);
         // The load's part of the motion is what the single-input fit cannot explain.
         let single = crate::identify::identify(&log, &IdentifySettings::default()).unwrap();
-        assert!(fit.rms_error < 0.5 * single.rms_error, "{} vs {}", fit.rms_error, single.rms_error);
+        assert!(
+            fit.rms_error < 0.5 * single.rms_error,
+            "{} vs {}",
+            fit.rms_error,
+            single.rms_error
+        );
     }
 
     #[test]
@@ -467,6 +467,9 @@ mod tests {
         let fit = fit.unwrap();
         assert!(!fit.fit_status.is_ok(), "{}", fit.fit_status);
         let bad = identify_with_load(&log, &tau[1..], &IdentifySettings::default());
-        assert!(bad.unwrap_err().to_string().contains("one load value per log sample"));
+        assert!(bad
+            .unwrap_err()
+            .to_string()
+            .contains("one load value per log sample"));
     }
 }

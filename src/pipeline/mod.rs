@@ -827,7 +827,10 @@ pub fn run_pipeline(
             settle_time: ls.extend_s,
             ..settings.testbed.clone()
         };
-        let mut cmd = learn::extend(&crate::commands::JointCommands::from_trajectory(tr), ls.extend_s);
+        let mut cmd = learn::extend(
+            &crate::commands::JointCommands::from_trajectory(tr),
+            ls.extend_s,
+        );
         let mut run = b.clone();
         let mut best: Option<(f64, crate::commands::JointCommands)> = None;
         learning_runs.push(run.metrics);
@@ -983,7 +986,11 @@ fn learning_error(
     let rows = &run.log.rows;
     let n = cmd.samples.len();
     let last = tr.samples[tr.samples.len() - 1];
-    let h = if n > 1 { cmd.samples[1].t - cmd.samples[0].t } else { 1.0 };
+    let h = if n > 1 {
+        cmd.samples[1].t - cmd.samples[0].t
+    } else {
+        1.0
+    };
     if rows.len() < n || (0..n).any(|i| (rows[i].t - cmd.samples[i].t).abs() > 1e-6 * h) {
         return Err(PipelineError::Setting {
             field: "learning.extend_s",

@@ -74,11 +74,7 @@ pub fn settling_time(tf: &TransferFunction, err0: f64, tol: f64) -> f64 {
 /// derivative (g/K)(τ − n_0 v), v = τ/(s + n_0) integrated exactly for τ linear between
 /// samples, from its steady state v(0) = τ(0)/n_0. Added to G⁻¹θ_d it gives the command
 /// under which θ_m = θ_d when the joint's load is τ.
-pub fn load_term(
-    op: &LoadOperator,
-    h: f64,
-    tau: &[f64],
-) -> Result<(Vec<f64>, Vec<f64>), TfError> {
+pub fn load_term(op: &LoadOperator, h: f64, tau: &[f64]) -> Result<(Vec<f64>, Vec<f64>), TfError> {
     op.tf.validate()?;
     check_step(h)?;
     if !(op.g.is_finite() && op.g >= 0.0) {

@@ -262,7 +262,10 @@ mod tests {
         }
         let learned = max_err(&run(&cmd));
         // The residual is the low-pass's: a 10 ms Gaussian on a 1.5 s quintic.
-        assert!(learned < 2e-3, "learned error {learned} (one shot {one_shot})");
+        assert!(
+            learned < 2e-3,
+            "learned error {learned} (one shot {one_shot})"
+        );
         assert!(cmd.samples.iter().all(|c| c.q2c == 0.0));
     }
 
@@ -291,7 +294,10 @@ mod tests {
             None,
             &LearnSettings::default(),
         );
-        assert!(r.unwrap_err().to_string().contains("one per command sample"));
+        assert!(r
+            .unwrap_err()
+            .to_string()
+            .contains("one per command sample"));
         let bad = LearnSettings {
             gain: 0.0,
             ..LearnSettings::default()
