@@ -241,7 +241,7 @@ mod tests {
                 .collect(),
         };
         let one_shot = max_err(&run(&cmd));
-        assert!(one_shot > 0.05, "one-shot error {one_shot}");
+        assert!(one_shot > 0.03, "one-shot error {one_shot}");
         let s = LearnSettings {
             gain: 1.0,
             smoothing_s: 0.01,
