@@ -5,7 +5,10 @@
 //! hub keeps q_1* and the summary says why) and re-run
 //! → fit the elbow on data with the hub already precompensated (Eq. 9 by a bounded search,
 //! and the windowed inverse of an Eq. 7 operator identified on the elbow; the better is
-//! kept) → strategy C with the identified operators; then strategy C with the inverse of
+//! kept) → strategy C with the identified operators (the better of that single inverse and
+//! the learning iteration from B, [`crate::precompensate::learn`], which applies the
+//! inverse of the operators identified on B to each run's measured error); then strategy C
+//! with the inverse of
 //! the known servo loops carrying the optimal torques ([`crate::precompensate::servo_model`]);
 //! the better of the two C runs (smaller maximum tip deviation) is reported as C, both are
 //! kept → files, summary and report.
