@@ -113,21 +113,33 @@ fn run_writes_the_whole_output_folder() {
     if let Some(e) = v["elbow"]["identified_tf"].as_object() {
         assert!(statuses.contains(&e["status"].as_str().unwrap()));
     }
-    // C by the identified operators (the hub operator fitted on the whole log without the
-    // saturated samples, the identify–invert step iterated, the elbow by Eq. 9 or the
-    // windowed Eq. 7 inverse), measured on the default line with the default truth model
-    // (friction, EI and tip-mass error), planning at 90 % of the torque limits and the
-    // default servos: 1.93 cm, joints 1.65° / 2.67° (the paper's 2.5 cm is met, its 1.0° is
-    // not: the hub saturates for 0.6 s and the elbow route misses, docs/testbed.md).
-    // Margins about 20 %.
+    // C by the identified operators: the better of the paper's step and the learning route
+    // (the inverse of the operators identified on B applied to each run's low-passed error,
+    // γ 0.5, σ 0.05 s, 10 runs), measured on the default line with the default truth model,
+    // planning at 90 % of the torque limits and the default servos: learning, 0.73 cm,
+    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 1.71 cm). Asserted: the paper's
+    // 2.5 cm and 1.0°, with a margin on the tip.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
     let ci_j = |j: usize| ci["max_joint_error_deg"][j].as_f64().unwrap();
     assert!(
-        ci_dev < 0.025 && ci_dev < 0.5 * dev("B"),
+        ci_dev < 0.012 && ci_dev < 0.3 * dev("B"),
         "C identified {ci_dev}"
     );
-    assert!(ci_j(0) < 2.0 && ci_j(1) < 3.2, "{ci}");
+    assert!(ci_j(0) < 1.0 && ci_j(1) < 1.0, "{ci}");
+    assert_eq!(v["C_identified_route"], "learning");
+    let routes = &v["C_identified_routes"];
+    let paper = routes["paper_step"]["max_tip_deviation_m"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        ci_dev < 0.5 * paper,
+        "learning {ci_dev}, paper's step {paper}"
+    );
+    let runs = routes["learning"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 11, "B and 10 learning runs");
+    assert_eq!(runs[0]["max_tip_deviation_m"].as_f64(), Some(dev("B")));
+    assert_eq!(routes["learning"]["learners"]["hub"], "inverse");
     let iters = v["hub_iterations"].as_array().unwrap();
     assert!(
         !iters.is_empty() && iters[0]["fit"]["status"] == "ok",
