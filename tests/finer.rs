@@ -124,64 +124,8 @@ fn eleven_knots_converge_and_hold() {
     );
 }
 
-/// A guess that tracks the line with slack to spend (here a 3 mm tolerance: the rigid-arm
-/// guess tracks to 0.7 mm) is not the start: the continuation steps t_f down while the
-/// fixed-t_f least squares stays feasible, and the Newton method starts at the smallest
-/// feasible t_f found, which can be no faster than the optimum.
-#[test]
-#[cfg_attr(debug_assertions, ignore)]
-fn continuation_spends_the_guess_slack() {
-    let robot = Robot::sandia();
-    let mut settings = OptimizeSettings {
-        path: PathTolerance::Rms(3e-3),
-        ..OptimizeSettings::default()
-    };
-    settings.refine.max_levels = 1;
-    let r = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize runs");
-    let s = &r.search;
-    eprintln!("search {s:?}; t_f {:.4} s, {}", r.t_f, r.status);
-    assert!(s.len() >= 2, "the continuation stopped at the guess");
-    let first = s[0];
-    assert!(
-        first.feasible && first.h <= settings.search.descend_h,
-        "{first:?}"
-    );
-    // Each solve is one bracket step below the last, all feasible but the last, which is
-    // either infeasible or has too little slack left to go on.
-    let step = settings.search.bracket_step;
-    for w in s.windows(2) {
-        assert!(
-            (w[1].t_f - w[0].t_f * (1.0 - step)).abs() < 1e-9 * w[0].t_f,
-            "{w:?}"
-        );
-        assert!(
-            w[0].feasible && w[0].h <= settings.search.descend_h,
-            "{w:?}"
-        );
-    }
-    let start = s
-        .iter()
-        .filter(|x| x.feasible && x.h <= 0.0)
-        .map(|x| x.t_f)
-        .fold(f64::INFINITY, f64::min);
-    assert!(start < first.t_f * (1.0 - 0.5 * step));
-    // The optimum is at most the feasible start; the path row is active at it (RMS at
-    // the tolerance, to the feasibility tolerance in its scaled units).
-    assert!(r.status.feasible(), "{}", r.status);
-    assert!(
-        r.t_f <= start + 1e-12,
-        "t_f {} s above the start {start} s",
-        r.t_f
-    );
-    assert!(
-        (r.path_rms_m - 3e-3).abs() < 1e-5,
-        "path RMS {}",
-        r.path_rms_m
-    );
-}
-
-/// 41 knots: the guess tracks to 0.18 mm, so the continuation descends before the Newton
-/// method (78 variables, 79 Hessian passes per iteration) starts.
+/// 41 knots (78 variables, 79 Hessian passes per Newton iteration): measured, it ends
+/// feasible, not converged (the Newton method stalls within 0.003 % of its optimum).
 #[test]
 #[ignore = "minutes of CPU: cargo test --release --test finer -- --ignored"]
 fn forty_one_knots_converge_and_hold() {
@@ -190,8 +134,7 @@ fn forty_one_knots_converge_and_hold() {
         knots: 41,
         ..OptimizeSettings::default()
     };
-    let r = converges("41 knots", &robot, &settings);
-    assert!(r.search.len() >= 2, "no descent: {:?}", r.search);
+    converges("41 knots", &robot, &settings);
 }
 
 /// Six elements per flexible link (17 nodes): the same two modes below the cutoff.

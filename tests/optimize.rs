@@ -33,30 +33,27 @@ fn assert_feasible(r: &OptimizeResult, what: &str) {
 
 #[test]
 fn default_problem_from_cold_start_and_replay() {
-    // Planned at the full torque limits (the robot file's default plans at 90 % of them, for
-    // the servos' headroom): the problem whose optimum is known, 0.8872 s.
-    let mut robot = Robot::sandia();
-    for m in &mut robot.motors {
-        m.planning_fraction = 1.0;
-    }
+    // The default robot, planned at 90 % of the torque limits (the servos' headroom).
+    let robot = Robot::sandia();
     let settings = OptimizeSettings::default();
     let r = solve(&robot, &settings);
     assert_feasible(&r, "modal");
-    // The default arm's rigid-arm bound is about 0.87 s; the flexible optimum lies above
-    // it, near 0.89 s; the SQP must end at a KKT point by its test.
+    // The default arm's rigid-arm bound at the full limits is about 0.866 s, at 90 % of
+    // them 0.866/√0.9 s; the flexible optimum lies above it, near 0.94 s; the Newton method
+    // must end at a KKT point by its test.
     assert!(
-        (r.rigid_bound_t_f - 0.866).abs() < 0.005,
+        (r.rigid_bound_t_f - 0.866 / 0.9f64.sqrt()).abs() < 0.005,
         "{}",
         r.rigid_bound_t_f
     );
-    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.91, "t_f {} s", r.t_f);
+    assert!(r.t_f > r.rigid_bound_t_f && r.t_f < 0.96, "t_f {} s", r.t_f);
     assert!(r.status.converged(), "{}", r.status);
     // The first level, the plain 200-step transcription, ends where rqp's Newton method
-    // has it (0.8872 s); its optimum does not hold in continuous time, and the corrected
-    // levels after it pay for the accuracy in t_f.
+    // has it (0.9393 s; at the full limits 0.8872 s); its optimum does not hold in
+    // continuous time, and the finer levels after it pay for the accuracy in t_f.
     let first = &r.levels[0];
     assert!(
-        (first.t_f - 0.8872).abs() <= 1e-4,
+        (first.t_f - 0.9393).abs() <= 1e-4,
         "first level t_f {} s",
         first.t_f
     );
@@ -127,7 +124,7 @@ fn default_problem_from_cold_start_and_replay() {
     assert_feasible(&from_short, "warm start below the optimum");
     assert!(!from_short.search.is_empty());
     assert!(
-        from_short.t_f > r.rigid_bound_t_f && from_short.t_f < 0.90,
+        from_short.t_f > r.rigid_bound_t_f && from_short.t_f < 0.96,
         "{}",
         from_short.t_f
     );
@@ -148,7 +145,11 @@ fn default_problem_from_cold_start_and_replay() {
             [0.0, 0.0],
         )
         .unwrap();
-    let controls = Controls::new(settings.knots, settings.interpolation, [7.0, 2.25]);
+    let limits = [
+        robot.motors[0].planning_torque(),
+        robot.motors[1].planning_torque(),
+    ];
+    let controls = Controls::new(settings.knots, settings.interpolation, limits);
     let law = torque_law(&controls, &r.knots, r.t_f);
     let h = 0.5 * r.replay_step_s;
     let dir = tempfile::tempdir().unwrap();

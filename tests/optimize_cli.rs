@@ -51,13 +51,23 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("optimize.json")).unwrap())
             .unwrap();
     assert_eq!(saved["t_f"], v["t_f"]);
-    // The iteration history: the continuation's solves, then the Newton method's iterations
-    // from its start (0) to the last accepted step, whose t_f is the result's.
+    // The iteration history: the continuation's solves, then each level's Newton iterations
+    // from its start (0) to its last accepted step; the last level's last t_f is the
+    // result's.
     let h = saved["history"]
         .as_array()
         .expect("optimize.json has a history");
     let phase = |e: &serde_json::Value| e["phase"].as_str().unwrap().to_string();
-    let newton: Vec<&serde_json::Value> = h.iter().filter(|e| phase(e) == "newton").collect();
+    let all_newton: Vec<&serde_json::Value> = h.iter().filter(|e| phase(e) == "newton").collect();
+    let starts: Vec<usize> = (0..all_newton.len())
+        .filter(|&i| all_newton[i]["iteration"].as_u64() == Some(0))
+        .collect();
+    assert_eq!(
+        starts.len(),
+        saved["levels"].as_array().unwrap().len(),
+        "one Newton start per level"
+    );
+    let newton = &all_newton[*starts.last().unwrap()..];
     assert_eq!(
         newton.len() as u64,
         saved["newton_iterations"].as_u64().unwrap() + 1,
@@ -68,8 +78,17 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
     let last = newton.last().unwrap();
     assert!((last["t_f"].as_f64().unwrap() - t_f).abs() < 1e-12);
     assert!(last["violation"].as_f64().unwrap() <= 1e-7);
-    // Every accepted Newton step lowers t_f.
-    for w in newton.windows(2) {
+    // Every accepted Newton step of a level lowers t_f.
+    let ends: Vec<usize> = starts[1..]
+        .iter()
+        .copied()
+        .chain([all_newton.len()])
+        .collect();
+    for w in starts
+        .iter()
+        .zip(&ends)
+        .flat_map(|(&a, &b)| all_newton[a..b].windows(2))
+    {
         assert!(
             w[1]["t_f"].as_f64() < w[0]["t_f"].as_f64(),
             "{} {}",

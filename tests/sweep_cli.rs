@@ -175,7 +175,9 @@ fn shards_merge_into_the_whole_sweep() {
     );
     assert_eq!(cases(&merged), ["0", "1", "2", "3"]);
     let r = rows(&Path::new(&merged).join("results.csv"));
-    assert_eq!(r[0]["status"], "converged");
+    // The coarse settings' optimum is solved, its replay in continuous time does not hold
+    // (60 steps and the joint rest rows): feasible.
+    assert_eq!(r[0]["status"], "feasible");
     assert!(r[1..].iter().all(|x| x["status"] == "failed"));
     // A shard merged twice is counted once; a missing shard is reported.
     let m = ok(&["sweep", "merge", "--out", &merged, &a, &a, "--json"]);

@@ -14,11 +14,8 @@
 //!    steps in the knots). The residual Jacobian is the per-step ∂d_k/∂p of the forward
 //!    sensitivities.
 //! 2. [`search`]: from the rigid-arm guess, t_f is raised in steps until the path tolerance
-//!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3); a guess
-//!    that meets it with much slack (h ≤ [`SearchSettings::descend_h`]) has t_f lowered
-//!    instead while it stays feasible, so that the Newton method starts near the optimum
-//!    (at 41 knots the rigid-arm guess tracks to 0.18 mm). (With `first_feasible == false`
-//!    it also brackets the smallest such t_f by regula falsi.)
+//!    can be met (h(t_f) = min ∫ d² dt / ε − 1 ≤ 0): a feasible point of Eq. (3). (With
+//!    `first_feasible == false` it also brackets the smallest such t_f by regula falsi.)
 //!
 //! The Newton method of [`rqp`] descends from that point to a KKT point of Eq. (3).
 
@@ -30,11 +27,7 @@ use nalgebra::{DMatrix, DVector};
 /// Settings of the continuation (part of [`super::OptimizeSettings`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchSettings {
-    /// Relative change of t_f per bracketing step. Default 0.03. Going up from a solve
-    /// that met the terminal rows but not the path tolerance by h < 1 (path RMS below √2
-    /// × the tolerance), the first step is `bracket_step` × max(h, 0.1) and each further
-    /// one at least doubles the last, up to `bracket_step`: a warm start that misses the
-    /// tolerance by a few percent (a finer transcription's, say) is not sent 3 % up in t_f.
+    /// Relative change of t_f per bracketing step. Default 0.03.
     pub bracket_step: f64,
     /// The search stops when the bracket on t_f is narrower than this, s. Default 1e-5.
     pub t_tolerance: f64,
@@ -47,12 +40,6 @@ pub struct SearchSettings {
     pub row_tolerance: f64,
     /// Largest change of a knot per Gauss–Newton step, rad. Default 0.3.
     pub max_knot_step: f64,
-    /// Stopping at the first feasible t_f: a feasible solve with h(t_f) at or below this
-    /// (the path RMS at most √(1 + h) of the tolerance) leaves so much slack that t_f is
-    /// stepped down (by `bracket_step`) while the solves stay feasible, and the smallest
-    /// feasible t_f found is the start (below −1: never). Default −0.75 (RMS at most half the
-    /// tolerance: on the default line at 41 knots the rigid-arm guess tracks to 0.18 mm).
-    pub descend_h: f64,
 }
 
 impl Default for SearchSettings {
@@ -64,7 +51,6 @@ impl Default for SearchSettings {
             max_solves: 40,
             row_tolerance: 1e-8,
             max_knot_step: 0.3,
-            descend_h: -0.75,
         }
     }
 }
@@ -322,12 +308,7 @@ fn with_jacobian(
 /// t_f). `report` sees every fixed-t_f solve ([`rqp::Action::Stop`] ends the search
 /// there).
 /// With `first_feasible`, stop at the first feasible t_f (going up from the guess when the
-/// guess is infeasible; going down while the solves stay feasible when the first feasible
-/// one has h ≤ [`SearchSettings::descend_h`]).
-///
-/// Each solve starts from the feasible solution at the smallest t_f so far, time-scaled;
-/// before one is found, from the solve with the smallest h whose terminal rows were met
-/// (a solve that ends in a poor local minimum of the least squares is not carried on).
+/// guess is infeasible).
 pub fn search(
     problem: &mut SlewProblem,
     x0: &[f64],
@@ -341,19 +322,14 @@ pub fn search(
     let mut iterations = 0;
     let mut x_work = x0.to_vec();
     let mut best: Option<Vec<f64>> = None; // feasible at t_hi
-                                           // Before a feasible point: the rows-feasible solve with the smallest h, and its h.
-    let mut best_rows: Option<(f64, Vec<f64>)> = None;
     let (mut t_lo, mut t_hi) = (f64::NAN, f64::NAN);
     let (mut h_lo, mut h_hi) = (f64::NAN, f64::NAN);
     let mut side = 0i32; // Illinois: which end was kept last
-    let mut up_step = 0.0; // last relative step up from an infeasible t_f
     let mut t = x0[0].clamp(t_min, t_max);
     for _ in 0..settings.max_solves {
         // Warm start from the best feasible solution, time-scaled: the rigid arm retraces
         // the same path in time c·t_f under torques τ/c², so α ← asin(sin α / c²).
         if let Some(b) = &best {
-            x_work.copy_from_slice(b);
-        } else if let Some((_, b)) = &best_rows {
             x_work.copy_from_slice(b);
         }
         let c2 = (t / x_work[0]).powi(2);
@@ -386,9 +362,6 @@ pub fn search(
         solves.push(out);
         let ok = out.feasible && out.h <= 0.0;
         let h = if out.feasible { out.h } else { f64::INFINITY };
-        if out.feasible && best_rows.as_ref().is_none_or(|(hb, _)| out.h < *hb) {
-            best_rows = Some((out.h, x_work.clone()));
-        }
         if ok {
             if t_hi.is_nan() || t < t_hi {
                 t_hi = t;
@@ -408,11 +381,8 @@ pub fn search(
             side = -1;
         }
         let bracketed = t_lo.is_finite() && t_hi.is_finite();
-        // Stopping at the first feasible t_f, unless it has slack to spend and nothing
-        // below it has failed yet.
-        let enough = best.is_some() && (bracketed || h_hi > settings.descend_h);
         if stopped
-            || (first_feasible && enough)
+            || (first_feasible && best.is_some())
             || (bracketed && t_hi - t_lo <= settings.t_tolerance)
         {
             break;
@@ -429,13 +399,7 @@ pub fn search(
         } else if t_hi.is_finite() {
             (t_hi * (1.0 - settings.bracket_step)).max(t_min)
         } else {
-            let mut rel = settings.bracket_step;
-            if h_lo.is_finite() {
-                rel *= h_lo.clamp(0.1, 1.0);
-            }
-            rel = rel.max(2.0 * up_step).min(settings.bracket_step);
-            up_step = rel;
-            (t_lo * (1.0 + rel)).min(t_max)
+            (t_lo * (1.0 + settings.bracket_step)).min(t_max)
         };
         if (t <= t_min && t_hi.is_finite() && t_hi <= t_min)
             || (t >= t_max && !t_hi.is_finite() && t_lo >= t_max)

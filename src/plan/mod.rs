@@ -413,13 +413,6 @@ impl OptimizeSettings {
                 "a positive time in s",
             );
         }
-        if !s.descend_h.is_finite() {
-            return bad(
-                "search.descend_h",
-                s.descend_h.to_string(),
-                "a finite number (below −1: never descend)",
-            );
-        }
         if !(self.feasibility_tolerance > 0.0 && self.feasibility_tolerance.is_finite()) {
             return bad(
                 "feasibility_tolerance",

@@ -458,8 +458,10 @@ fn strategies_section(o: &mut String, d: &RunData) {
         o,
         "<p class=small>A: the optimal torques as current commands (open loop). B: PD servos \
          commanded with q*, q̇*. C: PD servos with precompensated commands, by one of two routes: \
-         the <b>identified operators</b> (the paper's route: Eq. 7 identified on B's log and \
-         inverted for the hub, Eq. 9 or a windowed Eq. 7 inverse for the elbow) or the \
+         the <b>identified operators</b> only (the paper's route: Eq. 7 identified on B's log and \
+         inverted for the hub, Eq. 9 or a windowed Eq. 7 inverse for the elbow; or the \
+         learning route, repeated runs whose commands are corrected by those operators' inverse \
+         applied to the measured error, whichever tracks better) or the \
          <b>servo-model inverse</b> (the known servo loop, Eq. 4–5, inverted so that it delivers \
          the optimal torques). The run keeps the route with the smaller maximum tip deviation as \
          C{}. Windows: maximum and RMS tip deviation and maximum joint error over the maneuver \

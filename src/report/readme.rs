@@ -48,6 +48,7 @@ pub fn recorded_run(dir: &Path) -> Result<Value, String> {
         "replay_failures",
         "steps",
         "shape",
+        "levels",
     ];
     let mut o = serde_json::Map::new();
     for k in keep {
@@ -165,7 +166,7 @@ pub fn results_markdown(rec: &Value) -> String {
         ),
         (
             "C_identified",
-            "C by the identified operators (the paper's Eq. 7–9)",
+            "C by the identified operators only (the paper's Eq. 7–9 step or the learning route)",
             "< 2.5 cm",
         ),
     ];
@@ -194,11 +195,34 @@ pub fn results_markdown(rec: &Value) -> String {
             n(rec, &format!("{p}/saturation_s/0"), 1.0, 2),
         );
     }
+    if let Some(levels) = at(rec, "/optimize/levels").and_then(|l| l.as_array()) {
+        let each: Vec<String> = levels
+            .iter()
+            .map(|l| {
+                format!(
+                    "{} steps, cutoff {} Hz: t_f {} s, {} (replay residual {} mm)",
+                    n(l, "/steps", 1.0, 0),
+                    n(l, "/cutoff_hz", 1.0, 1),
+                    n(l, "/t_f", 1.0, 4),
+                    s(l, "/status"),
+                    n(l, "/replay_residual_vibration_m", 1e3, 2),
+                )
+            })
+            .collect();
+        let _ = writeln!(o);
+        let _ = writeln!(
+            o,
+            "Transcription levels (each solved warm from the last while the replay did not \
+             hold): {}.",
+            each.join("; ")
+        );
+    }
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "The paper's C holds both joints within 1.0°: here the hub is within {}°, the elbow \
-         within {}° (servo-model route).",
+        "The paper's C holds both joints within 1.0°: here by the servo-model route the hub \
+         is within {}°, the elbow within {}°; by the identified operators only (route: {}) \
+         within {}° and {}°.",
         n(
             rec,
             "/summary/strategies/C_servo_model/max_joint_error_deg/0",
@@ -208,6 +232,19 @@ pub fn results_markdown(rec: &Value) -> String {
         n(
             rec,
             "/summary/strategies/C_servo_model/max_joint_error_deg/1",
+            1.0,
+            2
+        ),
+        s(rec, "/summary/C_identified_route"),
+        n(
+            rec,
+            "/summary/strategies/C_identified/max_joint_error_deg/0",
+            1.0,
+            2
+        ),
+        n(
+            rec,
+            "/summary/strategies/C_identified/max_joint_error_deg/1",
             1.0,
             2
         ),

@@ -106,9 +106,10 @@ pub fn summary_table(s: &Summary) -> String {
     line("largest tip distance from B after t_f (drift and vibration); joint errors".into());
     line("on [0, t_f]. A open-loop torques; B PD servos on q*; C precompensated.".into());
     if both {
-        line("C srv: servo-model inverse; C id.: identified operators (Eq. 7-9, the".into());
+        line("C srv: servo-model inverse; C id.: identified operators only (the".into());
+        line("paper's Eq. 7-9 step, or repeated runs corrected by their inverse:".into());
         line(format!(
-            "paper's route); * is the one reported as C.{}",
+            "C_identified_route in summary.json); * is the one reported as C.{}",
             if method.is_none() {
                 " (not recorded)"
             } else {
