@@ -104,13 +104,11 @@ pub fn results_markdown(rec: &Value) -> String {
         (Some(t), Some(r)) if r > 0.0 => format!("{:+.1} %", 100.0 * (t / r - 1.0)),
         _ => "n/a".into(),
     };
-    let newton = f(rec, "/optimize/newton_iterations").unwrap_or(f64::NAN);
-    let all = f(rec, "/optimize/iterations").unwrap_or(f64::NAN);
     let _ = writeln!(
         o,
         "Optimal t_f = **{} s** (rigid-arm time-optimal bound {} s, {above}); status {} ({}); \
-         {} iterations in all (fixed-t_f continuation solves: {}, with {} Gauss–Newton \
-         iterations; then {} Newton iterations); {} simulations ({} for the Hessian); the \
+         {} iterations over all levels (continuation, restoration and Newton; {} Newton \
+         iterations in the last level); {} simulations ({} for the Hessian); the \
          minimum-time solve took {} s and the whole run {} s (wall time on a shared machine). \
          Path RMS {} mm (max {} mm) from the line on [0, t_f]; tip {} m from B at t_f; \
          largest tip distance from B after t_f with zero torque {} mm in the transcription; in the \
@@ -121,15 +119,6 @@ pub fn results_markdown(rec: &Value) -> String {
         s(rec, "/optimize/status"),
         s(rec, "/optimize/reason"),
         n(rec, "/optimize/iterations", 1.0, 0),
-        n(rec, "/optimize/continuation_solves", 1.0, 0),
-        if all.is_finite() && newton.is_finite() {
-            format!(
-                "{:.0}",
-                all - newton - f(rec, "/optimize/rqp_iterations").unwrap_or(0.0)
-            )
-        } else {
-            "—".into()
-        },
         n(rec, "/optimize/newton_iterations", 1.0, 0),
         n(rec, "/optimize/work/simulations", 1.0, 0),
         n(rec, "/optimize/work/hessian_passes", 1.0, 0),
