@@ -356,7 +356,7 @@ mod tests {
             "{md}"
         );
         assert!(
-            md.contains("| 1.57 cm |") && md.contains("6 Gauss–Newton"),
+            md.contains("| 1.57 cm |") && md.contains("4 Newton iterations in the last level"),
             "{md}"
         );
         assert!(md.contains("— **reported as C**"), "{md}");
