@@ -96,19 +96,36 @@ fn optimize_writes_its_summary_files_and_restarts_from_them() {
             w[1]
         );
     }
-    // Warm start from the decision file: converged again, same t_f, no continuation.
+    // Warm start from the decision file in the last level's transcription and rest rows:
+    // converged again, same t_f, no continuation.
     let decision = dir.path().join("decision.json");
+    let last_level = saved["levels"].as_array().unwrap().last().unwrap();
+    let steps = last_level["steps"].as_u64().unwrap().to_string();
+    let cutoff = last_level["cutoff_hz"].as_f64().unwrap().to_string();
     let w = json(&flexslew(&[
         "optimize",
         "--json",
         "--warm-start",
         decision.to_str().unwrap(),
+        "--steps",
+        &steps,
+        "--cutoff-hz",
+        &cutoff,
     ]));
     assert_eq!(w["converged"], true, "{}", w["status"]);
     assert!((w["t_f"].as_f64().unwrap() - t_f).abs() < 1e-6);
     assert_eq!(w["search"].as_array().map(|a| a.len()), Some(0));
     // Without --json the result goes to stdout (the final block), the tables to stderr.
-    let o = flexslew(&["optimize", "-v", "--warm-start", decision.to_str().unwrap()]);
+    let o = flexslew(&[
+        "optimize",
+        "-v",
+        "--warm-start",
+        decision.to_str().unwrap(),
+        "--steps",
+        &steps,
+        "--cutoff-hz",
+        &cutoff,
+    ]);
     assert!(o.status.success());
     let (stdout, stderr) = (
         String::from_utf8_lossy(&o.stdout),
