@@ -5,60 +5,11 @@
 //! in t_f must use a guess's slack instead of handing the Newton method a slow start.
 //! Release only; the 41-knot and 6-element solves (minutes each) are `#[ignore]`d.
 
-use flexslew::dynamics::{simulate, Newmark};
-use flexslew::plan::output::torque_law;
-use flexslew::plan::{optimize, Controls, OptimizeResult, OptimizeSettings, PathTolerance};
-use flexslew::Robot;
-use nalgebra::DVector;
+mod common;
 
-/// Final tip error, residual motion (largest distance from B over `window` after t_f) and
-/// path RMS over [0, t_f] of the result's torque law simulated from rest at A at step `h`.
-fn independent_replay(
-    robot: &Robot,
-    settings: &OptimizeSettings,
-    r: &OptimizeResult,
-    window: f64,
-    h: f64,
-) -> [f64; 3] {
-    let model = flexslew::fem::FeModel::new(robot);
-    let man = robot.maneuver;
-    let q0 = flexslew::fem::inverse_kinematics(robot, man.start, man.elbow).unwrap();
-    let mut nm = Newmark::new(&model, settings.newmark);
-    let initial = nm
-        .start(
-            &model,
-            0.0,
-            model.undeformed(q0),
-            DVector::zeros(model.n),
-            [0.0, 0.0],
-        )
-        .unwrap();
-    let tau = [
-        robot.motors[0].planning_torque(),
-        robot.motors[1].planning_torque(),
-    ];
-    let controls = Controls::new(settings.knots, settings.interpolation, tau);
-    let law = torque_law(&controls, &r.knots, r.t_f);
-    let hist = simulate(&model, &initial, &law, h, r.t_f + window, settings.newmark).unwrap();
-    let (a, b) = (man.start, man.end);
-    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let nrm = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
-    let (mut tip_err, mut resid, mut sum) = (f64::NAN, 0.0_f64, 0.0);
-    for i in 0..hist.t.len() {
-        let p = [hist.tip_x[i], hist.tip_y[i]];
-        if hist.t[i] <= r.t_f {
-            let d = nrm[0] * (p[0] - a[0]) + nrm[1] * (p[1] - a[1]);
-            sum += d * d * h;
-        } else {
-            let e = (p[0] - b[0]).hypot(p[1] - b[1]);
-            if tip_err.is_nan() {
-                tip_err = e;
-            }
-            resid = resid.max(e);
-        }
-    }
-    [tip_err, resid, (sum / r.t_f).sqrt()]
-}
+use common::replay::independent_replay;
+use flexslew::plan::{optimize, OptimizeResult, OptimizeSettings, PathTolerance};
+use flexslew::Robot;
 
 /// A cold-start solve that must converge, hold in the independent replay and stay above
 /// the rigid-arm bound; the result.

@@ -8,12 +8,12 @@
 //! `#[ignore]`d to keep CI within its budget and run with
 //! `cargo test --release --test maneuvers -- --ignored --nocapture`.
 
-use flexslew::dynamics::{simulate, Newmark};
-use flexslew::plan::output::torque_law;
-use flexslew::plan::{optimize, Controls, OptimizeResult, OptimizeSettings};
+mod common;
+
+use common::replay::independent_replay;
+use flexslew::plan::{optimize, OptimizeSettings};
 use flexslew::robot::{Place, PointMass};
 use flexslew::Robot;
-use nalgebra::DVector;
 
 /// The default arm on the line from `a` to `b`.
 fn line(a: [f64; 2], b: [f64; 2]) -> Robot {
@@ -32,51 +32,6 @@ fn payload(kg: f64) -> Robot {
         mass: kg,
     });
     robot
-}
-
-/// Final tip error, residual motion (max distance from B over the window) and path RMS of
-/// the torque law re-simulated with `simulate` at step `h` (independent of the planner's
-/// replay: uniform steps from 0, torques evaluated at each step's end).
-fn independent_replay(robot: &Robot, r: &OptimizeResult, window: f64, h: f64) -> [f64; 3] {
-    let settings = OptimizeSettings::default();
-    let model = flexslew::fem::FeModel::new(robot);
-    let man = robot.maneuver;
-    let q0 = flexslew::fem::inverse_kinematics(robot, man.start, man.elbow).unwrap();
-    let mut nm = Newmark::new(&model, settings.newmark);
-    let initial = nm
-        .start(
-            &model,
-            0.0,
-            model.undeformed(q0),
-            DVector::zeros(model.n),
-            [0.0, 0.0],
-        )
-        .unwrap();
-    let tau = [
-        robot.motors[0].planning_torque(),
-        robot.motors[1].planning_torque(),
-    ];
-    let controls = Controls::new(settings.knots, settings.interpolation, tau);
-    let law = torque_law(&controls, &r.knots, r.t_f);
-    let hist = simulate(&model, &initial, &law, h, r.t_f + window, settings.newmark).unwrap();
-    let (a, b) = (man.start, man.end);
-    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let nrm = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
-    let (mut tip_err, mut resid, mut sum) = (f64::NAN, 0.0_f64, 0.0);
-    for i in 0..hist.t.len() {
-        let p = [hist.tip_x[i], hist.tip_y[i]];
-        if hist.t[i] <= r.t_f {
-            let d = nrm[0] * (p[0] - a[0]) + nrm[1] * (p[1] - a[1]);
-            sum += d * d * h;
-        } else {
-            let e = (p[0] - b[0]).hypot(p[1] - b[1]);
-            if tip_err.is_nan() {
-                tip_err = e;
-            }
-            resid = resid.max(e);
-        }
-    }
-    [tip_err, resid, (sum / r.t_f).sqrt()]
 }
 
 /// `rigid_bound_below`: whether the rigid arm's bound must lie below t_f. It need not on a
@@ -114,7 +69,13 @@ fn check(name: &str, robot: &Robot, rigid_bound_below: bool) {
     }
     // The planner's replay against an independent one at half its step: they agree to
     // within the replay's error estimate (and the sampling of the window, 1 step).
-    let [tip, resid, rms] = independent_replay(robot, &r, 2.0, 0.5 * r.replay_step_s);
+    let [tip, resid, rms] = independent_replay(
+        robot,
+        &OptimizeSettings::default(),
+        &r,
+        2.0,
+        0.5 * r.replay_step_s,
+    );
     let slack = 3.0 * r.replay_error_estimate_m + 2e-5;
     assert!(
         (resid - r.replay_residual_vibration_m).abs() <= slack,

@@ -2,15 +2,15 @@
 //! a cold start, replay through `simulate`, the three rest conditions with their residual
 //! vibration, another line, and the infeasible requests.
 
-use flexslew::dynamics::{simulate, Newmark};
-use flexslew::plan::output::torque_law;
+mod common;
+
+use common::replay::torque_law_history;
 use flexslew::plan::{
-    optimize, optimize_from, Controls, OptimizeResult, OptimizeSettings, PlanError, RefineSettings,
+    optimize, optimize_from, OptimizeResult, OptimizeSettings, PlanError, RefineSettings,
     RestCondition, SqpSettings,
 };
 use flexslew::trajectory::Trajectory;
 use flexslew::Robot;
-use nalgebra::DVector;
 
 fn solve(robot: &Robot, settings: &OptimizeSettings) -> OptimizeResult {
     optimize(robot, settings, &mut |_| rqp::Action::Continue).expect("optimize runs")
@@ -132,32 +132,13 @@ fn default_problem_from_cold_start_and_replay() {
     // The trajectory file is the executed motion: read back, its tip path is that of the
     // torque law re-simulated independently (`simulate`, uniform steps of half the
     // replay's), within the replay's error estimate.
-    let model = flexslew::fem::FeModel::new(&robot);
-    let q0 = flexslew::fem::inverse_kinematics(&robot, robot.maneuver.start, robot.maneuver.elbow)
-        .unwrap();
-    let mut nm = Newmark::new(&model, settings.newmark);
-    let initial = nm
-        .start(
-            &model,
-            0.0,
-            model.undeformed(q0),
-            DVector::zeros(model.n),
-            [0.0, 0.0],
-        )
-        .unwrap();
-    let limits = [
-        robot.motors[0].planning_torque(),
-        robot.motors[1].planning_torque(),
-    ];
-    let controls = Controls::new(settings.knots, settings.interpolation, limits);
-    let law = torque_law(&controls, &r.knots, r.t_f);
     let h = 0.5 * r.replay_step_s;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trajectory.csv");
     r.trajectory.write_csv(&path).unwrap();
     let traj = Trajectory::read_csv(&path).unwrap();
     assert_eq!(traj.samples.len(), r.trajectory.samples.len());
-    let hist = simulate(&model, &initial, &law, h, traj.duration(), settings.newmark).unwrap();
+    let hist = torque_law_history(&robot, &settings, &r, traj.duration(), h);
     let per_ms = (1e-3 / h).round() as usize;
     let mut worst: f64 = 0.0;
     for (i, s) in traj.samples.iter().enumerate() {
