@@ -351,21 +351,43 @@ impl Residuals<4> for Problem<'_> {
         if !self.simulate(&from_logs(x)) {
             return false;
         }
-        let w = self.h.sqrt();
-        for (i, ri) in r.iter_mut().enumerate() {
-            let k = self.lo + i;
-            *ri = if self.excluded.get(k).copied().unwrap_or(false) {
-                0.0
-            } else {
-                w * (self.sim[k] - self.y[k])
-            };
-        }
+        output_error(self.h, self.lo, &self.sim, self.y, self.excluded, r);
         true
     }
     fn project(&self, x: &mut SVector<f64, 4>) {
-        for j in 0..4 {
-            x[j] = x[j].clamp(self.lower[j], self.upper[j]);
-        }
+        project_box(x, &self.lower, &self.upper);
+    }
+}
+
+/// The output-error residuals √h (simulated − measured) of samples `lo..` into `r`, zero at
+/// the excluded samples (shared by the fits of Eq. 7 and of the load operator).
+pub(super) fn output_error(
+    h: f64,
+    lo: usize,
+    sim: &[f64],
+    y: &[f64],
+    excluded: &[bool],
+    r: &mut [f64],
+) {
+    let w = h.sqrt();
+    for (i, ri) in r.iter_mut().enumerate() {
+        let k = lo + i;
+        *ri = if excluded.get(k).copied().unwrap_or(false) {
+            0.0
+        } else {
+            w * (sim[k] - y[k])
+        };
+    }
+}
+
+/// `x` clamped into the box [`lower`, `upper`] (log coefficients).
+pub(super) fn project_box<const N: usize>(
+    x: &mut SVector<f64, N>,
+    lower: &SVector<f64, N>,
+    upper: &SVector<f64, N>,
+) {
+    for j in 0..N {
+        x[j] = x[j].clamp(lower[j], upper[j]);
     }
 }
 

@@ -18,7 +18,10 @@
 //! figures and [`FitStatus`]. The start: for each denominator of the single-input fit and of
 //! a grid, the numerator and the load gain (K n_0, K, g) by linear least squares.
 
-use super::fit::{classify, quality, search_box, FitStatus, IdentifyError, IdentifySettings};
+use super::fit::{
+    classify, output_error, project_box, quality, search_box, FitStatus, IdentifyError,
+    IdentifySettings,
+};
 use super::lm::{self, LmStatus, Residuals};
 use super::log::{ServoLog, MIN_SAMPLES};
 use super::tf::TransferFunction;
@@ -178,10 +181,6 @@ impl Problem<'_> {
         );
         self.sim[..hi].iter().all(|v| v.is_finite())
     }
-
-    fn excluded(&self, k: usize) -> bool {
-        self.excluded.get(k).copied().unwrap_or(false)
-    }
 }
 
 impl Residuals<5> for Problem<'_> {
@@ -192,21 +191,11 @@ impl Residuals<5> for Problem<'_> {
         if !self.simulate(&from_logs(x)) {
             return false;
         }
-        let w = self.h.sqrt();
-        for (i, ri) in r.iter_mut().enumerate() {
-            let k = self.lo + i;
-            *ri = if self.excluded(k) {
-                0.0
-            } else {
-                w * (self.sim[k] - self.y[k])
-            };
-        }
+        output_error(self.h, self.lo, &self.sim, self.y, self.excluded, r);
         true
     }
     fn project(&self, x: &mut SVector<f64, 5>) {
-        for j in 0..5 {
-            x[j] = x[j].clamp(self.lower[j], self.upper[j]);
-        }
+        project_box(x, &self.lower, &self.upper);
     }
 }
 
@@ -356,7 +345,7 @@ fn start(p: &mut Problem, single: &TransferFunction, g_min: f64) -> (LoadOperato
         let mut m = Matrix3::zeros();
         let mut rhs = Vector3::zeros();
         for i in p.lo..p.hi {
-            if p.excluded(i) {
+            if p.excluded.get(i).copied().unwrap_or(false) {
                 continue;
             }
             let v = Vector3::new(x1[i], x2[i], -z1[i]);
