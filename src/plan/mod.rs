@@ -96,7 +96,7 @@ impl Default for SqpSettings {
         SqpSettings {
             max_iterations: 150,
             optimality_tolerance: 1e-6,
-            gain_tolerance: 2e-5,
+            gain_tolerance: 5e-5,
             stall_iterations: 20,
             hessian_step: 1e-6,
             max_knot_step: 0.3,
@@ -149,6 +149,16 @@ pub struct RefineSettings {
     pub ring_threshold_m: f64,
     /// Highest mode brought to rest, per knot rate (K − 1)/t_f. Default 2.
     pub max_rest_hz_per_knot_rate: f64,
+    /// With `adaptive_rest`, the first level already brings to rest every flexible mode
+    /// up to this many times the knot rate (K − 1)/t_rigid at the rigid bound t_rigid
+    /// (the cutoff then moves to midway between the highest such mode and the next; it is
+    /// never lowered). The torques of Eq. (2) vary on the knot spacing, so a mode slower
+    /// than the knot rate is driven at full strength and rings unless it is at rest; the
+    /// modes between this and `max_rest_hz_per_knot_rate` join only when the replay
+    /// shows them ringing. Default 1 (measured on the 20 mm line: its 92.9 Hz mode then is
+    /// at rest from the start and the first level holds, 0.1372 s in 4.3 s, where
+    /// starting at 25 Hz took two levels and ended stalled at 0.1388 s).
+    pub prior_rest_hz_per_knot_rate: f64,
     /// Solves at most (the first included; 1: no re-solve). Default 3.
     pub max_levels: usize,
     /// The transcription's own error estimate must account for at least this share of a
@@ -165,6 +175,7 @@ impl Default for RefineSettings {
             adaptive_rest: true,
             ring_threshold_m: 1e-4,
             max_rest_hz_per_knot_rate: 2.0,
+            prior_rest_hz_per_knot_rate: 1.0,
             max_levels: 3,
             explained_share: 0.5,
         }
@@ -458,6 +469,10 @@ impl OptimizeSettings {
             ("sqp.optimality_tolerance", self.sqp.optimality_tolerance),
             ("sqp.gain_tolerance", self.sqp.gain_tolerance),
             ("sqp.inactive_slack", self.sqp.inactive_slack),
+            (
+                "refine.prior_rest_hz_per_knot_rate",
+                self.refine.prior_rest_hz_per_knot_rate,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v.to_string(), "a finite number ≥ 0");

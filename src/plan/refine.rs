@@ -42,6 +42,7 @@ fn refine_levels(
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
     let mut s = settings.clone();
+    s.cutoff_hz = prior_cutoff(robot, &s)?;
     let mut levels = Vec::new();
     let mut work = WorkCounts::default();
     let mut iterations = 0;
@@ -148,6 +149,27 @@ fn refine_levels(
     r.iterations = iterations;
     r.solve_seconds = start.elapsed().as_secs_f64();
     Ok(r)
+}
+
+/// The first level's cutoff: `s.cutoff_hz`, raised by the a priori rule of
+/// [`super::RefineSettings::prior_rest_hz_per_knot_rate`] (modal rest with adaptive rest
+/// only).
+fn prior_cutoff(robot: &Robot, s: &OptimizeSettings) -> Result<f64, PlanError> {
+    let q = &s.refine;
+    if s.rest != RestCondition::Modal || !q.adaptive_rest || q.prior_rest_hz_per_knot_rate == 0.0 {
+        return Ok(s.cutoff_hz);
+    }
+    let setup = set_up(robot, s)?;
+    let limit = q.prior_rest_hz_per_knot_rate * (s.knots - 1) as f64 / setup.rigid.t_f;
+    let hz = &setup.problem.rest.frequencies_hz;
+    let flexible = &hz[2.min(hz.len())..];
+    Ok(match flexible.iter().rposition(|&f| f <= limit) {
+        Some(i) if flexible[i] >= s.cutoff_hz => {
+            let above = flexible.get(i + 1).map_or(2.0 * flexible[i], |f| *f);
+            0.5 * (flexible[i] + above)
+        }
+        _ => s.cutoff_hz,
+    })
 }
 
 /// The settings of the next level by the rule of [`super::RefineSettings`], and whether its

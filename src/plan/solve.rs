@@ -199,7 +199,7 @@ pub fn optimize(
 /// [`optimize`] from the decision vector `x0` (t_f, then the free knots of both joints, as
 /// [`OptimizeResult::x`]), e.g. an earlier optimum solved again under other settings: the
 /// SQP starts from `x0` restored to feasibility at its t_f (or at t_f raised by up to
-/// 1.6 %, in steps), or, when that fails (a
+/// 3.2 %, in steps), or, when that fails (a
 /// stricter rest condition, say), from the continuation in t_f that starts at `x0`, and if
 /// that finds no feasible point either, from the cold start's continuation.
 pub fn optimize_from(
@@ -357,14 +357,21 @@ const WARM_RESTORATION: usize = 40;
 /// Relative raises of t_f tried, in turn, when a warm start cannot be restored at its own
 /// t_f (a finer transcription's path row may need a little more time than the coarse
 /// optimum's: on the default line the 200-step optimum is restored at 400 steps with
-/// +0.1 %, where the continuation took +3 %).
-const WARM_RAISES: [f64; 3] = [1e-3, 4e-3, 1.6e-2];
+/// +0.1 %, where the continuation took +3 %; with a 0.5 kg payload the 800-step level
+/// needs more than +1.6 %, and the continuation it otherwise falls back to lands 1.3 %
+/// above the optimum).
+const WARM_RAISES: [f64; 6] = [1e-3, 2e-3, 4e-3, 8e-3, 1.6e-2, 3.2e-2];
 
 /// The Newton method from a warm start with the last level's Hessian: held (updated by
 /// SR1) and taken afresh from differences every 8 iterations (never: the Newton method
 /// stalls at 400 and 800 steps on the default line; on rejection too: 8 difference
 /// Hessians per level instead of 1–3).
 pub(crate) const HELD_HESSIAN: rqp::HessianRefresh = rqp::HessianRefresh::Held { max_age: 8 };
+
+/// Iterations over which t_f must fall by the gain tolerance while the Hessian is held;
+/// then the Newton method goes on with fresh Hessians (on the reverse line and the 0.5 kg
+/// payload the held Hessian makes no headway for good once it stalls).
+const HELD_STALL_ITERATIONS: usize = 8;
 
 /// Initial Levenberg–Marquardt shift of the Newton method with a held Hessian (the cold
 /// start's 1e-4 costs the first iteration of a finer level about five rejected steps).
@@ -539,21 +546,46 @@ fn finish(
         let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
         let mut ns = newton_settings(settings);
         let n = x_start.len();
+        let mut held = false;
         if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
             ns.newton.initial_hessian = Some(h);
             ns.newton.refresh = HELD_HESSIAN;
             ns.newton.initial_damping = WARM_DAMPING;
+            // A held Hessian that makes no headway is let go sooner than a fresh one.
+            ns.newton.stall_iterations = HELD_STALL_ITERATIONS.min(ns.newton.stall_iterations);
+            held = true;
         }
-        // A simulation that fails at the start point itself leaves the point as it is.
-        if let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_start, &ns, &mut obs) {
+        loop {
+            // A simulation that fails at the start point itself leaves the point as it is.
+            let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut obs) else {
+                break;
+            };
             *hessian = sol.hessian.clone();
-            newton_iterations = sol.iterations;
+            newton_iterations += sol.iterations;
             stopped = sol.status == rqp::Status::UserStop;
-            if sol.constraint_violation <= tol && sol.x[0] <= x_start[0] {
+            let kept = sol.constraint_violation <= tol && sol.x[0] <= x_search[0];
+            if kept {
                 x_search = sol.x.clone();
                 newton_converged = sol.converged();
             }
+            let stalled = sol.status == rqp::Status::Stalled;
             newton_status = Some(sol.status);
+            // A held Hessian that stalls is let go: the Newton method goes on from the
+            // point it reached with a fresh difference Hessian at every iteration (the
+            // held one's SR1 updates drift from the Lagrangian's curvature near the
+            // optimum, and the trial steps it makes are not restorable at their t_f).
+            let left = settings
+                .sqp
+                .max_iterations
+                .saturating_sub(newton_iterations);
+            if !(held && kept && stalled && left > 0) {
+                break;
+            }
+            held = false;
+            ns.newton.initial_hessian = None;
+            ns.newton.refresh = rqp::HessianRefresh::EveryIteration;
+            ns.newton.stall_iterations = settings.sqp.stall_iterations;
+            ns.max_iterations = left;
         }
     }
     problem.t_step = t_step;
