@@ -134,6 +134,7 @@ pub fn settings(
     }
     if let Some(v) = steps {
         s.steps = v;
+        s.refine.min_steps_per_knot_interval = 0;
     }
     if let Some(v) = rest {
         s.rest = v

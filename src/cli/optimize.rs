@@ -24,9 +24,10 @@ pub struct Args {
     /// Knots per joint, ends included.
     #[arg(long, default_value_t = OptimizeSettings::default().knots)]
     pub knots: usize,
-    /// Newmark steps over [0, t_f].
-    #[arg(long, default_value_t = OptimizeSettings::default().steps)]
-    pub steps: usize,
+    /// Newmark steps over [0, t_f] of the first level [default: 200, or 10 per knot
+    /// interval when that is more]. Given, it is used as it is.
+    #[arg(long)]
+    pub steps: Option<usize>,
     /// Rest condition at t_f: modal, joints (the paper's Eq. 3) or exact.
     #[arg(long, default_value = OptimizeSettings::default().rest.name())]
     pub rest: RestCondition,
@@ -140,7 +141,7 @@ fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
 pub fn settings(args: &Args) -> OptimizeSettings {
     let mut s = OptimizeSettings {
         knots: args.knots,
-        steps: args.steps,
+        steps: args.steps.unwrap_or(OptimizeSettings::default().steps),
         rest: args.rest,
         cutoff_hz: args
             .cutoff_hz
@@ -152,6 +153,9 @@ pub fn settings(args: &Args) -> OptimizeSettings {
     s.refine.max_levels = args.max_levels;
     if args.cutoff_hz.is_some() {
         s.refine.adaptive_rest = false;
+    }
+    if args.steps.is_some() {
+        s.refine.min_steps_per_knot_interval = 0;
     }
     if args.no_joint_rates {
         s.modal_joint_rates = false;

@@ -89,6 +89,13 @@ pub struct SqpSettings {
     pub inactive_slack: f64,
     /// Restoration steps per trial point. Default 12.
     pub restoration_iterations: usize,
+    /// When the Hessian of the Lagrangian is taken afresh from differences. Default
+    /// [`rqp::HessianRefresh::Held`] with `max_age` 8: carried with SR1 updates and taken
+    /// afresh every 8 iterations (from a warm start the first one is the last level's); a
+    /// held Hessian under which t_f falls by less than the gain tolerance over 8
+    /// iterations is let go, and the Newton method goes on with a fresh one at every
+    /// iteration. [`rqp::HessianRefresh::EveryIteration`]: Newton's method throughout.
+    pub hessian_refresh: rqp::HessianRefresh,
 }
 
 impl Default for SqpSettings {
@@ -104,6 +111,7 @@ impl Default for SqpSettings {
             initial_damping: 1e-4,
             inactive_slack: 0.05,
             restoration_iterations: 12,
+            hessian_refresh: rqp::HessianRefresh::Held { max_age: 8 },
         }
     }
 }
@@ -159,6 +167,12 @@ pub struct RefineSettings {
     /// at rest from the start and the first level holds, 0.1372 s in 4.3 s, where
     /// starting at 25 Hz took two levels and ended stalled at 0.1388 s).
     pub prior_rest_hz_per_knot_rate: f64,
+    /// The first level has at least this many Newmark steps per knot interval,
+    /// `steps ≥ this × (K − 1)` (0: `steps` as given). The optimizer shapes the torques on
+    /// the knot spacing; with fewer steps per interval the transcription does not resolve
+    /// them (at 41 knots and 200 steps, 4.9 per interval, the optimum's replay kept 34 mm
+    /// of residual motion). Default 10 (the default 21 knots and 200 steps).
+    pub min_steps_per_knot_interval: usize,
     /// Solves at most (the first included; 1: no re-solve). Default 3.
     pub max_levels: usize,
     /// The transcription's own error estimate must account for at least this share of a
@@ -176,6 +190,7 @@ impl Default for RefineSettings {
             ring_threshold_m: 1e-4,
             max_rest_hz_per_knot_rate: 2.0,
             prior_rest_hz_per_knot_rate: 1.0,
+            min_steps_per_knot_interval: 10,
             max_levels: 3,
             explained_share: 0.5,
         }

@@ -42,6 +42,9 @@ fn refine_levels(
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
     let mut s = settings.clone();
+    s.steps = s
+        .steps
+        .max(s.refine.min_steps_per_knot_interval * s.knots.saturating_sub(1));
     s.cutoff_hz = prior_cutoff(robot, &s)?;
     let mut levels = Vec::new();
     let mut work = WorkCounts::default();

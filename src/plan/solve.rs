@@ -213,7 +213,8 @@ pub fn optimize_from(
 
 /// One solve from a cold start or from `warm`. `hessian`: in, the Hessian of the
 /// Lagrangian of an earlier solve of a nearby problem (the last level's, same decision
-/// vector), which the Newton method then starts from and holds ([`HELD_HESSIAN`]); out,
+/// vector), which the Newton method then starts from and holds
+/// ([`super::SqpSettings::hessian_refresh`]); out,
 /// the Newton method's last Hessian (`None` if it formed none).
 pub(crate) fn solve(
     robot: &Robot,
@@ -357,16 +358,10 @@ const WARM_RESTORATION: usize = 40;
 /// Relative raises of t_f tried, in turn, when a warm start cannot be restored at its own
 /// t_f (a finer transcription's path row may need a little more time than the coarse
 /// optimum's: on the default line the 200-step optimum is restored at 400 steps with
-/// +0.1 %, where the continuation took +3 %; with a 0.5 kg payload the 800-step level
-/// needs more than +1.6 %, and the continuation it otherwise falls back to lands 1.3 %
-/// above the optimum).
+/// +0.1 %, where the continuation took +3 %; with a 0.5 kg payload the 400-step optimum
+/// is restored at 800 steps only at +3.2 %, which saves the continuation's fixed-t_f
+/// solves).
 const WARM_RAISES: [f64; 6] = [1e-3, 2e-3, 4e-3, 8e-3, 1.6e-2, 3.2e-2];
-
-/// The Newton method from a warm start with the last level's Hessian: held (updated by
-/// SR1) and taken afresh from differences every 8 iterations (never: the Newton method
-/// stalls at 400 and 800 steps on the default line; on rejection too: 8 difference
-/// Hessians per level instead of 1–3).
-pub(crate) const HELD_HESSIAN: rqp::HessianRefresh = rqp::HessianRefresh::Held { max_age: 8 };
 
 /// Iterations over which t_f must fall by the gain tolerance while the Hessian is held;
 /// then the Newton method goes on with fresh Hessians (on the reverse line and the 0.5 kg
@@ -546,20 +541,19 @@ fn finish(
         let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
         let mut ns = newton_settings(settings);
         let n = x_start.len();
-        let mut held = false;
-        if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
-            ns.newton.initial_hessian = Some(h);
-            ns.newton.refresh = HELD_HESSIAN;
-            ns.newton.initial_damping = WARM_DAMPING;
-            // A held Hessian that makes no headway is let go sooner than a fresh one.
+        // A held Hessian (SqpSettings::hessian_refresh), the first one the last level's
+        // when given; one that makes no headway is let go sooner than a fresh one would be.
+        ns.newton.refresh = settings.sqp.hessian_refresh;
+        let mut held = matches!(ns.newton.refresh, rqp::HessianRefresh::Held { .. });
+        if held {
             ns.newton.stall_iterations = HELD_STALL_ITERATIONS.min(ns.newton.stall_iterations);
-            held = true;
+            if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
+                ns.newton.initial_hessian = Some(h);
+                ns.newton.initial_damping = WARM_DAMPING;
+            }
         }
-        loop {
-            // A simulation that fails at the start point itself leaves the point as it is.
-            let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut obs) else {
-                break;
-            };
+        // A simulation that fails at the start point itself leaves the point as it is.
+        while let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut obs) {
             *hessian = sol.hessian.clone();
             newton_iterations += sol.iterations;
             stopped = sol.status == rqp::Status::UserStop;
