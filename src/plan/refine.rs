@@ -41,11 +41,7 @@ fn refine_levels(
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
-    let mut s = settings.clone();
-    s.steps = s
-        .steps
-        .max(s.refine.min_steps_per_knot_interval * s.knots.saturating_sub(1));
-    s.cutoff_hz = prior_cutoff(robot, &s)?;
+    let mut s = first_level(robot, settings)?;
     let mut levels = Vec::new();
     let mut work = WorkCounts::default();
     let mut iterations = 0;
@@ -152,6 +148,18 @@ fn refine_levels(
     r.iterations = iterations;
     r.solve_seconds = start.elapsed().as_secs_f64();
     Ok(r)
+}
+
+/// The first level's settings: at least
+/// [`super::RefineSettings::min_steps_per_knot_interval`] steps per knot interval, the
+/// cutoff of [`prior_cutoff`].
+fn first_level(robot: &Robot, settings: &OptimizeSettings) -> Result<OptimizeSettings, PlanError> {
+    let mut s = settings.clone();
+    s.steps = s
+        .steps
+        .max(s.refine.min_steps_per_knot_interval * s.knots.saturating_sub(1));
+    s.cutoff_hz = prior_cutoff(robot, &s)?;
+    Ok(s)
 }
 
 /// The first level's cutoff: `s.cutoff_hz`, raised by the a priori rule of
@@ -286,4 +294,56 @@ fn finer_grid_explains(
                 })
             }),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_level;
+    use crate::plan::OptimizeSettings;
+    use crate::Robot;
+
+    fn line(a: [f64; 2], b: [f64; 2]) -> Robot {
+        let mut robot = Robot::sandia();
+        robot.maneuver.start = a;
+        robot.maneuver.end = b;
+        robot
+    }
+
+    /// The a priori rest: on the default line (rigid bound 0.913 s, knot rate 21.9 Hz) the
+    /// 25 Hz cutoff stands; on the 20 mm line (0.1297 s, 154 Hz) it moves midway between
+    /// the 92.9 Hz mode and the 160.9 Hz one; a given cutoff (adaptive rest off) stays.
+    #[test]
+    fn the_first_level_rests_the_modes_below_the_knot_rate() {
+        let s = OptimizeSettings::default();
+        let default = first_level(&Robot::sandia(), &s).unwrap();
+        assert_eq!(default.cutoff_hz, 25.0);
+        assert_eq!(default.steps, 200);
+        let short = first_level(&line([0.8, -0.01], [0.8, 0.01]), &s).unwrap();
+        assert!(
+            (short.cutoff_hz - 0.5 * (92.9 + 160.9)).abs() < 0.5,
+            "{}",
+            short.cutoff_hz
+        );
+        let mut fixed = s.clone();
+        fixed.refine.adaptive_rest = false;
+        let kept = first_level(&line([0.8, -0.01], [0.8, 0.01]), &fixed).unwrap();
+        assert_eq!(kept.cutoff_hz, 25.0);
+    }
+
+    /// 41 knots: 400 steps (10 per knot interval); 11 knots keep the 200 given; with the
+    /// rule off the steps are as given.
+    #[test]
+    fn the_first_level_has_ten_steps_per_knot_interval() {
+        let robot = Robot::sandia();
+        let mut s = OptimizeSettings {
+            knots: 41,
+            ..OptimizeSettings::default()
+        };
+        assert_eq!(first_level(&robot, &s).unwrap().steps, 400);
+        s.knots = 11;
+        assert_eq!(first_level(&robot, &s).unwrap().steps, 200);
+        s.knots = 41;
+        s.refine.min_steps_per_knot_interval = 0;
+        assert_eq!(first_level(&robot, &s).unwrap().steps, 200);
+    }
 }

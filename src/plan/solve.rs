@@ -553,7 +553,20 @@ fn finish(
             }
         }
         // A simulation that fails at the start point itself leaves the point as it is.
-        while let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut obs) {
+        // After a held Hessian's stall the iterations go on: the observer sees their
+        // numbers continued and no second start.
+        while let Ok(sol) = {
+            let offset = newton_iterations;
+            let mut continued = |info: &rqp::IterationInfo| {
+                if offset > 0 && info.iteration == 0 {
+                    return rqp::Action::Continue;
+                }
+                let mut info = info.clone();
+                info.iteration += offset;
+                obs(&info)
+            };
+            rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut continued)
+        } {
             *hessian = sol.hessian.clone();
             newton_iterations += sol.iterations;
             stopped = sol.status == rqp::Status::UserStop;
