@@ -60,6 +60,12 @@ fn default_problem_from_cold_start_and_replay() {
     assert!(!first.corrected && first.replay_residual_vibration_m > 5e-4);
     let last = r.levels.last().unwrap();
     assert!(r.levels.len() >= 2 && last.steps >= 400 && !last.corrected);
+    // The 200-step optimum's replay misses the path margin (0.05 mm) some 15-fold: the
+    // next level has 4 times the steps, and it holds.
+    assert_eq!(
+        r.levels.iter().map(|l| l.steps).collect::<Vec<_>>(),
+        [200, 800]
+    );
     assert!(
         matches!(r.newton_status, Some(rqp::Status::Converged)),
         "{:?}",

@@ -76,6 +76,13 @@ pub struct SqpSettings {
     /// Iterations over which t_f must fall by the gain tolerance, else the Newton method
     /// stops as stalled. Default 20.
     pub stall_iterations: usize,
+    /// A stall (with fresh Hessians) at a feasible point whose last step's undamped Newton
+    /// step predicted less than this fraction of t_f is convergence to an acceptable level,
+    /// as the reason then says: t_f fell by less than the gain tolerance over the stall
+    /// window while the local model still promised a little more (on the reverse line
+    /// 2e-5 × t_f, on the line near the workspace edge 1.9e-4 × t_f, its steps realizing
+    /// 1e-7 s each). Default 5e-4.
+    pub acceptable_gain: f64,
     /// Difference step of the Hessian, relative to max(1, |x_j|). Default 1e-6.
     pub hessian_step: f64,
     /// Largest change of a knot per step, rad. Default 0.3.
@@ -105,6 +112,7 @@ impl Default for SqpSettings {
             optimality_tolerance: 1e-6,
             gain_tolerance: 5e-5,
             stall_iterations: 20,
+            acceptable_gain: 5e-4,
             hessian_step: 1e-6,
             max_knot_step: 0.3,
             max_time_step: 0.02,
@@ -126,8 +134,10 @@ impl Default for SqpSettings {
 /// carries more than `ring_threshold_m` of tip motion. A broken row is the
 /// transcription's error only if the transcription's own error estimate says so: the same
 /// torques on twice the steps bring that row at least `explained_share` of the way from
-/// the transcription's value to the replay's. Then the step count is doubled, up to
-/// `max_steps` (on the default line the 800-step optimum holds). Otherwise (no broken row,
+/// the transcription's value to the replay's. Then the step count is doubled, or
+/// quadrupled when the worst broken row's error must fall more than 4-fold (the
+/// trapezoidal rule's error falls as 1/m² with m times the steps), up to `max_steps` (on
+/// the default line 200 → 800 steps, and the 800-step optimum holds). Otherwise (no broken row,
 /// or one the finer grid does not see, such as the rigid-mode drift that ringing modes
 /// above the cutoff drive after a short slew), a flexible mode above the cutoff whose tip
 /// motion exceeds `ring_threshold_m` and whose frequency is at most
@@ -484,6 +494,7 @@ impl OptimizeSettings {
             ("sqp.optimality_tolerance", self.sqp.optimality_tolerance),
             ("sqp.gain_tolerance", self.sqp.gain_tolerance),
             ("sqp.inactive_slack", self.sqp.inactive_slack),
+            ("sqp.acceptable_gain", self.sqp.acceptable_gain),
             (
                 "refine.prior_rest_hz_per_knot_rate",
                 self.refine.prior_rest_hz_per_knot_rate,

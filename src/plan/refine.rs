@@ -87,6 +87,8 @@ fn refine_levels(
         // its t_f (a correction too large for that ends the refinement); new rest rows may
         // take the continuation from it.
         let warm_only = correct && next.cutoff_hz == s.cutoff_hz;
+        let quadrupled = !correct && next.steps == 4 * s.steps;
+        let last_steps = s.steps;
         s = next;
         if correct {
             // The corrections at the optimum, for the next level's transcription.
@@ -99,15 +101,29 @@ fn refine_levels(
         } else {
             defect = None;
         }
-        let failure = match solve(
-            robot,
-            &s,
-            Some(&r.x),
-            defect.as_ref(),
-            warm_only,
-            &mut hessian,
-            progress,
-        ) {
+        // Four times the steps only from the last optimum restored (with new rest rows the
+        // continuation at 4 times the steps costs more than a level at twice them: on the
+        // 0.2 m line 34 s and 0.4329 s against 21 s and 0.4236 s); else twice the steps.
+        let mut outcome = None;
+        if quadrupled {
+            match solve(robot, &s, Some(&r.x), None, true, &mut hessian, progress) {
+                Err(PlanError::WarmStart(_)) => s.steps = 2 * last_steps,
+                other => outcome = Some(other),
+            }
+        }
+        let outcome = match outcome {
+            Some(o) => o,
+            None => solve(
+                robot,
+                &s,
+                Some(&r.x),
+                defect.as_ref(),
+                warm_only,
+                &mut hessian,
+                progress,
+            ),
+        };
+        let failure = match outcome {
             Ok(next) if next.status.feasible() => {
                 r = next;
                 None
@@ -212,7 +228,7 @@ fn next_level(
         // same torques on twice the steps, reproduces the broken rows; a failure that the
         // finer grid does not see is not the grid's.
         if finer_grid_explains(robot, s, r, &broken)? {
-            next.steps = 2 * s.steps;
+            next.steps = step_factor(s, r, &broken) * s.steps;
             changed = true;
         }
     }
@@ -234,6 +250,44 @@ fn next_level(
         return Ok(Some((next, true)));
     }
     Ok(changed.then_some((next, false)))
+}
+
+/// How many times the steps of the next level: 2, or 4 where the trapezoidal rule's error,
+/// falling as 1/m² with m times the steps, must fall more than 4-fold for the worst broken
+/// row to hold (its error, the replay's value less the transcription's, against the margin
+/// its acceptance test leaves: the final tip error against 0.5 mm, the path RMS against
+/// 1.05 × the tolerance, a mode's tip motion against the ring threshold), within
+/// [`super::RefineSettings::max_steps`]. On the default line the 200-step optimum's path
+/// RMS is 1.774 mm in the replay (0.774 mm of error against a margin of 0.05 mm): 4-fold
+/// steps, 200 → 800, where doubling needed two levels.
+fn step_factor(s: &OptimizeSettings, r: &OptimizeResult, broken: &Broken) -> usize {
+    let v = &s.verify;
+    let ratio = |replay: f64, own: f64, limit: f64| (replay - own) / (limit - own).max(1e-12);
+    let path_limit = v.path_factor
+        * (r.path_rms_m.max(match s.path {
+            super::PathTolerance::Rms(t) => t,
+            super::PathTolerance::Integral(e) => (e / r.t_f).sqrt(),
+        }));
+    let mut worst = 0.0f64;
+    if broken.tip {
+        worst = worst.max(ratio(
+            r.replay_final_tip_error_m,
+            r.final_tip_error_m,
+            v.tip_tolerance,
+        ));
+    }
+    if broken.path {
+        worst = worst.max(ratio(r.replay_path_rms_m, r.path_rms_m, path_limit));
+    }
+    for &i in &broken.modes {
+        let ring = r.replay_modes[i].tip_amplitude_m;
+        worst = worst.max(ratio(ring, 0.0, s.refine.ring_threshold_m));
+    }
+    if worst > 4.0 && 4 * s.steps <= s.refine.max_steps {
+        4
+    } else {
+        2
+    }
 }
 
 /// The rows a replay breaks that the transcription had met.

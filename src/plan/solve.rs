@@ -536,6 +536,8 @@ fn finish(
     problem.t_step_fraction = settings.sqp.max_time_step;
     problem.knot_step = settings.sqp.max_knot_step;
     let (mut newton_status, mut newton_iterations, mut newton_converged) = (None, 0, false);
+    // A stall taken as convergence (SqpSettings::acceptable_gain): the relative gain.
+    let mut accepted: Option<f64> = None;
     let mut x_search = x_start.clone();
     if !stopped {
         let mut obs = observer(&mut *progress, used_guess, Phase::Newton);
@@ -545,6 +547,8 @@ fn finish(
         // when given; one that makes no headway is let go sooner than a fresh one would be.
         ns.newton.refresh = settings.sqp.hessian_refresh;
         let mut held = matches!(ns.newton.refresh, rqp::HessianRefresh::Held { .. });
+        // The gain the last accepted step's undamped Newton step predicted, s.
+        let mut last_gain = f64::NAN;
         if held {
             ns.newton.stall_iterations = HELD_STALL_ITERATIONS.min(ns.newton.stall_iterations);
             if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
@@ -560,6 +564,9 @@ fn finish(
             let mut continued = |info: &rqp::IterationInfo| {
                 if offset > 0 && info.iteration == 0 {
                     return rqp::Action::Continue;
+                }
+                if info.iteration > 0 {
+                    last_gain = info.predicted_decrease;
                 }
                 let mut info = info.clone();
                 info.iteration += offset;
@@ -586,6 +593,12 @@ fn finish(
                 .max_iterations
                 .saturating_sub(newton_iterations);
             if !(held && kept && stalled && left > 0) {
+                // A stall with fresh Hessians within the acceptable gain is convergence.
+                let gain = last_gain / x_search[0];
+                if kept && stalled && gain <= settings.sqp.acceptable_gain {
+                    newton_converged = true;
+                    accepted = Some(gain);
+                }
                 break;
             }
             held = false;
@@ -626,8 +639,15 @@ fn finish(
     iterations += rqp_iterations;
     let (feasible, values) = row_check(&mut problem, &x_final, tol)?;
     let reason = format!(
-        "{}; {}{}",
+        "{}{}; {}{}",
         describe("Newton", &newton_status, newton_iterations),
+        match accepted {
+            Some(g) => format!(
+                " (accepted: the last step predicted {g:.1e} × t_f, within {:.0e})",
+                settings.sqp.acceptable_gain
+            ),
+            None => String::new(),
+        },
         describe("quasi-Newton", &rqp_status, rqp_iterations),
         if stopped {
             "; stopped by the progress callback"
