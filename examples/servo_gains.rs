@@ -130,7 +130,8 @@ fn main() {
             ..PipelineSettings::default()
         };
         if std::env::var("SERVO_GAINS_QUICK").is_ok_and(|v| v == "1") {
-            quick(&r, &optimum.trajectory, name, &label, optimum.t_f);
+            let sigma = flexslew::pipeline::desired_smoothing_s(&optimum, &settings).expect("band");
+            quick(&r, &optimum.trajectory, name, &label, optimum.t_f, sigma);
             continue;
         }
         let out = std::env::temp_dir().join(format!("servo-gains-{}-{name}", std::process::id()));
@@ -211,7 +212,14 @@ fn main() {
 }
 
 /// A, B and C by the servo-model inverse only.
-fn quick(r: &Robot, tr: &flexslew::trajectory::Trajectory, name: &str, label: &str, t_f: f64) {
+fn quick(
+    r: &Robot,
+    tr: &flexslew::trajectory::Trajectory,
+    name: &str,
+    label: &str,
+    t_f: f64,
+    sigma: f64,
+) {
     use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings};
     use flexslew::testbed::{run_testbed, Strategy, TestbedSettings};
     let ts = TestbedSettings::default();
@@ -220,7 +228,7 @@ fn quick(r: &Robot, tr: &flexslew::trajectory::Trajectory, name: &str, label: &s
         &HubMethod::ServoModel(flexslew::precompensate::ServoModel::of(r, 0)),
         &ElbowMethod::ServoModel(flexslew::precompensate::ServoModel::of(r, 1)),
         &PrecompSettings {
-            smoothing_s: PipelineSettings::default().servo_model_smoothing_s,
+            smoothing_s: sigma,
             ..PrecompSettings::for_robot(r)
         },
     )

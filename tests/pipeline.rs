@@ -47,8 +47,9 @@ fn run_writes_the_whole_output_folder() {
         );
     }
     // Issue requirements measured on the default arm with the default servos (2.5 Hz,
-    // ζ 0.7; docs/testbed.md, "Choosing the servo gains"): A 2.24 cm, B 8.52 cm, the best C
-    // 0.37 cm with joints 0.21° / 0.52°. Asserted: C within 1.0 cm and both joints within
+    // ζ 0.7; docs/testbed.md, "Choosing the servo gains") and the band rule's low-pass of
+    // the desired histories (docs/identification.md): A 2.19 cm, B 8.51 cm, the best C
+    // 0.33 cm with joints 0.32° / 0.72°. Asserted: C within 1.0 cm and both joints within
     // the paper's 1.0°, A at least 3× C, B above 2× C.
     let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
     assert!(dev("C") < 0.010, "C {}", dev("C"));
@@ -117,7 +118,9 @@ fn run_writes_the_whole_output_folder() {
     // (the inverse of the operators identified on B applied to each run's low-passed error,
     // γ 0.5, σ 0.05 s, 10 runs), measured on the default line with the default truth model,
     // planning at 90 % of the torque limits and the default servos: learning, 0.73 cm,
-    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 1.71 cm). Asserted: the paper's
+    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 8.2 cm with the band rule's
+    // 9.7 ms low-pass, 1.71 cm with 30 ms: its hub inverse amplifies what the low-pass
+    // leaves between the servo band and the cutoff). Asserted: the paper's
     // 2.5 cm and 1.0°, with a margin on the tip.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
@@ -186,6 +189,19 @@ fn run_writes_the_whole_output_folder() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["t_f"], v["t_f"]);
+    // The desired histories' band is the reported level's rest cutoff, and both routes'
+    // low-pass is the band rule's: gain 1 % at the cutoff, σ = √(ln 100 / 2) / (π f_c).
+    let opt: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("optimize.json")).unwrap()).unwrap();
+    let levels = opt["levels"].as_array().unwrap();
+    let cutoff = levels.last().unwrap()["cutoff_hz"].as_f64().unwrap();
+    let d = &v["desired_histories"];
+    assert_eq!(d["band_hz"].as_f64(), Some(cutoff));
+    let sigma = (0.5 * 100f64.ln()).sqrt() / (std::f64::consts::PI * cutoff);
+    for route in ["identified", "servo_model"] {
+        let s = d["smoothing_s"][route].as_f64().unwrap();
+        assert!((s - sigma).abs() < 1e-12 * sigma, "{route}: {s} vs {sigma}");
+    }
     let commands = std::fs::read_to_string(out.join("commands_C.csv")).unwrap();
     assert!(commands.starts_with("t,q1c,q1cdot,q2c,q2cdot\n"));
 }

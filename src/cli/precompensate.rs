@@ -50,11 +50,7 @@ pub struct Args {
 
 /// `--smoothing-s`'s help, with what `flexslew run` uses.
 fn smoothing_help() -> String {
-    let p = flexslew::pipeline::PipelineSettings::default();
-    format!(
-        "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses {} with identified operators, {} with --servo-model)",
-        p.identified_smoothing_s, p.servo_model_smoothing_s
-    )
+    "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses the band rule: gain 1 % at the optimum's rest cutoff f_c, σ = 1.517/(π f_c), 9.66 ms at 50 Hz)".to_string()
 }
 
 /// `n` comma-separated finite numbers.

@@ -54,15 +54,14 @@ pub struct PipelineSettings {
     /// [`PrecompSettings::for_robot`] with `smoothing_s` =
     /// [`identified_smoothing_s`](Self::identified_smoothing_s); `Some` is used as given.
     pub precompensate: Option<PrecompSettings>,
-    /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// identified operators are inverted, s (when `precompensate` is `None`). Default 0.03:
-    /// the design model's joint histories ring in its unconstrained flexible modes, which
-    /// the hub inverse would turn into saturated commands.
-    pub identified_smoothing_s: f64,
-    /// Standard deviation of the Gaussian smoothing of the desired histories before the
-    /// servo-model inverse, s. Default 0.005: it trades the design model's ringing, which
-    /// the truth model does not share, against the elbow's lag (more smoothing lags more).
-    pub servo_model_smoothing_s: f64,
+    /// Standard deviation of the Gaussian low-pass of the desired histories before the
+    /// identified operators are inverted, s (when `precompensate` is `None`; 0: none).
+    /// Default `None`: the band rule, [`desired_smoothing_s`] (the low-pass whose gain at
+    /// the optimum's rest cutoff is 1 %; `docs/identification.md`, "The band of the desired
+    /// histories").
+    pub identified_smoothing_s: Option<f64>,
+    /// The same, before the servo-model inverse, s. Default `None`: the band rule.
+    pub servo_model_smoothing_s: Option<f64>,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,
     /// The bounded search for Eq. (9)'s K_2, Ω, t_0. Default [`VersineSearch::default`]
@@ -117,8 +116,8 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
-            identified_smoothing_s: 0.03,
-            servo_model_smoothing_s: 0.005,
+            identified_smoothing_s: None,
+            servo_model_smoothing_s: None,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
             frame_interval: 0.01,
@@ -153,7 +152,7 @@ impl PipelineSettings {
             ("identified_smoothing_s", self.identified_smoothing_s),
             ("servo_model_smoothing_s", self.servo_model_smoothing_s),
         ] {
-            if !(0.0..=0.5).contains(&v) {
+            if let Some(v) = v.filter(|v| !(0.0..=0.5).contains(v)) {
                 return bad(field, v, smoothing);
             }
         }
@@ -397,6 +396,11 @@ pub struct PipelineResult {
     pub elbow_choice: usize,
     /// The elbow's active window, s.
     pub elbow_window: Option<(f64, f64)>,
+    /// The band of the desired histories ([`desired_band_hz`]), Hz, and the standard
+    /// deviations of the low-pass applied to them before the identified operators' and
+    /// the servo-model inverse, s.
+    pub desired_band_hz: f64,
+    pub smoothing_s: [f64; 2],
     /// The commands of the two C alternatives.
     pub commands_c_identified: JointCommands,
     pub commands_c_servo_model: JointCommands,
@@ -507,6 +511,31 @@ impl Event {
             Event::Started(s) | Event::Tick(s, _) | Event::Finished(s, _) | Event::Step(s, _) => s,
         }
     }
+}
+
+/// The band of the desired joint histories that the optimum controls, Hz: the rest cutoff
+/// of the transcription it reports (the last of its `levels`; the flexible modes below it
+/// are brought to rest at t_f, those above are not), or `settings.cutoff_hz` when it
+/// records no level.
+pub fn desired_band_hz(optimum: &OptimizeResult, settings: &OptimizeSettings) -> f64 {
+    optimum
+        .levels
+        .last()
+        .map_or(settings.cutoff_hz, |l| l.cutoff_hz)
+}
+
+/// The band rule for the smoothing of the desired histories before they are inverted
+/// (`docs/identification.md`, "The band of the desired histories"): the zero-phase Gaussian
+/// low-pass whose gain at [`desired_band_hz`] f_c is
+/// [`BAND_EDGE_GAIN`](crate::precompensate::BAND_EDGE_GAIN) ε = 1 %,
+/// σ = √(ln(1/ε)/2) / (π f_c) ([`crate::precompensate::band_smoothing_s`]).
+pub fn desired_smoothing_s(
+    optimum: &OptimizeResult,
+    settings: &OptimizeSettings,
+) -> Result<f64, PipelineError> {
+    Ok(crate::precompensate::band_smoothing_s(desired_band_hz(
+        optimum, settings,
+    ))?)
 }
 
 /// Run the whole pipeline on `robot` and write the output folder `out`.
@@ -632,8 +661,10 @@ pub fn run_pipeline(
         ));
         HubMethod::Optimal
     };
+    let band_sigma = desired_smoothing_s(&optimum, &settings.optimize)?;
+    let band_hz = desired_band_hz(&optimum, &settings.optimize);
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
-        smoothing_s: settings.identified_smoothing_s,
+        smoothing_s: settings.identified_smoothing_s.unwrap_or(band_sigma),
         ..PrecompSettings::for_robot(robot)
     });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
@@ -869,12 +900,13 @@ pub fn run_pipeline(
 
     emit(progress, Event::Started(Stage::ServoModel))?;
     let t0 = Instant::now();
+    let servo_sigma = settings.servo_model_smoothing_s.unwrap_or(band_sigma);
     let servo_cmd = precompensate(
         tr,
         &HubMethod::ServoModel(ServoModel::of(robot, 0)),
         &ElbowMethod::ServoModel(ServoModel::of(robot, 1)),
         &PrecompSettings {
-            smoothing_s: settings.servo_model_smoothing_s,
+            smoothing_s: servo_sigma,
             ..precomp
         },
     )?;
@@ -934,6 +966,8 @@ pub fn run_pipeline(
         elbow_candidates: candidates,
         elbow_choice,
         elbow_window: window,
+        desired_band_hz: band_hz,
+        smoothing_s: [precomp.smoothing_s, servo_sigma],
         commands_c_identified,
         commands_c_servo_model: servo_cmd.commands,
         stage_seconds: Vec::new(),
@@ -1187,10 +1221,10 @@ mod tests {
             }),
             ("saturation_recovery_s", |s| s.saturation_recovery_s = -1.0),
             ("identified_smoothing_s", |s| {
-                s.identified_smoothing_s = f64::NAN
+                s.identified_smoothing_s = Some(f64::NAN)
             }),
             ("servo_model_smoothing_s", |s| {
-                s.servo_model_smoothing_s = 1e6
+                s.servo_model_smoothing_s = Some(1e6)
             }),
             ("versine_search.upper[1]", |s| {
                 s.versine_search.upper[1] = s.versine_search.lower[1]

@@ -251,6 +251,12 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "fit_status": r.hub_fit.fit_status.name(),
             "command": if r.hub_inverted { "inverse of the identified hub operator (Eq. 7)" } else { "q1* (the identified operator was not inverted; see notes)" },
         },
+        "desired_histories": {
+            "band_hz": r.desired_band_hz,
+            "edge_gain": crate::precompensate::BAND_EDGE_GAIN,
+            "smoothing_s": { "identified": r.smoothing_s[0], "servo_model": r.smoothing_s[1] },
+            "note": "zero-phase Gaussian low-pass of q, q', q'' before the inverse; by default the one whose gain at band_hz (the optimum's rest cutoff) is edge_gain",
+        },
         "notes": r.notes,
         "hub_iterations": r.hub_iterations.iter().map(|h| json!({
             "iteration": h.iteration,

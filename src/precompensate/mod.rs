@@ -102,11 +102,11 @@ pub struct PrecompSettings {
     pub tail_max_s: f64,
     /// Standard deviation of a zero-phase Gaussian smoothing of the desired histories
     /// before they are inverted, s (0: none; at most [`MAX_SMOOTHING_S`]). The design model's
-    /// joint histories carry the ringing of its unconstrained stiff flexible modes (tens to
-    /// hundreds of hertz), which a
-    /// servo of a few hertz cannot follow and an inverse operator amplifies into saturated
-    /// commands. Default 0: the exact inverse of the given histories (`flexslew run` uses
-    /// 0.03 s; see `pipeline`).
+    /// joint histories carry the ringing of the flexible modes above the plan's rest cutoff
+    /// (tens to hundreds of hertz), which a servo of a few hertz cannot follow and an inverse
+    /// operator amplifies into large commands. Default 0: the exact inverse of the given
+    /// histories (`flexslew run` uses the band rule, [`band_smoothing_s`] of the optimum's
+    /// rest cutoff; see `pipeline`).
     pub smoothing_s: f64,
 }
 
@@ -518,6 +518,40 @@ fn elbow_motor_torque(
         .collect()
 }
 
+/// Gain of the band rule's low-pass at the band edge: content above the edge is handed on
+/// at most 1 % of its amplitude (−40 dB).
+pub const BAND_EDGE_GAIN: f64 = 0.01;
+
+/// The standard deviation of the zero-phase Gaussian low-pass whose gain at `cutoff_hz` is
+/// [`BAND_EDGE_GAIN`]: the kernel e^(−t²/2σ²) has the gain G(f) = e^(−2π²σ²f²), so
+/// σ = √(ln(1/ε) / 2) / (π f_c) = 1.517 / (π f_c) for ε = 0.01. Above f_c the gain falls
+/// further (G(k f_c) = ε^(k²)); its −3 dB point is at √(ln 2 / (2 ln(1/ε))) f_c = 0.274 f_c.
+///
+/// ```
+/// use flexslew::precompensate::{band_smoothing_s, gaussian_gain, BAND_EDGE_GAIN};
+/// let s = band_smoothing_s(50.0).unwrap();
+/// assert!((s - 9.660e-3).abs() < 1e-6);
+/// assert!((gaussian_gain(s, 50.0) - BAND_EDGE_GAIN).abs() < 1e-12);
+/// assert!(band_smoothing_s(0.0).is_err());
+/// ```
+pub fn band_smoothing_s(cutoff_hz: f64) -> Result<f64, crate::io::OutOfRange> {
+    let k = (0.5 * (1.0 / BAND_EDGE_GAIN).ln()).sqrt() / std::f64::consts::PI;
+    if !(cutoff_hz.is_finite() && cutoff_hz >= k / MAX_SMOOTHING_S) {
+        return Err(crate::io::OutOfRange::new(
+            "cutoff_hz",
+            cutoff_hz,
+            "a finite band edge of at least 0.483 Hz (a smoothing of at most 1 s)",
+        ));
+    }
+    Ok(k / cutoff_hz)
+}
+
+/// Gain at `f` Hz of the zero-phase Gaussian smoothing of standard deviation `sigma` s
+/// (that of [`PrecompSettings::smoothing_s`], on a grid fine against σ): e^(−2π²σ²f²).
+pub fn gaussian_gain(sigma: f64, f: f64) -> f64 {
+    (-2.0 * (std::f64::consts::PI * sigma * f).powi(2)).exp()
+}
+
 /// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
 /// s), the first and last values held beyond the ends. The same kernel applied to q, q̇, q̈
 /// keeps them each other's derivatives (away from the ends, where the arm is at rest).
@@ -656,6 +690,49 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("at most 1000000 samples"), "{e}");
+    }
+
+    /// Amplitude of `smooth` applied to a unit sine of `f` Hz sampled at 1 kHz, measured in
+    /// the middle of a 2 s record (away from the held ends).
+    fn smoothed_amplitude(f: f64, sigma: f64) -> f64 {
+        let h = 1e-3;
+        let mut v: Vec<f64> = (0..2000)
+            .map(|i| (2.0 * std::f64::consts::PI * f * i as f64 * h).sin())
+            .collect();
+        smooth(&mut v, h, sigma);
+        v[700..1300].iter().fold(0.0, |m: f64, x| m.max(x.abs()))
+    }
+
+    #[test]
+    fn the_band_rule_passes_one_percent_at_the_cutoff() {
+        // The closed form e^(−2π²σ²f²) against the kernel as sampled: at the cutoff the
+        // rule's gain is ε = 1 % to within the kernel's truncation at ±3σ and the sampling
+        // (a 1 ms grid against σ = 9.66 ms); below the band the motion passes.
+        for fc in [25.0, 50.0, 126.9] {
+            let s = band_smoothing_s(fc).unwrap();
+            assert!((gaussian_gain(s, fc) - BAND_EDGE_GAIN).abs() < 1e-12);
+            let g = smoothed_amplitude(fc, s);
+            assert!((g - BAND_EDGE_GAIN).abs() < 2e-3, "fc {fc}: gain {g}");
+            // Above the cutoff less still: ε^(k²) at k f_c (k = 1.21: the first mode above a
+            // 50 Hz cutoff, 60.5 Hz, at 1.2e-3), within the truncation's 2e-3.
+            let up = smoothed_amplitude(1.21 * fc, s);
+            assert!(
+                up < BAND_EDGE_GAIN.powf(1.21 * 1.21) + 2e-3,
+                "fc {fc}: {up}"
+            );
+            // A component at f_c / 10 keeps e^(−ln(1/ε)/100) = 95.5 % of its amplitude.
+            let low = smoothed_amplitude(0.1 * fc, s);
+            let expected = gaussian_gain(s, 0.1 * fc);
+            assert!((expected - 0.955).abs() < 1e-3, "{expected}");
+            assert!(
+                (low - expected).abs() < 2e-3,
+                "fc {fc}: {low} vs {expected}"
+            );
+        }
+        for bad in [0.0, -1.0, 0.4, f64::NAN, f64::INFINITY] {
+            let e = band_smoothing_s(bad).unwrap_err().to_string();
+            assert!(e.contains("cutoff_hz"), "{e}");
+        }
     }
 
     #[test]
