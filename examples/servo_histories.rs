@@ -47,12 +47,12 @@ fn maneuver(name: &str) -> Robot {
     r
 }
 
-/// The part of `x` (sampled every `h`) above `f0` Hz: the history held at its end values
-/// for `pad` samples on each side, mirrored (so that the periodic extension is smooth), and
-/// the DFT bins above `f0` kept.
-fn above(x: &[f64], h: f64, f0: f64, pad: usize) -> Vec<f64> {
+/// The part of `x` (sampled every `h`) above `f0` Hz: the history extended by `pad` samples
+/// of `before` before it and of its last value after it, mirrored (so that the periodic
+/// extension is continuous), and the DFT bins above `f0` kept.
+fn above(x: &[f64], h: f64, f0: f64, pad: usize, before: f64) -> Vec<f64> {
     let n0 = x.len();
-    let mut y: Vec<f64> = std::iter::repeat_n(x[0], pad)
+    let mut y: Vec<f64> = std::iter::repeat_n(before, pad)
         .chain(x.iter().copied())
         .chain(std::iter::repeat_n(x[n0 - 1], pad))
         .collect();
@@ -104,8 +104,9 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-/// Zero-phase Gaussian smoothing (standard deviation `sigma`), ends held: the pipeline's.
-fn gauss(v: &[f64], h: f64, sigma: f64) -> Vec<f64> {
+/// Zero-phase Gaussian smoothing (standard deviation `sigma`), `before` beyond the first
+/// sample and the last value held beyond the last: the pipeline's.
+fn gauss(v: &[f64], h: f64, sigma: f64, before: f64) -> Vec<f64> {
     if sigma <= 0.0 {
         return v.to_vec();
     }
@@ -119,7 +120,14 @@ fn gauss(v: &[f64], h: f64, sigma: f64) -> Vec<f64> {
         .map(|i| {
             w.iter()
                 .enumerate()
-                .map(|(j, wk)| wk * v[(i + j as isize - half).clamp(0, n - 1) as usize])
+                .map(|(j, wk)| {
+                    let k = i + j as isize - half;
+                    wk * if k < 0 {
+                        before
+                    } else {
+                        v[k.min(n - 1) as usize]
+                    }
+                })
                 .sum::<f64>()
                 / total
         })
@@ -153,8 +161,10 @@ const NAMES: [&str; 6] = ["q1", "q2", "q1dot", "q2dot", "q1ddot", "q2ddot"];
 fn content(h6: &[Vec<f64>; 6], h: f64, n: usize, f_band: f64, f_servo: f64) -> serde_json::Value {
     let mut out = serde_json::Map::new();
     for (k, v) in h6.iter().enumerate() {
-        let hb = above(v, h, f_band, 500);
-        let hs = above(v, h, f_servo, 500);
+        // At rest before the start: q held, rates zero.
+        let before = if k < 2 { v[0] } else { 0.0 };
+        let hb = above(v, h, f_band, 500, before);
+        let hs = above(v, h, f_servo, 500, before);
         out.insert(
             NAMES[k].into(),
             json!({
@@ -203,7 +213,7 @@ fn free_motion(
     let pick = |v: &[f64]| after.iter().map(|&i| v[i]).collect::<Vec<f64>>();
     let (q1d, q2d) = (pick(&hist.q1dot), pick(&hist.q2dot));
     let (q1, q2) = (pick(&hist.q1), pick(&hist.q2));
-    let hb = |v: &[f64]| max_abs(&above(v, h * every as f64, f_band, 0));
+    let hb = |v: &[f64]| max_abs(&above(v, h * every as f64, f_band, 0, v[0]));
     // The dominant frequency of each joint's rate after t_f (peak of its DFT magnitude).
     let peak = |v: &[f64]| {
         let n = v.len();
@@ -271,7 +281,10 @@ fn main() {
     let h = opt.trajectory.samples[1].t - opt.trajectory.samples[0].t;
     let n = opt.trajectory.samples.len();
     let raw = desired(&opt.trajectory, 500);
-    let filtered: [Vec<f64>; 6] = std::array::from_fn(|k| gauss(&raw[k], h, sigma_rule));
+    let filtered: [Vec<f64>; 6] = std::array::from_fn(|k| {
+        let before = if k < 2 { raw[k][0] } else { 0.0 };
+        gauss(&raw[k], h, sigma_rule, before)
+    });
     let f_s = f_servo[0].min(f_servo[1]);
     // Joint rates at t_f: the trajectory's samples around t_f, linearly interpolated.
     let at_tf = |v: &[f64]| {

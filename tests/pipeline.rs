@@ -49,7 +49,7 @@ fn run_writes_the_whole_output_folder() {
     // Issue requirements measured on the default arm with the default servos (2.5 Hz,
     // ζ 0.7; docs/testbed.md, "Choosing the servo gains") and the band rule's low-pass of
     // the desired histories (docs/identification.md): A 2.19 cm, B 8.51 cm, the best C
-    // 0.33 cm with joints 0.32° / 0.72°. Asserted: C within 1.0 cm and both joints within
+    // 0.33 cm with joints 0.32° / 0.75°. Asserted: C within 1.0 cm and both joints within
     // the paper's 1.0°, A at least 3× C, B above 2× C.
     let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
     assert!(dev("C") < 0.010, "C {}", dev("C"));
@@ -118,8 +118,8 @@ fn run_writes_the_whole_output_folder() {
     // (the inverse of the operators identified on B applied to each run's low-passed error,
     // γ 0.5, σ 0.05 s, 10 runs), measured on the default line with the default truth model,
     // planning at 90 % of the torque limits and the default servos: learning, 0.73 cm,
-    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 8.2 cm with the band rule's
-    // 9.7 ms low-pass, 1.71 cm with 30 ms: its hub inverse amplifies what the low-pass
+    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 8.3 cm with the band rule's
+    // 9.7 ms low-pass, 2.4 cm with 30 ms: its hub inverse amplifies what the low-pass
     // leaves between the servo band and the cutoff). Asserted: the paper's
     // 2.5 cm and 1.0°, with a margin on the tip.
     let ci = &v["strategies"]["C_identified"];

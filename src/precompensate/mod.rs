@@ -309,8 +309,14 @@ pub fn precompensate(
         }
     }
     if s.smoothing_s > 0.0 {
-        for v in [&mut q1, &mut q1d, &mut q1dd, &mut q2, &mut q2d, &mut q2dd] {
+        // Before the first sample the arm is at rest: q held, rates and accelerations zero
+        // (a trajectory's first q̈ sample is a one-sided difference of the rising rates,
+        // and holding it would be an acceleration the arm never had).
+        for v in [&mut q1, &mut q2] {
             smooth(v, h, s.smoothing_s);
+        }
+        for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd] {
+            smooth_from(v, h, s.smoothing_s, 0.0);
         }
     }
     let with_offset = |q: &[f64], qd: &[f64], (e, ed): (Vec<f64>, Vec<f64>)| {
@@ -554,8 +560,16 @@ pub fn gaussian_gain(sigma: f64, f: f64) -> f64 {
 
 /// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
 /// s), the first and last values held beyond the ends. The same kernel applied to q, q̇, q̈
-/// keeps them each other's derivatives (away from the ends, where the arm is at rest).
+/// keeps them each other's derivatives (away from the ends, where the arm is at rest; for
+/// the rates [`precompensate`] uses zero before the start).
 pub(crate) fn smooth(v: &mut [f64], h: f64, sigma: f64) {
+    let first = v.first().copied().unwrap_or(0.0);
+    smooth_from(v, h, sigma, first);
+}
+
+/// [`smooth`] with `before` the value beyond the first sample (the last value is held
+/// beyond the last).
+fn smooth_from(v: &mut [f64], h: f64, sigma: f64, before: f64) {
     let half = (3.0 * sigma / h).ceil() as isize;
     let w: Vec<f64> = (-half..=half)
         .map(|k| (-0.5 * (k as f64 * h / sigma).powi(2)).exp())
@@ -566,8 +580,13 @@ pub(crate) fn smooth(v: &mut [f64], h: f64, sigma: f64) {
     for (i, out) in v.iter_mut().enumerate() {
         let mut acc = 0.0;
         for (j, wk) in w.iter().enumerate() {
-            let idx = (i as isize + j as isize - half).clamp(0, n - 1) as usize;
-            acc += wk * src[idx];
+            let k = i as isize + j as isize - half;
+            acc += wk
+                * if k < 0 {
+                    before
+                } else {
+                    src[k.min(n - 1) as usize]
+                };
         }
         *out = acc / total;
     }
@@ -733,6 +752,29 @@ mod tests {
             let e = band_smoothing_s(bad).unwrap_err().to_string();
             assert!(e.contains("cutoff_hz"), "{e}");
         }
+    }
+
+    #[test]
+    fn the_rates_are_at_rest_before_the_start() {
+        // q̇ = a t from rest at t = 0 (q̈ = a from the first sample on): with zero before
+        // the start the low-passed q̈ is the derivative of the low-passed q̇ (the kernel
+        // commutes with d/dt) to within the sampling (the step of q̈ lies somewhere in the
+        // first period: up to a h / (σ √(2π)) = 0.04 a here); holding the first q̈ before
+        // the start instead adds about a/2 at t = 0.
+        let (h, a, sigma) = (1e-3, 40.0, 0.01);
+        let mut qd: Vec<f64> = (0..200).map(|i| a * i as f64 * h).collect();
+        smooth_from(&mut qd, h, sigma, 0.0);
+        let mismatch = |qdd: &[f64]| {
+            (1..60)
+                .map(|i| (qdd[i] - (qd[i + 1] - qd[i - 1]) / (2.0 * h)).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut rest = vec![a; 200];
+        smooth_from(&mut rest, h, sigma, 0.0);
+        let mut held = vec![a; 200];
+        smooth(&mut held, h, sigma);
+        assert!(mismatch(&rest) < 0.05 * a, "{}", mismatch(&rest));
+        assert!(mismatch(&held) > 0.3 * a, "{}", mismatch(&held));
     }
 
     #[test]
