@@ -79,6 +79,19 @@ fn negative_numbers_are_values_with_a_range_error() {
         &[("--trajectory", &tr)],
     );
     fails_with(&o, &["--smoothing-s -0.5", "accepted 0 to 1 s"]);
+    for f in ["-50", "0", "0.4", "inf"] {
+        let o = run(
+            &["precompensate", "--servo-model", "--band-hz", f],
+            &[("--trajectory", &tr)],
+        );
+        fails_with(
+            &o,
+            &[
+                "--band-hz",
+                "accepted a finite rest cutoff of at least 0.483 Hz",
+            ],
+        );
+    }
 }
 
 #[test]

@@ -212,6 +212,7 @@ fn flags(command: &str) -> Vec<Flag> {
             ("--hub-tf", n(4)),
             ("--servo-model", None),
             ("--smoothing-s", num()),
+            ("--band-hz", num()),
             ("--elbow-tf", n(4)),
             ("--elbow-versine", n(3)),
             ("--elbow-threshold", num()),

@@ -7,7 +7,8 @@ use anyhow::Context;
 use flexslew::identify::TransferFunction;
 use flexslew::io::{check_range, fmt_num, fmt_text};
 use flexslew::precompensate::{
-    precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine, MAX_SMOOTHING_S,
+    band_smoothing_s, precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine,
+    MAX_SMOOTHING_S,
 };
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
@@ -31,6 +32,11 @@ pub struct Args {
     #[arg(long, default_value_t = PrecompSettings::default().smoothing_s, help = smoothing_help(),
           allow_negative_numbers = true)]
     pub smoothing_s: f64,
+    /// The same low-pass by the band rule of `flexslew run` at this rest cutoff, Hz (the
+    /// optimum's last `levels[].cutoff_hz` in optimize.json): gain 1 % there,
+    /// σ = 1.517 / (π F).
+    #[arg(long, conflicts_with = "smoothing_s", allow_negative_numbers = true)]
+    pub band_hz: Option<f64>,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
     #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
     pub elbow_tf: Option<TransferFunction>,
@@ -50,7 +56,7 @@ pub struct Args {
 
 /// `--smoothing-s`'s help, with what `flexslew run` uses.
 fn smoothing_help() -> String {
-    "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses the band rule: gain 1 % at the optimum's rest cutoff f_c, σ = 1.517/(π f_c), 9.66 ms at 50 Hz)".to_string()
+    "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses the band rule, --band-hz at the optimum's rest cutoff: 9.66 ms at 50 Hz)".to_string()
 }
 
 /// `n` comma-separated finite numbers.
@@ -119,6 +125,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
          or --servo-model to invert the robot file's servo loops"
     );
     check_range("--smoothing-s", args.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
+    let smoothing_s = match args.band_hz {
+        Some(f) => band_smoothing_s(f).map_err(|_| {
+            anyhow::anyhow!(
+                "--band-hz {}: accepted a finite rest cutoff of at least 0.483 Hz (a low-pass of at most 1 s)",
+                fmt_num(f)
+            )
+        })?,
+        None => args.smoothing_s,
+    };
     if !(args.elbow_threshold > 0.0 && args.elbow_threshold <= 1.0) {
         anyhow::bail!(
             "--elbow-threshold {}: accepted 0 < X ≤ 1 (a fraction of the elbow's peak torque)",
@@ -140,7 +155,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let settings = PrecompSettings {
         elbow_threshold: args.elbow_threshold,
-        smoothing_s: args.smoothing_s,
+        smoothing_s,
         ..PrecompSettings::for_robot(&robot)
     };
     let p = precompensate(&tr, &hub, &elbow, &settings)
