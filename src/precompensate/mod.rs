@@ -102,11 +102,11 @@ pub struct PrecompSettings {
     pub tail_max_s: f64,
     /// Standard deviation of a zero-phase Gaussian smoothing of the desired histories
     /// before they are inverted, s (0: none; at most [`MAX_SMOOTHING_S`]). The design model's
-    /// joint histories carry the ringing of its unconstrained stiff flexible modes (tens to
-    /// hundreds of hertz), which a
-    /// servo of a few hertz cannot follow and an inverse operator amplifies into saturated
-    /// commands. Default 0: the exact inverse of the given histories (`flexslew run` uses
-    /// 0.03 s; see `pipeline`).
+    /// joint histories carry the ringing of the flexible modes above the plan's rest cutoff
+    /// (tens to hundreds of hertz), which a servo of a few hertz cannot follow and an inverse
+    /// operator amplifies into large commands. Default 0: the exact inverse of the given
+    /// histories (`flexslew run` uses the band rule, [`band_smoothing_s`] of the optimum's
+    /// rest cutoff; see `pipeline`).
     pub smoothing_s: f64,
 }
 
@@ -309,8 +309,14 @@ pub fn precompensate(
         }
     }
     if s.smoothing_s > 0.0 {
-        for v in [&mut q1, &mut q1d, &mut q1dd, &mut q2, &mut q2d, &mut q2dd] {
+        // Before the first sample the arm is at rest: q held, rates and accelerations zero
+        // (a trajectory's first q̈ sample is a one-sided difference of the rising rates,
+        // and holding it would be an acceleration the arm never had).
+        for v in [&mut q1, &mut q2] {
             smooth(v, h, s.smoothing_s);
+        }
+        for v in [&mut q1d, &mut q1dd, &mut q2d, &mut q2dd] {
+            smooth_from(v, h, s.smoothing_s, 0.0);
         }
     }
     let with_offset = |q: &[f64], qd: &[f64], (e, ed): (Vec<f64>, Vec<f64>)| {
@@ -518,10 +524,52 @@ fn elbow_motor_torque(
         .collect()
 }
 
+/// Gain of the band rule's low-pass at the band edge: content above the edge is handed on
+/// at most 1 % of its amplitude (−40 dB).
+pub const BAND_EDGE_GAIN: f64 = 0.01;
+
+/// The standard deviation of the zero-phase Gaussian low-pass whose gain at `cutoff_hz` is
+/// [`BAND_EDGE_GAIN`]: the kernel e^(−t²/2σ²) has the gain G(f) = e^(−2π²σ²f²), so
+/// σ = √(ln(1/ε) / 2) / (π f_c) = 1.517 / (π f_c) for ε = 0.01. Above f_c the gain falls
+/// further (G(k f_c) = ε^(k²)); its −3 dB point is at √(ln 2 / (2 ln(1/ε))) f_c = 0.274 f_c.
+///
+/// ```
+/// use flexslew::precompensate::{band_smoothing_s, gaussian_gain, BAND_EDGE_GAIN};
+/// let s = band_smoothing_s(50.0).unwrap();
+/// assert!((s - 9.660e-3).abs() < 1e-6);
+/// assert!((gaussian_gain(s, 50.0) - BAND_EDGE_GAIN).abs() < 1e-12);
+/// assert!(band_smoothing_s(0.0).is_err());
+/// ```
+pub fn band_smoothing_s(cutoff_hz: f64) -> Result<f64, crate::io::OutOfRange> {
+    let k = (0.5 * (1.0 / BAND_EDGE_GAIN).ln()).sqrt() / std::f64::consts::PI;
+    if !(cutoff_hz.is_finite() && cutoff_hz >= k / MAX_SMOOTHING_S) {
+        return Err(crate::io::OutOfRange::new(
+            "cutoff_hz",
+            cutoff_hz,
+            "a finite band edge of at least 0.483 Hz (a smoothing of at most 1 s)",
+        ));
+    }
+    Ok(k / cutoff_hz)
+}
+
+/// Gain at `f` Hz of the zero-phase Gaussian smoothing of standard deviation `sigma` s
+/// (that of [`PrecompSettings::smoothing_s`], on a grid fine against σ): e^(−2π²σ²f²).
+pub fn gaussian_gain(sigma: f64, f: f64) -> f64 {
+    (-2.0 * (std::f64::consts::PI * sigma * f).powi(2)).exp()
+}
+
 /// Zero-phase Gaussian smoothing of a history sampled every `h` (standard deviation `sigma`,
 /// s), the first and last values held beyond the ends. The same kernel applied to q, q̇, q̈
-/// keeps them each other's derivatives (away from the ends, where the arm is at rest).
+/// keeps them each other's derivatives (away from the ends, where the arm is at rest; for
+/// the rates [`precompensate`] uses zero before the start).
 pub(crate) fn smooth(v: &mut [f64], h: f64, sigma: f64) {
+    let first = v.first().copied().unwrap_or(0.0);
+    smooth_from(v, h, sigma, first);
+}
+
+/// [`smooth`] with `before` the value beyond the first sample (the last value is held
+/// beyond the last).
+fn smooth_from(v: &mut [f64], h: f64, sigma: f64, before: f64) {
     let half = (3.0 * sigma / h).ceil() as isize;
     let w: Vec<f64> = (-half..=half)
         .map(|k| (-0.5 * (k as f64 * h / sigma).powi(2)).exp())
@@ -532,8 +580,13 @@ pub(crate) fn smooth(v: &mut [f64], h: f64, sigma: f64) {
     for (i, out) in v.iter_mut().enumerate() {
         let mut acc = 0.0;
         for (j, wk) in w.iter().enumerate() {
-            let idx = (i as isize + j as isize - half).clamp(0, n - 1) as usize;
-            acc += wk * src[idx];
+            let k = i as isize + j as isize - half;
+            acc += wk
+                * if k < 0 {
+                    before
+                } else {
+                    src[k.min(n - 1) as usize]
+                };
         }
         *out = acc / total;
     }
@@ -656,6 +709,72 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("at most 1000000 samples"), "{e}");
+    }
+
+    /// Amplitude of `smooth` applied to a unit sine of `f` Hz sampled at 1 kHz, measured in
+    /// the middle of a 2 s record (away from the held ends).
+    fn smoothed_amplitude(f: f64, sigma: f64) -> f64 {
+        let h = 1e-3;
+        let mut v: Vec<f64> = (0..2000)
+            .map(|i| (2.0 * std::f64::consts::PI * f * i as f64 * h).sin())
+            .collect();
+        smooth(&mut v, h, sigma);
+        v[700..1300].iter().fold(0.0, |m: f64, x| m.max(x.abs()))
+    }
+
+    #[test]
+    fn the_band_rule_passes_one_percent_at_the_cutoff() {
+        // The closed form e^(−2π²σ²f²) against the kernel as sampled: at the cutoff the
+        // rule's gain is ε = 1 % to within the kernel's truncation at ±3σ and the sampling
+        // (a 1 ms grid against σ = 9.66 ms); below the band the motion passes.
+        for fc in [25.0, 50.0, 126.9] {
+            let s = band_smoothing_s(fc).unwrap();
+            assert!((gaussian_gain(s, fc) - BAND_EDGE_GAIN).abs() < 1e-12);
+            let g = smoothed_amplitude(fc, s);
+            assert!((g - BAND_EDGE_GAIN).abs() < 2e-3, "fc {fc}: gain {g}");
+            // Above the cutoff less still: ε^(k²) at k f_c (k = 1.21: the first mode above a
+            // 50 Hz cutoff, 60.5 Hz, at 1.2e-3), within the truncation's 2e-3.
+            let up = smoothed_amplitude(1.21 * fc, s);
+            assert!(
+                up < BAND_EDGE_GAIN.powf(1.21 * 1.21) + 2e-3,
+                "fc {fc}: {up}"
+            );
+            // A component at f_c / 10 keeps e^(−ln(1/ε)/100) = 95.5 % of its amplitude.
+            let low = smoothed_amplitude(0.1 * fc, s);
+            let expected = gaussian_gain(s, 0.1 * fc);
+            assert!((expected - 0.955).abs() < 1e-3, "{expected}");
+            assert!(
+                (low - expected).abs() < 2e-3,
+                "fc {fc}: {low} vs {expected}"
+            );
+        }
+        for bad in [0.0, -1.0, 0.4, f64::NAN, f64::INFINITY] {
+            let e = band_smoothing_s(bad).unwrap_err().to_string();
+            assert!(e.contains("cutoff_hz"), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_rates_are_at_rest_before_the_start() {
+        // q̇ = a t from rest at t = 0 (q̈ = a from the first sample on): with zero before
+        // the start the low-passed q̈ is the derivative of the low-passed q̇ (the kernel
+        // commutes with d/dt) to within the sampling (the step of q̈ lies somewhere in the
+        // first period: up to a h / (σ √(2π)) = 0.04 a here); holding the first q̈ before
+        // the start instead adds about a/2 at t = 0.
+        let (h, a, sigma) = (1e-3, 40.0, 0.01);
+        let mut qd: Vec<f64> = (0..200).map(|i| a * i as f64 * h).collect();
+        smooth_from(&mut qd, h, sigma, 0.0);
+        let mismatch = |qdd: &[f64]| {
+            (1..60)
+                .map(|i| (qdd[i] - (qd[i + 1] - qd[i - 1]) / (2.0 * h)).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut rest = vec![a; 200];
+        smooth_from(&mut rest, h, sigma, 0.0);
+        let mut held = vec![a; 200];
+        smooth(&mut held, h, sigma);
+        assert!(mismatch(&rest) < 0.05 * a, "{}", mismatch(&rest));
+        assert!(mismatch(&held) > 0.3 * a, "{}", mismatch(&held));
     }
 
     #[test]
