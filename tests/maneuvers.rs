@@ -4,9 +4,8 @@
 //! with the reported figures and meet the acceptance test (final tip error ≤ 0.5 mm,
 //! residual motion over 2 s ≤ 0.5 mm, path RMS ≤ 1.05 × 1 mm), within the replays' error.
 //!
-//! Release only (each is a full solve). The cheap cases run by default; the others are
-//! `#[ignore]`d to keep CI within its budget and run with
-//! `cargo test --release --test maneuvers -- --ignored --nocapture`.
+//! Release only (each is a full solve, 4–33 s; the eight take about 80 s on two cores):
+//! `cargo test --release --test maneuvers -- --nocapture` prints each one's figures.
 
 mod common;
 
@@ -112,13 +111,13 @@ fn default_line() {
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn reverse_line() {
     check("reverse", &line([0.8, 0.5], [0.8, -0.5]), true);
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn diagonal_line() {
     check("diagonal", &line([0.9, -0.3], [0.5, 0.4]), true);
 }
@@ -130,26 +129,26 @@ fn short_line_200_mm() {
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn short_line_20_mm() {
     check("20 mm line", &line([0.8, -0.01], [0.8, 0.01]), false);
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn long_line_near_the_workspace_edge() {
     // Ends 1.051 m from the hub (the arm reaches 1.072 m).
     check("edge line", &line([0.95, -0.45], [0.95, 0.45]), true);
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn tip_payload_half_kg() {
     check("0.5 kg payload", &payload(0.5), true);
 }
 
 #[test]
-#[ignore = "slow (a full solve of several levels): run with --ignored"]
+#[cfg_attr(debug_assertions, ignore)]
 fn tip_payload_one_kg() {
     check("1.0 kg payload", &payload(1.0), true);
 }

@@ -48,8 +48,8 @@ fn run_writes_the_whole_output_folder() {
     }
     // Issue requirements measured on the default arm with the default servos (2.5 Hz,
     // ζ 0.7; docs/testbed.md, "Choosing the servo gains") and the band rule's low-pass of
-    // the desired histories (docs/identification.md): A 2.19 cm, B 8.51 cm, the best C
-    // 0.33 cm with joints 0.32° / 0.75°. Asserted: C within 1.0 cm and both joints within
+    // the desired histories before the servo-model inverse (docs/identification.md):
+    // A 2.19 cm, B 8.51 cm, the best C 0.34 cm with joints 0.32° / 0.70°. Asserted: C within 1.0 cm and both joints within
     // the paper's 1.0°, A at least 3× C, B above 2× C.
     let dev = |s: &str| v["strategies"][s]["max_tip_deviation_m"].as_f64().unwrap();
     assert!(dev("C") < 0.010, "C {}", dev("C"));
@@ -198,10 +198,13 @@ fn run_writes_the_whole_output_folder() {
     let d = &v["desired_histories"];
     assert_eq!(d["band_hz"].as_f64(), Some(cutoff));
     let sigma = (0.5 * 100f64.ln()).sqrt() / (std::f64::consts::PI * cutoff);
-    for route in ["identified", "servo_model"] {
-        let s = d["smoothing_s"][route].as_f64().unwrap();
-        assert!((s - sigma).abs() < 1e-12 * sigma, "{route}: {s} vs {sigma}");
-    }
+    // The band rule before the servo-model inverse; 30 ms before the identified operators.
+    let s = d["smoothing_s"]["servo_model"].as_f64().unwrap();
+    assert!(
+        (s - sigma).abs() < 1e-12 * sigma,
+        "servo model: {s} vs {sigma}"
+    );
+    assert_eq!(d["smoothing_s"]["identified"].as_f64(), Some(0.03));
     let commands = std::fs::read_to_string(out.join("commands_C.csv")).unwrap();
     assert!(commands.starts_with("t,q1c,q1cdot,q2c,q2cdot\n"));
 }

@@ -55,12 +55,15 @@ pub struct PipelineSettings {
     /// [`identified_smoothing_s`](Self::identified_smoothing_s); `Some` is used as given.
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian low-pass of the desired histories before the
-    /// identified operators are inverted, s (when `precompensate` is `None`; 0: none).
-    /// Default `None`: the band rule, [`desired_smoothing_s`] (the low-pass whose gain at
-    /// the optimum's rest cutoff is 1 %; `docs/identification.md`, "The band of the desired
-    /// histories").
+    /// identified operators are inverted, s (when `precompensate` is `None`; 0: none;
+    /// `None`: the band rule, [`desired_smoothing_s`]). Default `Some(0.03)`, set by hand:
+    /// the identified hub inverse amplifies what lies between the servo band and the rest
+    /// cutoff, and with the band rule's 9.7 ms the paper's single inverse step goes from
+    /// 2.26 to 8.31 cm on the default line (1.70 to 9.50 cm on the reverse line;
+    /// `docs/identification.md`, "The band of the desired histories").
     pub identified_smoothing_s: Option<f64>,
-    /// The same, before the servo-model inverse, s. Default `None`: the band rule.
+    /// The same, before the servo-model inverse, s. Default `None`: the band rule (the
+    /// low-pass whose gain at the optimum's rest cutoff is 1 %).
     pub servo_model_smoothing_s: Option<f64>,
     /// Which precompensation strategy C reports. Default [`CChoice::Best`].
     pub strategy_c: CChoice,
@@ -116,7 +119,7 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
-            identified_smoothing_s: None,
+            identified_smoothing_s: Some(0.03),
             servo_model_smoothing_s: None,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
