@@ -4,9 +4,10 @@
 //!
 //!     cargo run --release --example servo_gains -- MANEUVER CANDIDATE...
 //!
-//! MANEUVER is `default`, `reverse`, `diagonal`, `short` (the 0.2 m line) or `payload`
-//! (0.5 kg at the tip). A CANDIDATE is `F:Z` (both joints designed by the rule below for a
-//! loop natural frequency of F Hz and damping ratio Z), `F1:Z1/F2:Z2` (hub / elbow), or
+//! MANEUVER is `default`, `reverse`, `diagonal`, `short` (the 0.2 m line), `payload`
+//! (0.5 kg at the tip) or a robot file (`*.toml`). A CANDIDATE is `F:Z` (both joints
+//! designed by the rule below for a loop natural frequency of F Hz and damping ratio Z),
+//! `F1:Z1/F2:Z2` (hub / elbow), or
 //! `kp1,kd1,kp2,kd2` (gains as given, N·m/rad and N·m·s/rad). One JSON object per candidate
 //! is printed on stdout. With `SERVO_GAINS_QUICK=1` only A, B and C by the servo-model
 //! inverse are run (three testbed runs per candidate, no identification).
@@ -16,41 +17,15 @@
 //! optimal q_2 history; elbow: M_22 + J_m2), so that the loop is at least as fast and as
 //! damped as designed everywhere on the maneuver.
 
+mod common;
+
 use flexslew::pipeline::{run_pipeline, PipelineSettings};
 use flexslew::plan::rigid::RigidArm;
-use flexslew::plan::{optimize, OptimizeSettings};
-use flexslew::robot::{Place, PointMass, Servo};
+use flexslew::plan::OptimizeSettings;
+use flexslew::robot::Servo;
 use flexslew::Robot;
 use serde_json::json;
 use std::f64::consts::PI;
-
-fn maneuver(name: &str) -> Robot {
-    let mut r = Robot::sandia();
-    match name {
-        "default" => {}
-        "reverse" => {
-            r.maneuver.start = [0.8, 0.5];
-            r.maneuver.end = [0.8, -0.5];
-        }
-        "diagonal" => {
-            r.maneuver.start = [0.9, -0.3];
-            r.maneuver.end = [0.5, 0.4];
-        }
-        "short" => {
-            r.maneuver.start = [0.8, -0.1];
-            r.maneuver.end = [0.8, 0.1];
-        }
-        "payload" => {
-            r.point_masses.retain(|p| p.at != Place::Tip);
-            r.point_masses.push(PointMass {
-                at: Place::Tip,
-                mass: 0.5,
-            });
-        }
-        other => panic!("unknown maneuver {other}: default, reverse, diagonal, short, payload"),
-    }
-    r
-}
 
 /// PD gains of the rule for inertia `j`, natural frequency `f` Hz, damping ratio `z`.
 fn rule(j: f64, b_m: f64, f: f64, z: f64) -> Servo {
@@ -69,16 +44,9 @@ fn parse_fz(s: &str) -> (f64, f64) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map_or("default", |s| s.as_str());
-    let robot = maneuver(name);
+    let robot = common::maneuver(name);
     let settings = OptimizeSettings::default();
-    let t0 = std::time::Instant::now();
-    let optimum = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize");
-    eprintln!(
-        "{name}: t_f {:.4} s ({}), {:.1} s",
-        optimum.t_f,
-        optimum.status,
-        t0.elapsed().as_secs_f64()
-    );
+    let optimum = common::optimum(name, &robot);
     let rigid = RigidArm::new(&robot);
     let q2: Vec<f64> = optimum.trajectory.samples.iter().map(|s| s.q2).collect();
     let m11 = |q2: f64| rigid.mass(q2)[0][0];

@@ -4,8 +4,8 @@
 //!
 //!     cargo run --release --example servo_histories -- MANEUVER [SIGMA...]
 //!
-//! MANEUVER is `default`, `reverse`, `diagonal`, `short` (the 0.2 m line) or a robot file
-//! (`*.toml`). The optimum is solved once. Printed on stdout, one JSON object each:
+//! MANEUVER is `default`, `reverse`, `diagonal`, `short` (the 0.2 m line), `payload` (0.5 kg
+//! at the tip) or a robot file (`*.toml`). The optimum is solved once. Printed on stdout, one JSON object each:
 //! - the content of the desired histories q, q̇, q̈ of both joints (as the servos are given
 //!   them: the trajectory, then held at its end) above the plan's rest cutoff and above the
 //!   servo loops' natural frequency, during the slew, with and without the rule's low-pass;
@@ -17,35 +17,19 @@
 //!   operators (and of the paper's single-inverse step, which the smoothing changes; the
 //!   learning route does not use it).
 
-use flexslew::dynamics::{simulate, Newmark};
+mod common;
+#[path = "../tests/common/replay.rs"]
+#[allow(dead_code)]
+mod replay;
+
 use flexslew::pipeline::desired_band_hz;
 use flexslew::pipeline::{run_pipeline, PipelineSettings};
-use flexslew::plan::output::torque_law;
 use flexslew::plan::rigid::RigidArm;
-use flexslew::plan::{optimize, Controls, OptimizeResult, OptimizeSettings};
+use flexslew::plan::{OptimizeResult, OptimizeSettings};
 use flexslew::precompensate::band_smoothing_s;
 use flexslew::Robot;
-use nalgebra::DVector;
 use serde_json::json;
 use std::f64::consts::PI;
-
-fn maneuver(name: &str) -> Robot {
-    if name.ends_with(".toml") {
-        let text = std::fs::read_to_string(name).expect("robot file");
-        return Robot::from_toml_str(&text, name).expect("robot file");
-    }
-    let mut r = Robot::sandia();
-    let (a, b) = match name {
-        "default" => return r,
-        "reverse" => ([0.8, 0.5], [0.8, -0.5]),
-        "diagonal" => ([0.9, -0.3], [0.5, 0.4]),
-        "short" => ([0.8, -0.1], [0.8, 0.1]),
-        other => panic!("unknown maneuver {other}: default, reverse, diagonal, short or FILE.toml"),
-    };
-    r.maneuver.start = a;
-    r.maneuver.end = b;
-    r
-}
 
 /// The part of `x` (sampled every `h`) above `f0` Hz: the history extended by `pad` samples
 /// of `before` before it and of its last value after it, mirrored (so that the periodic
@@ -185,27 +169,8 @@ fn free_motion(
     r: &OptimizeResult,
     f_band: f64,
 ) -> serde_json::Value {
-    let model = flexslew::fem::FeModel::new(robot);
-    let man = robot.maneuver;
-    let q0 = flexslew::fem::inverse_kinematics(robot, man.start, man.elbow).unwrap();
-    let mut nm = Newmark::new(&model, settings.newmark);
-    let initial = nm
-        .start(
-            &model,
-            0.0,
-            model.undeformed(q0),
-            DVector::zeros(model.n),
-            [0.0, 0.0],
-        )
-        .unwrap();
-    let tau = [
-        robot.motors[0].planning_torque(),
-        robot.motors[1].planning_torque(),
-    ];
-    let controls = Controls::new(settings.knots, settings.interpolation, tau);
-    let law = torque_law(&controls, &r.knots, r.t_f);
     let h = 1.25e-4;
-    let hist = simulate(&model, &initial, &law, h, r.t_f + 2.0, settings.newmark).unwrap();
+    let hist = replay::torque_law_history(robot, settings, r, r.t_f + 2.0, h);
     let every = 8;
     let after: Vec<usize> = (0..hist.t.len())
         .filter(|&i| hist.t[i] > r.t_f && i % every == 0)
@@ -252,16 +217,9 @@ fn free_motion(
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map_or("default", |s| s.as_str());
-    let robot = maneuver(name);
+    let robot = common::maneuver(name);
     let settings = OptimizeSettings::default();
-    let t0 = std::time::Instant::now();
-    let opt = optimize(&robot, &settings, &mut |_| rqp::Action::Continue).expect("optimize");
-    eprintln!(
-        "{name}: t_f {:.4} s ({}), {:.1} s",
-        opt.t_f,
-        opt.status,
-        t0.elapsed().as_secs_f64()
-    );
+    let opt = common::optimum(name, &robot);
     let f_band = desired_band_hz(&opt, &settings);
     let sigma_rule = band_smoothing_s(f_band).expect("band");
     // The servo loops' natural frequency on the joint's largest rigid inertia (Eq. 6).
