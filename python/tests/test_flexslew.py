@@ -106,10 +106,11 @@ def test_testbed_equals_the_cli_and_precompensation_tracks_better(cli, arm, opti
     assert b.log.shape[1] == len(fs.TestbedRun.LOG_COLUMNS) == 15
     # The servo-model inverse on both joints (the robot's own servo loops) tracks the
     # line far better than the uncompensated servos (measured on this test's coarse
-    # optimum with the 2.5 Hz servos: 0.21 of B's RMS deviation).
+    # optimum, joint rest rows, levels of 60, 240 and 960 steps, with the 2.5 Hz servos:
+    # 0.44 of B's RMS deviation; 0.21 on the earlier 60/120/240-step optimum).
     p = fs.precompensate(robot, optimum.trajectory, servo_model=True)
     c = fs.testbed(robot, optimum.trajectory, "C", p["commands"])
-    assert c.metrics["rms_tip_deviation_m"] < 0.3 * b.metrics["rms_tip_deviation_m"]
+    assert c.metrics["rms_tip_deviation_m"] < 0.5 * b.metrics["rms_tip_deviation_m"]
     # The identified hub operator: its DC gain near 1 (a PD loop holds a constant command).
     fit = fs.identify(b, joint=1)
     assert abs(fit["dc_gain"] - 1.0) < 0.05

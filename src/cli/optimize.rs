@@ -24,8 +24,8 @@ pub struct Args {
     /// Knots per joint, ends included.
     #[arg(long, default_value_t = OptimizeSettings::default().knots)]
     pub knots: usize,
-    /// Newmark steps over [0, t_f] of the first level [default: 200, or 10 per knot
-    /// interval when that is more]. Given, it is used as it is.
+    /// Newmark steps over [0, t_f] of the first level (when not given, raised to 10 per
+    /// knot interval if that is more; given, used as it is) [default: 200].
     #[arg(long)]
     pub steps: Option<usize>,
     /// Rest condition at t_f: modal, joints (the paper's Eq. 3) or exact.
