@@ -19,7 +19,7 @@
 
 mod common;
 
-use flexslew::pipeline::{run_pipeline, PipelineSettings};
+use flexslew::pipeline::PipelineSettings;
 use flexslew::plan::rigid::RigidArm;
 use flexslew::plan::OptimizeSettings;
 use flexslew::robot::Servo;
@@ -98,20 +98,18 @@ fn main() {
             ..PipelineSettings::default()
         };
         if std::env::var("SERVO_GAINS_QUICK").is_ok_and(|v| v == "1") {
-            let sigma = flexslew::pipeline::desired_smoothing_s(&optimum, &settings).expect("band");
+            let band = flexslew::pipeline::desired_band_hz(&optimum, &settings);
+            let sigma = flexslew::precompensate::band_smoothing_s(band).expect("band");
             quick(&r, &optimum.trajectory, name, &label, optimum.t_f, sigma);
             continue;
         }
-        let out = std::env::temp_dir().join(format!("servo-gains-{}-{name}", std::process::id()));
         let t1 = std::time::Instant::now();
-        let res = run_pipeline(&r, &ps, &out, &mut |_| rqp::Action::Continue);
-        let _ = std::fs::remove_dir_all(&out);
-        let res = match res {
+        let res = match common::pipeline(&r, &ps, &format!("servo-gains-{name}")) {
             Ok(x) => x,
             Err(e) => {
                 println!(
                     "{}",
-                    json!({"maneuver": name, "candidate": label, "error": e.to_string()})
+                    json!({"maneuver": name, "candidate": label, "error": e})
                 );
                 continue;
             }

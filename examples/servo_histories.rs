@@ -23,7 +23,7 @@ mod common;
 mod replay;
 
 use flexslew::pipeline::desired_band_hz;
-use flexslew::pipeline::{run_pipeline, PipelineSettings};
+use flexslew::pipeline::PipelineSettings;
 use flexslew::plan::rigid::RigidArm;
 use flexslew::plan::{OptimizeResult, OptimizeSettings};
 use flexslew::precompensate::band_smoothing_s;
@@ -293,17 +293,10 @@ fn main() {
             servo_model_smoothing_s: ssrv,
             ..PipelineSettings::default()
         };
-        let out =
-            std::env::temp_dir().join(format!("servo-histories-{}-{name}", std::process::id()));
-        let res = run_pipeline(&robot, &ps, &out, &mut |_| rqp::Action::Continue);
-        let _ = std::fs::remove_dir_all(&out);
-        let res = match res {
+        let res = match common::pipeline(&robot, &ps, &format!("servo-histories-{name}")) {
             Ok(x) => x,
             Err(e) => {
-                println!(
-                    "{}",
-                    json!({"maneuver": name, "sigma": label, "error": e.to_string()})
-                );
+                println!("{}", json!({"maneuver": name, "sigma": label, "error": e}));
                 continue;
             }
         };

@@ -1,5 +1,6 @@
 //! What the examples share: the maneuvers they study and the optimum they start from.
 
+use flexslew::pipeline::{run_pipeline, PipelineResult, PipelineSettings};
 use flexslew::plan::{optimize, OptimizeResult, OptimizeSettings};
 use flexslew::robot::{Place, PointMass};
 use flexslew::Robot;
@@ -48,4 +49,17 @@ pub fn optimum(name: &str, robot: &Robot) -> OptimizeResult {
         t0.elapsed().as_secs_f64()
     );
     r
+}
+
+/// The pipeline on `robot` into a temporary folder (`tag` in its name), which is removed
+/// again; the result, or the error in words.
+pub fn pipeline(
+    robot: &Robot,
+    settings: &PipelineSettings,
+    tag: &str,
+) -> Result<PipelineResult, String> {
+    let out = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+    let res = run_pipeline(robot, settings, &out, &mut |_| rqp::Action::Continue);
+    let _ = std::fs::remove_dir_all(&out);
+    res.map_err(|e| e.to_string())
 }

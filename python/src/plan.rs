@@ -133,8 +133,7 @@ pub fn settings(
         s.knots = v;
     }
     if let Some(v) = steps {
-        s.steps = v;
-        s.refine.min_steps_per_knot_interval = 0;
+        s.fix_steps(v);
     }
     if let Some(v) = rest {
         s.rest = v

@@ -141,7 +141,6 @@ fn parse_interpolation(s: &str) -> Result<Interpolation, String> {
 pub fn settings(args: &Args) -> OptimizeSettings {
     let mut s = OptimizeSettings {
         knots: args.knots,
-        steps: args.steps.unwrap_or(OptimizeSettings::default().steps),
         rest: args.rest,
         cutoff_hz: args
             .cutoff_hz
@@ -154,8 +153,8 @@ pub fn settings(args: &Args) -> OptimizeSettings {
     if args.cutoff_hz.is_some() {
         s.refine.adaptive_rest = false;
     }
-    if args.steps.is_some() {
-        s.refine.min_steps_per_knot_interval = 0;
+    if let Some(n) = args.steps {
+        s.fix_steps(n);
     }
     if args.no_joint_rates {
         s.modal_joint_rates = false;

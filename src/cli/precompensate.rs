@@ -56,7 +56,18 @@ pub struct Args {
 
 /// `--smoothing-s`'s help, with what `flexslew run` uses.
 fn smoothing_help() -> String {
-    "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses the band rule, --band-hz at the optimum's rest cutoff: 9.66 ms at 50 Hz)".to_string()
+    let p = flexslew::pipeline::PipelineSettings::default();
+    let with = |v: Option<f64>| {
+        v.map_or(
+            "the band rule (--band-hz at the optimum's rest cutoff)".to_string(),
+            |s| format!("{s}"),
+        )
+    };
+    format!(
+        "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses {} with identified operators, {} with --servo-model)",
+        with(p.identified_smoothing_s),
+        with(p.servo_model_smoothing_s)
+    )
 }
 
 /// `n` comma-separated finite numbers.

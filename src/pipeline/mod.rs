@@ -56,7 +56,8 @@ pub struct PipelineSettings {
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian low-pass of the desired histories before the
     /// identified operators are inverted, s (when `precompensate` is `None`; 0: none;
-    /// `None`: the band rule, [`desired_smoothing_s`]). Default `Some(0.03)`, set by hand:
+    /// `None`: the band rule, [`band_smoothing_s`](crate::precompensate::band_smoothing_s) of
+    /// [`desired_band_hz`]). Default `Some(0.03)`, set by hand:
     /// the identified hub inverse amplifies what lies between the servo band and the rest
     /// cutoff, and with the band rule's 9.7 ms the paper's single inverse step goes from
     /// 2.26 to 8.31 cm on the default line (1.70 to 9.50 cm on the reverse line;
@@ -527,20 +528,6 @@ pub fn desired_band_hz(optimum: &OptimizeResult, settings: &OptimizeSettings) ->
         .map_or(settings.cutoff_hz, |l| l.cutoff_hz)
 }
 
-/// The band rule for the smoothing of the desired histories before they are inverted
-/// (`docs/identification.md`, "The band of the desired histories"): the zero-phase Gaussian
-/// low-pass whose gain at [`desired_band_hz`] f_c is
-/// [`BAND_EDGE_GAIN`](crate::precompensate::BAND_EDGE_GAIN) ε = 1 %,
-/// σ = √(ln(1/ε)/2) / (π f_c) ([`crate::precompensate::band_smoothing_s`]).
-pub fn desired_smoothing_s(
-    optimum: &OptimizeResult,
-    settings: &OptimizeSettings,
-) -> Result<f64, PipelineError> {
-    Ok(crate::precompensate::band_smoothing_s(desired_band_hz(
-        optimum, settings,
-    ))?)
-}
-
 /// Run the whole pipeline on `robot` and write the output folder `out`.
 ///
 /// `out` is checked before any work (it must be absent, or a folder holding only files
@@ -664,8 +651,9 @@ pub fn run_pipeline(
         ));
         HubMethod::Optimal
     };
-    let band_sigma = desired_smoothing_s(&optimum, &settings.optimize)?;
+    // The band rule (docs/identification.md, "The band of the desired histories").
     let band_hz = desired_band_hz(&optimum, &settings.optimize);
+    let band_sigma = crate::precompensate::band_smoothing_s(band_hz)?;
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
         smoothing_s: settings.identified_smoothing_s.unwrap_or(band_sigma),
         ..PrecompSettings::for_robot(robot)

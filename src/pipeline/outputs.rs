@@ -255,7 +255,7 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "band_hz": r.desired_band_hz,
             "edge_gain": crate::precompensate::BAND_EDGE_GAIN,
             "smoothing_s": { "identified": r.smoothing_s[0], "servo_model": r.smoothing_s[1] },
-            "note": "zero-phase Gaussian low-pass of q, q', q'' before the inverse; by default before the servo-model inverse the one whose gain at band_hz (the optimum's rest cutoff) is edge_gain, before the identified operators' 30 ms",
+            "note": "zero-phase Gaussian low-pass of q, q', q'' before each inverse, of standard deviation smoothing_s; the band rule's is the one whose gain at band_hz (the optimum's rest cutoff) is edge_gain",
         },
         "notes": r.notes,
         "hub_iterations": r.hub_iterations.iter().map(|h| json!({

@@ -71,7 +71,7 @@ pub struct SqpSettings {
     pub optimality_tolerance: f64,
     /// Or when the reduced Hessian is positive definite and the undamped Newton step would
     /// lower t_f by less than this fraction of t_f (the local quadratic model's estimate of
-    /// the gain left). Default 2e-5.
+    /// the gain left). Default 5e-5.
     pub gain_tolerance: f64,
     /// Iterations over which t_f must fall by the gain tolerance, else the Newton method
     /// stops as stalled. Default 20.
@@ -398,6 +398,14 @@ pub enum PlanError {
 }
 
 impl OptimizeSettings {
+    /// `steps` Newmark steps on the first level as given: not raised by
+    /// [`RefineSettings::min_steps_per_knot_interval`] (what a user who names the step count
+    /// asks for).
+    pub fn fix_steps(&mut self, steps: usize) {
+        self.steps = steps;
+        self.refine.min_steps_per_knot_interval = 0;
+    }
+
     /// Check every field; the first bad one is named in the error.
     pub fn validate(&self) -> Result<(), PlanError> {
         let bad = |field, value: String, expected| {

@@ -11,7 +11,6 @@
 
 use super::controls::Controls;
 use super::homotopy::InnerSolve;
-use super::problem::PathTolerance;
 use super::problem::SlewProblem;
 use super::result::{OptimizeResult, Shape, WorkCounts};
 use super::verify::{mode_rings, ReplayCase};
@@ -232,11 +231,7 @@ pub(crate) fn finish(
     let replay = case
         .converged(&settings.verify)
         .map_err(super::SimError::from)?;
-    let rms_tolerance = match settings.path {
-        PathTolerance::Rms(r) => r,
-        PathTolerance::Integral(e) => (e / t_f).sqrt(),
-    };
-    let replay_failures = replay.failures(&settings.verify, rms_tolerance);
+    let replay_failures = replay.failures(&settings.verify, settings.path.rms(t_f));
     let replay_modes = mode_rings(
         model,
         &problem.rest.theta_end,

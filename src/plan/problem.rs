@@ -36,6 +36,14 @@ impl PathTolerance {
         }
     }
 
+    /// The tolerance as an RMS distance from the line over [0, t_f], m.
+    pub fn rms(self, t_f: f64) -> f64 {
+        match self {
+            PathTolerance::Rms(r) => r,
+            PathTolerance::Integral(e) => (e / t_f).sqrt(),
+        }
+    }
+
     /// The same tolerance loosened by `factor` in RMS terms (ε by factor²).
     pub fn relaxed(self, factor: f64) -> PathTolerance {
         match self {

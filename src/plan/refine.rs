@@ -263,11 +263,7 @@ fn next_level(
 fn step_factor(s: &OptimizeSettings, r: &OptimizeResult, broken: &Broken) -> usize {
     let v = &s.verify;
     let ratio = |replay: f64, own: f64, limit: f64| (replay - own) / (limit - own).max(1e-12);
-    let path_limit = v.path_factor
-        * (r.path_rms_m.max(match s.path {
-            super::PathTolerance::Rms(t) => t,
-            super::PathTolerance::Integral(e) => (e / r.t_f).sqrt(),
-        }));
+    let path_limit = v.path_factor * r.path_rms_m.max(s.path.rms(r.t_f));
     let mut worst = 0.0f64;
     if broken.tip {
         worst = worst.max(ratio(

@@ -436,10 +436,7 @@ fn optimize_settings(
         let num = || number(v).ok_or_else(|| err(&field, format!("{v}: expected a number")));
         match k.as_str() {
             "knots" => s.knots = int()?,
-            "steps" => {
-                s.steps = int()?;
-                s.refine.min_steps_per_knot_interval = 0;
-            }
+            "steps" => s.fix_steps(int()?),
             "sqp_iterations" => s.sqp.max_iterations = int()?,
             "rqp_iterations" => s.rqp_iterations = int()?,
             "rigid_grid" => s.rigid_grid = int()?,
