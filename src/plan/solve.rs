@@ -364,8 +364,9 @@ const WARM_RESTORATION: usize = 40;
 const WARM_RAISES: [f64; 6] = [1e-3, 2e-3, 4e-3, 8e-3, 1.6e-2, 3.2e-2];
 
 /// Iterations over which t_f must fall by the gain tolerance while the Hessian is held;
-/// then the Newton method goes on with fresh Hessians (on the reverse line and the 0.5 kg
-/// payload the held Hessian makes no headway for good once it stalls).
+/// then the Newton method goes on with fresh Hessians (`rqp::NewtonSettings::
+/// held_stall_iterations`; on the reverse line and the 0.5 kg payload the held Hessian
+/// makes no headway for good once it stalls).
 const HELD_STALL_ITERATIONS: usize = 8;
 
 /// Initial Levenberg–Marquardt shift of the Newton method with a held Hessian (the cold
@@ -544,68 +545,40 @@ fn finish(
         let mut ns = newton_settings(settings);
         let n = x_start.len();
         // A held Hessian (SqpSettings::hessian_refresh), the first one the last level's
-        // when given; one that makes no headway is let go sooner than a fresh one would be.
+        // when given; one that makes no headway is let go sooner than a stall would end
+        // the solve, and the Newton method goes on with fresh Hessians.
         ns.newton.refresh = settings.sqp.hessian_refresh;
-        let mut held = matches!(ns.newton.refresh, rqp::HessianRefresh::Held { .. });
-        // The gain the last accepted step's undamped Newton step predicted, s.
-        let mut last_gain = f64::NAN;
-        if held {
-            ns.newton.stall_iterations = HELD_STALL_ITERATIONS.min(ns.newton.stall_iterations);
+        if matches!(ns.newton.refresh, rqp::HessianRefresh::Held { .. }) {
+            ns.newton.held_stall_iterations = HELD_STALL_ITERATIONS;
             if let Some(h) = hessian.take().filter(|h| h.shape() == (n, n)) {
                 ns.newton.initial_hessian = Some(h);
                 ns.newton.initial_damping = WARM_DAMPING;
             }
         }
+        // The gain the last accepted step's undamped Newton step predicted, s.
+        let mut last_gain = f64::NAN;
+        let mut watch = |info: &rqp::IterationInfo| {
+            if info.iteration > 0 {
+                last_gain = info.predicted_decrease;
+            }
+            obs(info)
+        };
         // A simulation that fails at the start point itself leaves the point as it is.
-        // After a held Hessian's stall the iterations go on: the observer sees their
-        // numbers continued and no second start.
-        while let Ok(sol) = {
-            let offset = newton_iterations;
-            let mut continued = |info: &rqp::IterationInfo| {
-                if offset > 0 && info.iteration == 0 {
-                    return rqp::Action::Continue;
-                }
-                if info.iteration > 0 {
-                    last_gain = info.predicted_decrease;
-                }
-                let mut info = info.clone();
-                info.iteration += offset;
-                obs(&info)
-            };
-            rqp::solve_with_observer(&mut problem, &x_search, &ns, &mut continued)
-        } {
+        if let Ok(sol) = rqp::solve_with_observer(&mut problem, &x_start, &ns, &mut watch) {
             *hessian = sol.hessian.clone();
-            newton_iterations += sol.iterations;
+            newton_iterations = sol.iterations;
             stopped = sol.status == rqp::Status::UserStop;
-            let kept = sol.constraint_violation <= tol && sol.x[0] <= x_search[0];
-            if kept {
+            if sol.constraint_violation <= tol && sol.x[0] <= x_start[0] {
                 x_search = sol.x.clone();
                 newton_converged = sol.converged();
-            }
-            let stalled = sol.status == rqp::Status::Stalled;
-            newton_status = Some(sol.status);
-            // A held Hessian that stalls is let go: the Newton method goes on from the
-            // point it reached with a fresh difference Hessian at every iteration (the
-            // held one's SR1 updates drift from the Lagrangian's curvature near the
-            // optimum, and the trial steps it makes are not restorable at their t_f).
-            let left = settings
-                .sqp
-                .max_iterations
-                .saturating_sub(newton_iterations);
-            if !(held && kept && stalled && left > 0) {
-                // A stall with fresh Hessians within the acceptable gain is convergence.
+                // A stall within the acceptable gain is convergence.
                 let gain = last_gain / x_search[0];
-                if kept && stalled && gain <= settings.sqp.acceptable_gain {
+                if sol.status == rqp::Status::Stalled && gain <= settings.sqp.acceptable_gain {
                     newton_converged = true;
                     accepted = Some(gain);
                 }
-                break;
             }
-            held = false;
-            ns.newton.initial_hessian = None;
-            ns.newton.refresh = rqp::HessianRefresh::EveryIteration;
-            ns.newton.stall_iterations = settings.sqp.stall_iterations;
-            ns.max_iterations = left;
+            newton_status = Some(sol.status);
         }
     }
     problem.t_step = t_step;

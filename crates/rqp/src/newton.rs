@@ -1004,6 +1004,11 @@ impl Newton<'_> {
             .map(|h| ((h + h.transpose()) * 0.5, 0));
         let mut model_age = 0;
         let mut last_hessian: Option<DMatrix<f64>> = None;
+        // The refresh in use, and whether a held Hessian's stall still falls back to it
+        // (NewtonSettings::held_stall_iterations).
+        let mut refresh = self.ns.refresh;
+        let mut fallback =
+            matches!(refresh, HessianRefresh::Held { .. }) && self.ns.held_stall_iterations > 0;
         let status = loop {
             let (rows, qp) = match model.take() {
                 Some(m) => m,
@@ -1024,16 +1029,29 @@ impl Newton<'_> {
                         break Status::EvaluationLimit;
                     }
                     history.push(cur.e.f);
-                    let k = self.ns.stall_iterations;
+                    let k = if fallback {
+                        self.ns.held_stall_iterations.min(self.ns.stall_iterations)
+                    } else {
+                        self.ns.stall_iterations
+                    };
                     if k > 0
                         && history.len() > k
                         && history[history.len() - 1 - k] - cur.e.f
                             < self.ns.gain_tolerance * cur.e.f.abs()
                     {
-                        last_rows = Some(rows);
-                        break Status::Stalled;
+                        if !(fallback && feasible) {
+                            last_rows = Some(rows);
+                            break Status::Stalled;
+                        }
+                        // The held Hessian is let go (NewtonSettings::held_stall_iterations).
+                        fallback = false;
+                        refresh = HessianRefresh::EveryIteration;
+                        held = None;
+                        damping = self.ns.initial_damping;
+                        history.clear();
+                        history.push(cur.e.f);
                     }
-                    let reuse = match (held.take(), self.ns.refresh) {
+                    let reuse = match (held.take(), refresh) {
                         (Some((h, age)), HessianRefresh::Held { max_age }) if age < max_age => {
                             Some((h, age))
                         }
@@ -1160,7 +1178,7 @@ impl Newton<'_> {
             if largest_cap == 0.0 || step_norm < 0.5 * largest_cap {
                 damping /= 3.0;
             }
-            if let HessianRefresh::Held { .. } = self.ns.refresh {
+            if let HessianRefresh::Held { .. } = refresh {
                 let h = self.sr1_update(qp.hess, &cur, &pt, &rows);
                 last_hessian = Some(h.clone());
                 held = Some((h, model_age + 1));

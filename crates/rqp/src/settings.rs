@@ -75,6 +75,14 @@ pub struct NewtonSettings {
     /// Stop as stalled when `f` fell by less than `gain_tolerance * |f|` over this many
     /// iterations (0: never). Default 20.
     pub stall_iterations: usize,
+    /// With [`HessianRefresh::Held`]: a held Hessian under which `f` falls by less than
+    /// `gain_tolerance * |f|` over this many iterations (at most `stall_iterations`) is let
+    /// go at a feasible point, and the method goes on from there as Newton's method (a fresh
+    /// Hessian at every iteration, the damping back at `initial_damping`, the stall window
+    /// `stall_iterations` afresh) instead of stopping as stalled; near an optimum the SR1
+    /// updates can drift from the Lagrangian's curvature so far that no step is
+    /// restorable. 0: a held Hessian's stall ends the solve. Default 0.
+    pub held_stall_iterations: usize,
     /// Initial Levenberg–Marquardt shift `nu` (relative to the largest eigenvalue of the
     /// reduced Hessian). It grows by 4 after a rejected step and falls by 3 after a step
     /// smaller than half the largest step limit (a rejected step at 0 starts it at 1e-8).
@@ -107,6 +115,7 @@ impl Default for NewtonSettings {
             hessian_step: 1e-6,
             gain_tolerance: 0.0,
             stall_iterations: 20,
+            held_stall_iterations: 0,
             initial_damping: 0.0,
             active_slack: 0.0,
             inactive_slack: 0.0,
