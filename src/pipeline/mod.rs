@@ -60,7 +60,7 @@ pub struct PipelineSettings {
     /// [`desired_band_hz`]). Default `Some(0.03)`, set by hand:
     /// the identified hub inverse amplifies what lies between the servo band and the rest
     /// cutoff, and with the band rule's 9.7 ms the paper's single inverse step goes from
-    /// 2.26 to 8.31 cm on the default line (1.70 to 9.50 cm on the reverse line;
+    /// 2.29 to 8.71 cm on the default line (1.70 to 9.50 cm on the reverse line;
     /// `docs/identification.md`, "The band of the desired histories").
     pub identified_smoothing_s: Option<f64>,
     /// The same, before the servo-model inverse, s. Default `None`: the band rule (the
