@@ -4,7 +4,7 @@
 //! with the reported figures and meet the acceptance test (final tip error ≤ 0.5 mm,
 //! residual motion over 2 s ≤ 0.5 mm, path RMS ≤ 1.05 × 1 mm), within the replays' error.
 //!
-//! Release only (each is a full solve, 4–33 s; the eight take about 80 s on two cores):
+//! Release only (each is a full solve, 4–28 s; the eight take about 75 s on two cores):
 //! `cargo test --release --test maneuvers -- --nocapture` prints each one's figures.
 
 mod common;
