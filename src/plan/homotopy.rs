@@ -23,6 +23,8 @@ use super::controls::ALPHA_BOUND;
 use super::problem::{PathTolerance, SlewProblem};
 use super::sim::SimError;
 use nalgebra::{DMatrix, DVector};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Settings of the continuation (part of [`super::OptimizeSettings`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -171,7 +173,6 @@ pub fn min_path(
     settings: &SearchSettings,
     chord: bool,
 ) -> Result<InnerSolve, String> {
-    let m = x.len() - 1;
     // The restoration of the terminal rows, its row scales the gradient norms in the knots
     // at the start (fixed during the solve).
     let start = evaluate(problem, x, &vec![1.0; problem.n_eq()]).map_err(|e| e.to_string())?;
@@ -186,45 +187,75 @@ pub fn min_path(
     let mut e = restore(problem, &rest, x, cap, 12, None, &mut iterations)?;
     e = with_jacobian(problem, x, rest.row_scale(), e)?;
     let mut lambda = 1e-2;
-    let nc = e.c.len();
-    for _ in 0..settings.max_inner_iterations {
+    // A copy of the problem restores the step a rejection would try next (at 4 λ) at the
+    // same time, on a second thread; the iterates are those of trying them in turn.
+    let cancel = Arc::new(AtomicBool::new(false));
+    let mut spare = (rayon::current_num_threads() > 1).then(|| SlewProblem {
+        cancel: Some(cancel.clone()),
+        ..problem.spare()
+    });
+    let mut inner = 0;
+    while inner < settings.max_inner_iterations {
+        inner += 1;
         iterations += 1;
-        let jtj = e.jr.transpose() * &e.jr;
-        let grad = e.jr.transpose() * &e.r;
-        let dmax = (0..m).map(|j| jtj[(j, j)]).fold(0.0, f64::max).max(1e-300);
-        let mut kkt = DMatrix::zeros(m + nc, m + nc);
-        let mut rhs = DVector::zeros(m + nc);
-        for i in 0..m {
-            for j in 0..m {
-                kkt[(i, j)] = jtj[(i, j)];
-            }
-            kkt[(i, i)] += lambda * (jtj[(i, i)] + 1e-3 * dmax);
-            rhs[i] = -grad[i];
-        }
-        for i in 0..nc {
-            for j in 0..m {
-                kkt[(m + i, j)] = e.jc[(i, j)];
-                kkt[(j, m + i)] = e.jc[(i, j)];
-            }
-            kkt[(m + i, m + i)] = -1e-14;
-            rhs[m + i] = -e.c[i];
-        }
-        let Some(sol) = kkt.lu().solve(&rhs) else {
+        let Some((step, xt)) = damped_step(&e, x, lambda, cap) else {
             break;
         };
-        let mut step = sol.rows(0, m).into_owned();
-        let big = step.amax();
-        if big > cap {
-            step *= cap / big;
-        }
-        let mut xt = x.to_vec();
-        for j in 0..m {
-            xt[j + 1] = (x[j + 1] + step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
-        }
         let frozen = chord.then_some(&e.raw);
-        let trial = restore(problem, &rest, &mut xt, cap, 4, frozen, &mut iterations);
-        match trial {
-            Ok(et) if et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation) => {
+        let accepted = |trial: &Result<Eval, String>| match trial {
+            Ok(et) => et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation),
+            Err(_) => false,
+        };
+        let next = damped_step(&e, x, 4.0 * lambda, cap).filter(|_| spare.is_some());
+        let (first, second) = match (spare.as_mut(), next) {
+            (Some(sp), Some((step2, xt2))) => {
+                let rest = &rest;
+                cancel.store(false, Ordering::Relaxed);
+                let (a, b) = std::thread::scope(|scope| {
+                    let spec = scope.spawn(move || {
+                        let (mut xt2, mut its) = (xt2, 0);
+                        let r = restore(sp, rest, &mut xt2, cap, 4, frozen, &mut its);
+                        (r, xt2, its, step2)
+                    });
+                    let (mut xt, mut its) = (xt, 0);
+                    let r = restore(problem, rest, &mut xt, cap, 4, frozen, &mut its);
+                    if accepted(&r) {
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                    (
+                        (r, xt, its, step),
+                        spec.join().expect("speculative restoration"),
+                    )
+                });
+                (a, Some(b))
+            }
+            _ => {
+                let (mut xt, mut its) = (xt, 0);
+                let r = restore(problem, &rest, &mut xt, cap, 4, frozen, &mut its);
+                ((r, xt, its, step), None)
+            }
+        };
+        iterations += first.2;
+        let taken = if accepted(&first.0) {
+            Some(first)
+        } else {
+            lambda *= 4.0;
+            match second {
+                Some(second) if lambda <= 1e6 && inner < settings.max_inner_iterations => {
+                    inner += 1;
+                    iterations += 1 + second.2;
+                    if accepted(&second.0) {
+                        Some(second)
+                    } else {
+                        lambda *= 4.0;
+                        None
+                    }
+                }
+                _ => None,
+            }
+        };
+        match taken {
+            Some((Ok(et), xt, _, step)) => {
                 let decrease = (e.phi_f - et.phi_f) / e.phi_f.max(1e-300);
                 x.copy_from_slice(&xt);
                 e = with_jacobian(problem, x, rest.row_scale(), et)?;
@@ -234,12 +265,14 @@ pub fn min_path(
                 }
             }
             _ => {
-                lambda *= 4.0;
                 if lambda > 1e6 {
                     break;
                 }
             }
         }
+    }
+    if let Some(sp) = spare {
+        problem.absorb_spare(&sp);
     }
     let viol = e.raw_violation;
     let eps_over_t = problem.path.epsilon(x[0]) / x[0];
@@ -251,6 +284,44 @@ pub fn min_path(
         iterations,
         feasible: viol <= settings.row_tolerance,
     })
+}
+
+/// The Levenberg–Marquardt step of the fixed-t_f least squares at damping λ from the
+/// point `e` at x (the steps in the knots, at most `cap` each), and the trial point.
+fn damped_step(e: &Eval, x: &[f64], lambda: f64, cap: f64) -> Option<(DVector<f64>, Vec<f64>)> {
+    let m = x.len() - 1;
+    let nc = e.c.len();
+    let jtj = e.jr.transpose() * &e.jr;
+    let grad = e.jr.transpose() * &e.r;
+    let dmax = (0..m).map(|j| jtj[(j, j)]).fold(0.0, f64::max).max(1e-300);
+    let mut kkt = DMatrix::zeros(m + nc, m + nc);
+    let mut rhs = DVector::zeros(m + nc);
+    for i in 0..m {
+        for j in 0..m {
+            kkt[(i, j)] = jtj[(i, j)];
+        }
+        kkt[(i, i)] += lambda * (jtj[(i, i)] + 1e-3 * dmax);
+        rhs[i] = -grad[i];
+    }
+    for i in 0..nc {
+        for j in 0..m {
+            kkt[(m + i, j)] = e.jc[(i, j)];
+            kkt[(j, m + i)] = e.jc[(i, j)];
+        }
+        kkt[(m + i, m + i)] = -1e-14;
+        rhs[m + i] = -e.c[i];
+    }
+    let sol = kkt.lu().solve(&rhs)?;
+    let mut step = sol.rows(0, m).into_owned();
+    let big = step.amax();
+    if big > cap {
+        step *= cap / big;
+    }
+    let mut xt = x.to_vec();
+    for j in 0..m {
+        xt[j + 1] = (x[j + 1] + step[j]).clamp(-ALPHA_BOUND, ALPHA_BOUND);
+    }
+    Some((step, xt))
 }
 
 /// Drive the terminal rows to zero from x (updated in place) at its t_f by the solver's
@@ -304,6 +375,13 @@ fn with_jacobian(
     }
 }
 
+/// A fixed-t_f solve that met the terminal rows but not the path (h > 0) is tried again
+/// with Newton restorations only when h is below this (the path integral within twice its
+/// tolerance): on the edge and 0.2 m lines the six retries from h ≥ 2.4 ended at h ≥ 4.6,
+/// 0.5–1.2 s each; of the three from h < 1, two met the path (0.60 → −0.51,
+/// 0.004 → −0.44).
+const RETRY_BELOW_H: f64 = 1.0;
+
 /// Bracket and close on the smallest t_f with h(t_f) ≤ 0, from the guess x0 (`x0[0]` = its
 /// t_f). `report` sees every fixed-t_f solve ([`rqp::Action::Stop`] ends the search
 /// there).
@@ -341,7 +419,11 @@ pub fn search(
         x_work[0] = t;
         let x_start = x_work.clone();
         let mut out = min_path(problem, &mut x_work, settings, true);
-        if !matches!(out, Ok(o) if o.feasible && o.h <= 0.0) {
+        let retry = match &out {
+            Ok(o) => !o.feasible || (o.h > 0.0 && o.h < RETRY_BELOW_H),
+            Err(_) => true,
+        };
+        if retry {
             // The cheap chord restorations can stall where Newton's do not: retry.
             x_work.copy_from_slice(&x_start);
             out = min_path(problem, &mut x_work, settings, false);

@@ -14,8 +14,10 @@
 
 use super::controls::ALPHA_BOUND;
 use super::rest::RestRows;
-use super::sim::{Pass, Simulator};
+use super::sim::{Pass, SimCounts, Simulator};
 use nalgebra::DMatrix;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// The path-tracking tolerance.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -76,6 +78,12 @@ pub struct SlewProblem {
     /// Wall time in [`rqp::Problem::evaluate_batch`], s, and its simulations.
     pub batch_seconds: f64,
     pub batch_passes: usize,
+    /// The simulations of the copies made for rqp's speculative trial steps
+    /// ([`rqp::Problem::fork`]), added when each copy is dropped.
+    pub spare_counts: Arc<Mutex<SimCounts>>,
+    /// Once set (by another thread), evaluations fail at once: a speculative restoration
+    /// whose result is no longer wanted stops.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 impl SlewProblem {
@@ -105,6 +113,25 @@ impl SlewProblem {
         match self.path {
             PathTolerance::Rms(r) => r * r,
             PathTolerance::Integral(e) => e,
+        }
+    }
+
+    /// A copy for speculative evaluations on another thread: its counts from zero, no
+    /// Hessian workers; [`SlewProblem::absorb_spare`] adds its simulations to
+    /// [`SlewProblem::spare_counts`].
+    pub fn spare(&self) -> SlewProblem {
+        let mut p = self.clone();
+        p.workers.clear();
+        p.sim.reset_counts();
+        p.failures = 0;
+        p.cancel = None;
+        p
+    }
+
+    /// Count the simulations of a copy made by [`SlewProblem::spare`].
+    pub fn absorb_spare(&self, spare: &SlewProblem) {
+        if let Ok(mut c) = self.spare_counts.lock() {
+            c.add(&spare.sim.counts());
         }
     }
 
@@ -222,6 +249,13 @@ impl rqp::Problem for SlewProblem {
         // wants both; a trial point gets a value-only pass (a quarter of the cost), and a
         // later Gradients request a pass with sensitivities.
         let grad = request == rqp::Request::Gradients || out.gradients_wanted;
+        if self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            return Err("cancelled".into());
+        }
         if let Err(e) = self.sim.run(x, grad) {
             self.failures += 1;
             return Err(Box::new(e));
@@ -268,6 +302,12 @@ impl rqp::Problem for SlewProblem {
         results
     }
 
+    fn fork(&self) -> Option<Box<dyn rqp::Problem + Send>> {
+        // On one thread (a sweep's case) the trial steps stay one after the other.
+        (rayon::current_num_threads() > 1)
+            .then(|| Box::new(Spare(self.spare())) as Box<dyn rqp::Problem + Send>)
+    }
+
     fn least_squares(&self) -> Option<rqp::LeastSquares> {
         Some(rqp::LeastSquares {
             row: 0,
@@ -278,5 +318,50 @@ impl rqp::Problem for SlewProblem {
     fn restoration_fixed(&self, fixed: &mut [bool]) {
         // Restoration at the step's t_f: the knots alone restore the rows.
         fixed[0] = true;
+    }
+}
+
+/// A copy of a [`SlewProblem`] for the speculative trial steps; its simulations go to the
+/// original's [`SlewProblem::spare_counts`] when it is dropped.
+struct Spare(SlewProblem);
+
+impl Drop for Spare {
+    fn drop(&mut self) {
+        self.0.absorb_spare(&self.0);
+    }
+}
+
+impl rqp::Problem for Spare {
+    fn dims(&self) -> rqp::Dims {
+        self.0.dims()
+    }
+
+    fn bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.0.bounds(lower, upper)
+    }
+
+    fn step_limits(&self, max_step: &mut [f64]) {
+        self.0.step_limits(max_step)
+    }
+
+    fn step_limits_at(&self, x: &[f64], max_step: &mut [f64]) {
+        self.0.step_limits_at(x, max_step)
+    }
+
+    fn evaluate(
+        &mut self,
+        x: &[f64],
+        request: rqp::Request,
+        out: &mut rqp::Evaluation,
+    ) -> Result<(), rqp::EvalError> {
+        self.0.evaluate(x, request, out)
+    }
+
+    fn least_squares(&self) -> Option<rqp::LeastSquares> {
+        self.0.least_squares()
+    }
+
+    fn restoration_fixed(&self, fixed: &mut [bool]) {
+        self.0.restoration_fixed(fixed)
     }
 }

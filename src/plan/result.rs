@@ -17,8 +17,13 @@ pub struct WorkCounts {
     pub failed_evaluations: usize,
     /// Simulations with sensitivities for the Newton method's Hessian (on all threads).
     pub hessian_passes: usize,
+    /// Simulations for the speculative trial steps on the second thread, and their time
+    /// (beside the main thread's), s.
+    pub speculative_simulations: usize,
+    pub speculative_seconds: f64,
     /// Wall time in the Newmark steps and in the sensitivity recursion (outside the
-    /// Hessian), in the Hessian's parallel passes, and the rest (solvers, set-up), s.
+    /// Hessian), in the Hessian's parallel passes, and the rest (solvers, set-up, waits
+    /// for a speculative trial), s.
     pub simulation_seconds: f64,
     pub sensitivity_seconds: f64,
     pub hessian_seconds: f64,
@@ -55,6 +60,8 @@ impl WorkCounts {
         self.qp_solves += o.qp_solves;
         self.failed_evaluations += o.failed_evaluations;
         self.hessian_passes += o.hessian_passes;
+        self.speculative_simulations += o.speculative_simulations;
+        self.speculative_seconds += o.speculative_seconds;
         self.simulation_seconds += o.simulation_seconds;
         self.sensitivity_seconds += o.sensitivity_seconds;
         self.hessian_seconds += o.hessian_seconds;

@@ -120,6 +120,17 @@ pub struct SimCounts {
     pub sensitivity_time: Duration,
 }
 
+impl SimCounts {
+    /// Add another simulator's counts.
+    pub fn add(&mut self, o: &SimCounts) {
+        self.simulations += o.simulations;
+        self.sensitivity_passes += o.sensitivity_passes;
+        self.newton_iterations += o.newton_iterations;
+        self.simulation_time += o.simulation_time;
+        self.sensitivity_time += o.sensitivity_time;
+    }
+}
+
 /// The discretized dynamics of the problem with its workspace (no allocation per step).
 #[derive(Clone)]
 pub struct Simulator {
@@ -235,6 +246,11 @@ impl Simulator {
 
     pub fn counts(&self) -> SimCounts {
         self.counts
+    }
+
+    /// Counts from zero.
+    pub fn reset_counts(&mut self) {
+        self.counts = SimCounts::default();
     }
 
     /// α of both joints at step `k` (σ = k/N) from the decision vector.

@@ -148,6 +148,8 @@ fn set_up_with(
         workers: Vec::new(),
         batch_seconds: 0.0,
         batch_passes: 0,
+        spare_counts: Default::default(),
+        cancel: None,
     };
     Ok(Setup { problem, rigid })
 }
@@ -639,7 +641,10 @@ fn finish(
     let hessian_seconds = problem.batch_seconds;
     let solve_seconds = start.elapsed().as_secs_f64();
     let counts = problem.sim.counts();
+    let spare = problem.spare_counts.lock().map(|c| *c).unwrap_or_default();
     let work = WorkCounts {
+        speculative_simulations: spare.simulations,
+        speculative_seconds: (spare.simulation_time + spare.sensitivity_time).as_secs_f64(),
         simulations: counts.simulations,
         sensitivity_passes: counts.sensitivity_passes,
         newton_iterations: counts.newton_iterations,

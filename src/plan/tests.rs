@@ -174,3 +174,44 @@ fn failed_simulation_leaves_the_simulator_usable() {
     let b = fresh.clone().run(&x0, true).map(|p| p.path_integral).ok();
     assert_eq!(a, b);
 }
+
+/// The speculative trial steps on the second thread (the continuation's and the Newton
+/// method's) leave the iterates those of one thread: the same fixed-t_f least squares and
+/// the same Newton solve, bit for bit, with the second thread's simulations counted.
+#[test]
+fn speculative_trials_leave_the_iterates_of_one_thread() {
+    let robot = Robot::sandia();
+    let settings = OptimizeSettings {
+        steps: 60,
+        ..OptimizeSettings::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut setup = set_up(&robot, &settings).unwrap();
+            let p = &mut setup.problem;
+            let mut x = initial_guess(&robot, &settings, &p.sim.controls, 0.9).unwrap();
+            x[0] *= 1.1;
+            let inner = super::homotopy::min_path(p, &mut x, &settings.search, true).unwrap();
+            let ns = rqp::Settings {
+                max_iterations: 15,
+                ..super::solve::newton_settings(&settings)
+            };
+            let sol = rqp::solve(p, &x, &ns).unwrap();
+            let spare = *p.spare_counts.lock().unwrap();
+            (inner, x, sol.x, sol.iterations, spare.simulations)
+        })
+    };
+    let (inner1, x1, sol1, it1, spare1) = run(1);
+    let (inner2, x2, sol2, it2, spare2) = run(2);
+    assert_eq!(spare1, 0, "one thread made copies");
+    assert!(spare2 > 0, "the second thread was not used");
+    assert_eq!(inner1, inner2);
+    assert_eq!(x1, x2, "the continuation's iterates differ");
+    assert_eq!(it1, it2);
+    assert!(it1 > 0);
+    assert_eq!(sol1, sol2, "the Newton iterates differ");
+}

@@ -4,6 +4,7 @@
 
 use crate::problem::{Dims, Evaluation, Problem, Request};
 use crate::result::Counts;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Scale factors of the objective and of each constraint row (all in (0, 1]).
 #[derive(Debug, Clone)]
@@ -78,11 +79,14 @@ pub(crate) struct Evaluator<'p, P: Problem + ?Sized> {
     pub problem: &'p mut P,
     pub dims: Dims,
     pub counts: Counts,
+    /// When set (by another thread), every further evaluation fails at once, uncounted.
+    pub cancel: Option<&'p AtomicBool>,
 }
 
 impl<P: Problem + ?Sized> Evaluator<'_, P> {
     /// Values at `x` into `out`; an error message on failure.
     pub fn values(&mut self, x: &[f64], out: &mut Evaluation) -> Result<(), String> {
+        self.cancelled()?;
         self.counts.values += 1;
         out.gradients_filled = false;
         let r = self.problem.evaluate(x, Request::Values, out);
@@ -108,6 +112,7 @@ impl<P: Problem + ?Sized> Evaluator<'_, P> {
         if out.gradients_filled {
             return Ok(());
         }
+        self.cancelled()?;
         self.counts.gradients += 1;
         let r = self.problem.evaluate(x, Request::Gradients, out);
         let r = r
@@ -122,6 +127,13 @@ impl<P: Problem + ?Sized> Evaluator<'_, P> {
                 self.counts.failures += 1;
                 Err(e)
             }
+        }
+    }
+
+    fn cancelled(&self) -> Result<(), String> {
+        match self.cancel {
+            Some(c) if c.load(Ordering::Relaxed) => Err("cancelled".into()),
+            _ => Ok(()),
         }
     }
 

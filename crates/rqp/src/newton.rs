@@ -39,12 +39,14 @@
 
 use crate::eval::Evaluator;
 use crate::problem::Evaluation;
+use crate::result::Counts;
 use crate::settings::{
     HessianRefresh, HessianSource, NewtonSettings, RestoreRows, RestoreSettings,
 };
 use crate::solver::kkt;
 use crate::{Action, IterationInfo, Observer, Problem, Settings, Solution, SolveError, Status};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A point with its evaluation.
 struct Point {
@@ -924,6 +926,7 @@ impl Restoration {
             problem,
             dims,
             counts: Default::default(),
+            cancel: None,
         };
         let mut x: Vec<f64> = (0..dims.n)
             .map(|j| x[j].clamp(self.lower[j], self.upper[j]))
@@ -966,7 +969,6 @@ impl Newton<'_> {
         observer: &mut dyn Observer,
     ) -> Solution {
         let tol = self.s.tol_feasibility;
-        let n = x0.len();
         let mut x = x0;
         let mut steps = 0;
         let mut iterations = 0;
@@ -1009,6 +1011,13 @@ impl Newton<'_> {
         let mut refresh = self.ns.refresh;
         let mut fallback =
             matches!(refresh, HessianRefresh::Held { .. }) && self.ns.held_stall_iterations > 0;
+        // A copy of the problem for speculative trial steps
+        // (NewtonSettings::speculative_trials).
+        let mut spare = if self.ns.speculative_trials {
+            ev.problem.fork()
+        } else {
+            None
+        };
         let status = loop {
             let (rows, qp) = match model.take() {
                 Some(m) => m,
@@ -1091,77 +1100,76 @@ impl Newton<'_> {
                     (rows, qp)
                 }
             };
-            // The inequalities' slack is used up by the step in proportion 1/(1 + ν):
-            // heavily damped steps stay near the current point instead of heading for the
-            // boundary. Equalities met to the restoration's target are left to it (their
-            // tiny residuals would otherwise steer the minimum-norm step).
-            let mut b = rows.bp.clone();
-            let off = rows.ineq.len();
-            for v in b.rows_mut(0, off).iter_mut() {
-                if *v > 0.0 {
-                    *v /= 1.0 + damping;
-                }
-            }
-            if cur.eq_violation <= 0.1 * tol {
-                b.rows_mut(off, cur.e.c.len()).fill(0.0);
-            }
-            let mut step = qp.step(&b, damping);
-            // Heavy damping shrinks the null-space part only: beyond ν = 16 the whole step
-            // (its range part, onto the linearized rows, too) shrinks with it.
-            let mut scale: f64 = (16.0 / damping).min(1.0);
-            let mut caps = vec![f64::INFINITY; n];
-            ev.problem.step_limits_at(&cur.x, &mut caps);
-            let largest_cap = caps
-                .iter()
-                .filter(|c| c.is_finite())
-                .fold(0.0f64, |m, c| m.max(*c));
-            for j in 0..n {
-                if step[j].abs() > caps[j] {
-                    scale = scale.min(caps[j] / step[j].abs());
-                }
-            }
-            step *= scale;
-            let mut xt = cur.x.clone();
-            for j in 0..n {
-                xt[j] = (cur.x[j] + step[j]).clamp(self.lower[j], self.upper[j]);
-            }
             let frozen = (
                 self.jc_scaled(&cur.e),
                 cur.e.jac_g.clone(),
                 cur.e.jac_residuals.clone(),
             );
-            let trial = self.restore(
-                ev,
-                &mut xt,
-                &self.ns.restoration(),
-                Some((&frozen.0, &frozen.1, &frozen.2)),
-                true,
-                &mut steps,
-            );
-            // Restoration at fixed linearized objective may raise f to second order: by up
-            // to the multipliers times the feasibility tolerance it is allowed.
-            let allowance = if self.keep_objective {
-                amax(rows.y.as_slice()) * tol
-            } else {
-                0.0
-            };
-            let accepted = match trial {
-                Ok(pt)
-                    if pt.feasible(tol)
-                        && (pt.e.f <= cur.e.f + allowance || !cur.feasible(tol)) =>
-                {
-                    self.with_jacobian(ev, pt).ok()
+            let (step, largest_cap) = self.damped_step(ev, &cur, &rows, &qp, damping);
+            // With a spare copy of the problem, the step that a rejection would try next
+            // (at 4 ν) is tried at the same time on a second thread; the iterates are those
+            // of trying them one after the other.
+            let (first, second) = match spare.as_mut() {
+                None => (
+                    self.try_step(ev, &cur, &rows, &frozen, &step, &mut steps),
+                    None,
+                ),
+                Some(sp) => {
+                    let d2 = (4.0 * damping).max(1e-8);
+                    let (step2, cap2) = self.damped_step(ev, &cur, &rows, &qp, d2);
+                    let cancel = AtomicBool::new(false);
+                    let dims = ev.dims;
+                    let (a, (b, counts2, steps2)) = std::thread::scope(|scope| {
+                        let this = &*self;
+                        let (cur, rows, frozen, step2, cancel) =
+                            (&cur, &rows, &frozen, &step2, &cancel);
+                        let spec = scope.spawn(move || {
+                            let mut ev2 = Evaluator {
+                                problem: &mut **sp,
+                                dims,
+                                counts: Counts::default(),
+                                cancel: Some(cancel),
+                            };
+                            let mut s2 = 0;
+                            let b = this.try_step(&mut ev2, cur, rows, frozen, step2, &mut s2);
+                            (b, ev2.counts, s2)
+                        });
+                        let a = self.try_step(ev, cur, rows, frozen, &step, &mut steps);
+                        if a.is_some() {
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                        (a, spec.join().expect("the speculative trial step panicked"))
+                    });
+                    ev.counts.add_evaluations(&counts2);
+                    steps += steps2;
+                    (a, Some((step2, cap2, b)))
                 }
-                _ => None,
             };
-            let Some(pt) = accepted else {
-                damping = (4.0 * damping).max(1e-8);
-                if step.amax() < 1e-12 {
-                    last_rows = Some(rows);
-                    break Status::Stalled;
+            let (pt, step, largest_cap) = match (first, second) {
+                (Some(pt), _) => (pt, step, largest_cap),
+                (None, second) => {
+                    damping = (4.0 * damping).max(1e-8);
+                    if step.amax() < 1e-12 {
+                        last_rows = Some(rows);
+                        break Status::Stalled;
+                    }
+                    match second {
+                        Some((step2, cap2, Some(pt))) => (pt, step2, cap2),
+                        Some((step2, _, None)) => {
+                            damping = (4.0 * damping).max(1e-8);
+                            if step2.amax() < 1e-12 {
+                                last_rows = Some(rows);
+                                break Status::Stalled;
+                            }
+                            model = Some((rows, qp));
+                            continue;
+                        }
+                        None => {
+                            model = Some((rows, qp));
+                            continue;
+                        }
+                    }
                 }
-                model = Some((rows, qp));
-                continue;
             };
             iterations += 1;
             let step_norm = step.amax();
@@ -1205,6 +1213,90 @@ impl Newton<'_> {
         let mut sol = self.finish(ev, Some(cur), Some(rows), status, iterations, steps);
         sol.hessian = last_hessian;
         sol
+    }
+
+    /// The model's step at damping ν from `cur`, scaled to the step limits, and the
+    /// largest finite limit.
+    fn damped_step<P: Problem + ?Sized>(
+        &self,
+        ev: &Evaluator<'_, P>,
+        cur: &Point,
+        rows: &Rows,
+        qp: &NullSpaceQp,
+        damping: f64,
+    ) -> (DVector<f64>, f64) {
+        let n = cur.x.len();
+        // The inequalities' slack is used up by the step in proportion 1/(1 + ν):
+        // heavily damped steps stay near the current point instead of heading for the
+        // boundary. Equalities met to the restoration's target are left to it (their
+        // tiny residuals would otherwise steer the minimum-norm step).
+        let mut b = rows.bp.clone();
+        let off = rows.ineq.len();
+        for v in b.rows_mut(0, off).iter_mut() {
+            if *v > 0.0 {
+                *v /= 1.0 + damping;
+            }
+        }
+        if cur.eq_violation <= 0.1 * self.s.tol_feasibility {
+            b.rows_mut(off, cur.e.c.len()).fill(0.0);
+        }
+        let mut step = qp.step(&b, damping);
+        // Heavy damping shrinks the null-space part only: beyond ν = 16 the whole step
+        // (its range part, onto the linearized rows, too) shrinks with it.
+        let mut scale: f64 = (16.0 / damping).min(1.0);
+        let mut caps = vec![f64::INFINITY; n];
+        ev.problem.step_limits_at(&cur.x, &mut caps);
+        let largest_cap = caps
+            .iter()
+            .filter(|c| c.is_finite())
+            .fold(0.0f64, |m, c| m.max(*c));
+        for j in 0..n {
+            if step[j].abs() > caps[j] {
+                scale = scale.min(caps[j] / step[j].abs());
+            }
+        }
+        step *= scale;
+        (step, largest_cap)
+    }
+
+    /// The point `cur + step` (within the bounds), restored with the Jacobians `frozen`
+    /// of `cur`, with its derivatives: `Some` when it is accepted (feasible, `f` not
+    /// raised beyond what restoration may add).
+    fn try_step<P: Problem + ?Sized>(
+        &self,
+        ev: &mut Evaluator<'_, P>,
+        cur: &Point,
+        rows: &Rows,
+        frozen: &(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>),
+        step: &DVector<f64>,
+        steps: &mut usize,
+    ) -> Option<Point> {
+        let tol = self.s.tol_feasibility;
+        let mut xt = cur.x.clone();
+        for j in 0..xt.len() {
+            xt[j] = (cur.x[j] + step[j]).clamp(self.lower[j], self.upper[j]);
+        }
+        let trial = self.restore(
+            ev,
+            &mut xt,
+            &self.ns.restoration(),
+            Some((&frozen.0, &frozen.1, &frozen.2)),
+            true,
+            steps,
+        );
+        // Restoration at fixed linearized objective may raise f to second order: by up
+        // to the multipliers times the feasibility tolerance it is allowed.
+        let allowance = if self.keep_objective {
+            amax(rows.y.as_slice()) * tol
+        } else {
+            0.0
+        };
+        match trial {
+            Ok(pt) if pt.feasible(tol) && (pt.e.f <= cur.e.f + allowance || !cur.feasible(tol)) => {
+                self.with_jacobian(ev, pt).ok()
+            }
+            _ => None,
+        }
     }
 
     fn finish<P: Problem + ?Sized>(

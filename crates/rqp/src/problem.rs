@@ -244,6 +244,14 @@ pub trait Problem {
             .collect()
     }
 
+    /// A copy of the problem that evaluates independently of this one (its own
+    /// workspace), for the Newton method's speculative trial steps on a second thread
+    /// ([`crate::NewtonSettings::speculative_trials`]). Default `None`: trial steps one
+    /// after the other.
+    fn fork(&self) -> Option<Box<dyn Problem + Send>> {
+        None
+    }
+
     /// The least-squares extension of one inequality row, for the Gauss–Newton
     /// restoration of the Newton method: `Some(ls)` when row `ls.row` of `g` has the form
     /// `g = a(x) - ||R(x)||^2` with residuals `R` (`ls.residuals` of them, filled into

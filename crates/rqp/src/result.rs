@@ -69,6 +69,15 @@ pub struct Counts {
     pub held_hessians: usize,
 }
 
+impl Counts {
+    /// Add the evaluations (values, gradients, failures) of `other`.
+    pub(crate) fn add_evaluations(&mut self, other: &Counts) {
+        self.values += other.values;
+        self.gradients += other.gradients;
+        self.failures += other.failures;
+    }
+}
+
 /// The result of a solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {

@@ -100,6 +100,11 @@ pub struct NewtonSettings {
     pub restoration_max_step: f64,
     /// Restoration steps allowed per restoration. Default 12.
     pub restoration_iterations: usize,
+    /// When the problem can be copied ([`crate::Problem::fork`]), try the step a rejection
+    /// would try next (at 4 ν) on a second thread while the current one is restored; the
+    /// first accepted in the serial order is taken, so the iterates are those of trying
+    /// them one after the other. Default true.
+    pub speculative_trials: bool,
     /// When the Hessian is taken afresh. Default [`HessianRefresh::EveryIteration`].
     pub refresh: HessianRefresh,
     /// The Hessian of the Lagrangian of the first iteration (`n × n`, finite; symmetrized),
@@ -121,6 +126,7 @@ impl Default for NewtonSettings {
             inactive_slack: 0.0,
             restoration_max_step: 0.3,
             restoration_iterations: 12,
+            speculative_trials: true,
             refresh: HessianRefresh::EveryIteration,
             initial_hessian: None,
         }

@@ -126,6 +126,7 @@ pub(crate) fn prepare<'p, P: Problem + ?Sized>(
         problem,
         dims,
         counts: Default::default(),
+        cancel: None,
     };
     let mut raw = match ev.problem.least_squares() {
         Some(ls) => Evaluation::with_residuals(dims, ls.residuals),
