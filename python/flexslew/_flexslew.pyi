@@ -150,7 +150,7 @@ def optimize(
     knots: Optional[int] = None,  # default 21
     steps: Optional[int] = None,  # default 200
     rest: Optional[str] = None,  # "modal" (default), "joints" or "exact"
-    cutoff_hz: Optional[float] = None,  # default 25
+    cutoff_hz: Optional[float] = None,  # default 25 and adaptive; given: fixed
     modal_joint_rates: Optional[bool] = None,  # default True
     path_rms: Optional[float] = None,  # m, default 1e-3
     interpolation: Optional[str] = None,  # "linear" (default) or "cubic"

@@ -141,7 +141,7 @@ pub fn settings(
             .map_err(|e| crate::InputError::new_err(format!("rest = {v:?}: {e}")))?;
     }
     if let Some(v) = cutoff_hz {
-        s.cutoff_hz = v;
+        s.fix_cutoff(v);
     }
     if let Some(v) = modal_joint_rates {
         s.modal_joint_rates = v;

@@ -142,16 +142,13 @@ pub fn settings(args: &Args) -> OptimizeSettings {
     let mut s = OptimizeSettings {
         knots: args.knots,
         rest: args.rest,
-        cutoff_hz: args
-            .cutoff_hz
-            .unwrap_or(OptimizeSettings::default().cutoff_hz),
         interpolation: args.interpolation,
         ..OptimizeSettings::default()
     };
     s.sqp.max_iterations = args.sqp_iterations;
     s.refine.max_levels = args.max_levels;
-    if args.cutoff_hz.is_some() {
-        s.refine.adaptive_rest = false;
+    if let Some(hz) = args.cutoff_hz {
+        s.fix_cutoff(hz);
     }
     if let Some(n) = args.steps {
         s.fix_steps(n);

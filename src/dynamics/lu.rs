@@ -77,6 +77,14 @@ impl DenseLu {
         }
     }
 
+    /// The inverse A⁻¹ into `inv` (n × n): one solve per column of the identity. For many
+    /// right-hand sides a product with the inverse (a matrix multiplication, vectorized)
+    /// is several times faster than as many substitutions.
+    pub fn inverse_into(&self, inv: &mut DMatrix<f64>) {
+        inv.fill_with_identity();
+        self.solve_columns_in_place(inv);
+    }
+
     fn solve_slice(&self, b: &mut [f64]) {
         let n = self.piv.len();
         assert_eq!(b.len(), n, "right-hand side length must match the matrix");
@@ -126,6 +134,9 @@ mod tests {
         let want = a.clone().lu().solve(&bm).unwrap();
         lu.solve_columns_in_place(&mut bm);
         assert!((bm - want).amax() < 1e-12);
+        let mut inv = DMatrix::zeros(7, 7);
+        lu.inverse_into(&mut inv);
+        assert!((&a * &inv - DMatrix::identity(7, 7)).amax() < 1e-12);
         assert!(!lu.factor(&DMatrix::zeros(7, 7)));
     }
 }

@@ -406,6 +406,13 @@ impl OptimizeSettings {
         self.refine.min_steps_per_knot_interval = 0;
     }
 
+    /// Modes up to `hz` at rest on every level, as given: the rest rule of
+    /// [`RefineSettings::adaptive_rest`] off (what a user who names the cutoff asks for).
+    pub fn fix_cutoff(&mut self, hz: f64) {
+        self.cutoff_hz = hz;
+        self.refine.adaptive_rest = false;
+    }
+
     /// Check every field; the first bad one is named in the error.
     pub fn validate(&self) -> Result<(), PlanError> {
         let bad = |field, value: String, expected| {

@@ -157,6 +157,7 @@ pub struct Simulator {
     jv: DMatrix<f64>,
     ja: DMatrix<f64>,
     jeff: DMatrix<f64>,
+    jinv: DMatrix<f64>,
     lu: DenseLu,
     trig: Trig,
     rhs: DMatrix<f64>,
@@ -226,6 +227,7 @@ impl Simulator {
             jv: z(),
             ja: z(),
             jeff: z(),
+            jinv: z(),
             lu: DenseLu::new(n),
             trig: Trig::of(&DVector::zeros(n)),
             rhs: DMatrix::zeros(n, p),
@@ -517,8 +519,10 @@ impl Simulator {
                 }
             }
         }
-        self.lu.solve_columns_in_place(&mut self.rhs);
-        pass.s_accel.copy_from(&self.rhs);
+        // S_θ̈ = J⁻¹ (right-hand side): with P ≫ n columns the product with the inverse
+        // (n solves, then one matrix product) beats P substitutions.
+        self.lu.inverse_into(&mut self.jinv);
+        pass.s_accel.gemm(1.0, &self.jinv, &self.rhs, 0.0);
         let (cb, cg) = (beta * dt * dt, gamma * dt);
         pass.s_theta.zip_apply(&pass.s_accel, |s, a| *s += cb * a);
         pass.s_rate.zip_apply(&pass.s_accel, |s, a| *s += cg * a);

@@ -440,7 +440,7 @@ fn optimize_settings(
             "sqp_iterations" => s.sqp.max_iterations = int()?,
             "rqp_iterations" => s.rqp_iterations = int()?,
             "rigid_grid" => s.rigid_grid = int()?,
-            "cutoff_hz" => s.cutoff_hz = num()?,
+            "cutoff_hz" => s.fix_cutoff(num()?),
             "path_rms" => s.path = PathTolerance::Rms(num()?),
             "max_final_time" => s.max_final_time = num()?,
             "vibration_window" => s.vibration_window = num()?,
@@ -490,6 +490,20 @@ mod tests {
         assert_eq!(seen.len(), 24, "every case distinct");
         assert_eq!(s.case(0).start, [0.7, -0.5]);
         assert!((s.case(23).start[1] + 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_cutoff_or_step_count_given_is_kept_as_given() {
+        let s = parse(
+            "[optimize]\ncutoff_hz = 40\nsteps = 120\n[axes]\nstart = [[0.8, -0.5]]\nend = [[0.8, 0.5]]\n",
+        )
+        .unwrap();
+        assert_eq!(s.settings.cutoff_hz, 40.0);
+        assert!(!s.settings.refine.adaptive_rest);
+        assert_eq!(s.settings.steps, 120);
+        assert_eq!(s.settings.refine.min_steps_per_knot_interval, 0);
+        let d = parse("[axes]\nstart = [[0.8, -0.5]]\nend = [[0.8, 0.5]]\n").unwrap();
+        assert!(d.settings.refine.adaptive_rest);
     }
 
     #[test]
