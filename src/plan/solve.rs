@@ -362,8 +362,10 @@ const WARM_RESTORATION: usize = 40;
 /// optimum's: on the default line the 200-step optimum is restored at 400 steps with
 /// +0.1 %, where the continuation took +3 %; with a 0.5 kg payload the 400-step optimum
 /// is restored at 800 steps only at +3.2 %, which saves the continuation's fixed-t_f
-/// solves).
-const WARM_RAISES: [f64; 6] = [1e-3, 2e-3, 4e-3, 8e-3, 1.6e-2, 3.2e-2];
+/// solves). The two smallest, tried two at a time with the unraised start at no extra
+/// wall time, start the default line's 800-step level at +0.025 % instead of +0.1 %
+/// (17 Newton iterations there instead of 26).
+const WARM_RAISES: [f64; 8] = [2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3, 8e-3, 1.6e-2, 3.2e-2];
 
 /// Iterations over which t_f must fall by the gain tolerance while the Hessian is held;
 /// then the Newton method goes on with fresh Hessians (`rqp::NewtonSettings::
@@ -385,19 +387,51 @@ fn restore_warm(
     let mut rs = newton_settings(settings);
     rs.newton.restoration_iterations = WARM_RESTORATION;
     let t_hi = problem.t_bounds.1;
-    let mut x = x0.to_vec();
-    for raise in std::iter::once(0.0).chain(WARM_RAISES) {
-        x[0] = x0[0] * (1.0 + raise);
-        if x[0] > t_hi {
+    let starts: Vec<Vec<f64>> = std::iter::once(0.0)
+        .chain(WARM_RAISES)
+        .map(|raise| {
+            let mut x = x0.to_vec();
+            x[0] = x0[0] * (1.0 + raise);
+            x
+        })
+        .take_while(|x| x[0] <= t_hi)
+        .collect();
+    let restored = |p: &mut SlewProblem, x: &[f64]| {
+        rqp::restore(p, x, &rs)
+            .ok()
+            .filter(|r| r.feasible)
+            .map(|r| r.x)
+    };
+    // Two raises at a time, the second on a copy of the problem on another thread; the
+    // first feasible in order is taken.
+    let mut spare = (rayon::current_num_threads() > 1).then(|| problem.spare());
+    let mut found = None;
+    for pair in starts.chunks(2) {
+        let (a, b) = match (spare.as_mut(), pair) {
+            (Some(sp), [x1, x2]) => std::thread::scope(|scope| {
+                let second = scope.spawn(|| restored(sp, x2));
+                let first = restored(problem, x1);
+                (first, second.join().expect("warm restoration"))
+            }),
+            (_, [x1, rest @ ..]) => {
+                let first = restored(problem, x1);
+                let second = match (&first, rest.first()) {
+                    (None, Some(x2)) => restored(problem, x2),
+                    _ => None,
+                };
+                (first, second)
+            }
+            (_, []) => (None, None),
+        };
+        found = a.or(b);
+        if found.is_some() {
             break;
         }
-        if let Ok(r) = rqp::restore(problem, &x, &rs) {
-            if r.feasible {
-                return Some(r.x);
-            }
-        }
     }
-    None
+    if let Some(sp) = spare {
+        problem.absorb_spare(&sp);
+    }
+    found
 }
 
 /// Fixed-t_f solves the continuation from a warm start may take (t_f up by about 25 %).
