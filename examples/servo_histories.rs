@@ -314,7 +314,7 @@ fn main() {
             json!({
                 "maneuver": name,
                 "sigma": label,
-                "sigma_s": [sid.unwrap_or(sigma_rule), ssrv.unwrap_or(sigma_rule)],
+                "sigma_s": res.smoothing_s,
                 "C_servo_model": m(&res.c_servo_model.metrics),
                 "C_identified": m(&res.c_identified.metrics),
                 "C_identified_route": res.identified_route,

@@ -206,7 +206,10 @@ pub fn min_path(
             Ok(et) => et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation),
             Err(_) => false,
         };
-        let next = damped_step(&e, x, 4.0 * lambda, cap).filter(|_| spare.is_some());
+        let next = spare
+            .is_some()
+            .then(|| damped_step(&e, x, 4.0 * lambda, cap))
+            .flatten();
         let (first, second) = match (spare.as_mut(), next) {
             (Some(sp), Some((step2, xt2))) => {
                 let rest = &rest;

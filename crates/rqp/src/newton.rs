@@ -1116,7 +1116,7 @@ impl Newton<'_> {
                 ),
                 Some(sp) => {
                     let d2 = (4.0 * damping).max(1e-8);
-                    let (step2, cap2) = self.damped_step(ev, &cur, &rows, &qp, d2);
+                    let (step2, _) = self.damped_step(ev, &cur, &rows, &qp, d2);
                     let cancel = AtomicBool::new(false);
                     let dims = ev.dims;
                     let (a, (b, counts2, steps2)) = std::thread::scope(|scope| {
@@ -1142,11 +1142,11 @@ impl Newton<'_> {
                     });
                     ev.counts.add_evaluations(&counts2);
                     steps += steps2;
-                    (a, Some((step2, cap2, b)))
+                    (a, Some((step2, b)))
                 }
             };
-            let (pt, step, largest_cap) = match (first, second) {
-                (Some(pt), _) => (pt, step, largest_cap),
+            let (pt, step) = match (first, second) {
+                (Some(pt), _) => (pt, step),
                 (None, second) => {
                     damping = (4.0 * damping).max(1e-8);
                     if step.amax() < 1e-12 {
@@ -1154,8 +1154,8 @@ impl Newton<'_> {
                         break Status::Stalled;
                     }
                     match second {
-                        Some((step2, cap2, Some(pt))) => (pt, step2, cap2),
-                        Some((step2, _, None)) => {
+                        Some((step2, Some(pt))) => (pt, step2),
+                        Some((step2, None)) => {
                             damping = (4.0 * damping).max(1e-8);
                             if step2.amax() < 1e-12 {
                                 last_rows = Some(rows);

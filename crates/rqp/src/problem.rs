@@ -247,7 +247,9 @@ pub trait Problem {
     /// A copy of the problem that evaluates independently of this one (its own
     /// workspace), for the Newton method's speculative trial steps on a second thread
     /// ([`crate::NewtonSettings::speculative_trials`]). Default `None`: trial steps one
-    /// after the other.
+    /// after the other. The solver may go on from a point the copy evaluated, so a problem
+    /// that forks must compute [`Problem::hessian`] and [`Problem::hessian_product`] from
+    /// their `x` alone, not from its last evaluation.
     fn fork(&self) -> Option<Box<dyn Problem + Send>> {
         None
     }
