@@ -14,7 +14,9 @@ import flexslew as fs
 from conftest import FAST, FAST_CLI
 
 # Summary fields that are wall-clock times (differ run to run).
-TIMINGS = {"solve_seconds", "simulation_seconds", "sensitivity_seconds", "hessian_seconds", "solver_seconds", "seconds"}
+# Times, and the speculative trials' simulations (how far a cancelled one got depends on the
+# threads' timing).
+TIMINGS = {"solve_seconds", "simulation_seconds", "sensitivity_seconds", "hessian_seconds", "solver_seconds", "seconds", "speculative_seconds", "speculative_simulations"}
 
 
 def assert_same(a, b, path="summary"):

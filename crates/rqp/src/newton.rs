@@ -1140,8 +1140,14 @@ impl Newton<'_> {
                         }
                         (a, spec.join().expect("the speculative trial step panicked"))
                     });
-                    ev.counts.add_evaluations(&counts2);
-                    steps += steps2;
+                    if a.is_none() {
+                        // Used: the work of the serial method's next trial.
+                        ev.counts.add_evaluations(&counts2);
+                        steps += steps2;
+                    } else {
+                        // Cancelled: how far it got depends on the threads' timing.
+                        ev.counts.speculative_evaluations += counts2.values + counts2.gradients;
+                    }
                     (a, Some((step2, b)))
                 }
             };

@@ -67,6 +67,10 @@ pub struct Counts {
     /// Newton method: models built on a held Hessian ([`crate::HessianRefresh`], the
     /// initial one included).
     pub held_hessians: usize,
+    /// Newton method: evaluations of speculative trial steps that were not needed
+    /// ([`crate::NewtonSettings::speculative_trials`]; those that were are counted above,
+    /// as the serial method would). Depends on the threads' timing.
+    pub speculative_evaluations: usize,
 }
 
 impl Counts {
