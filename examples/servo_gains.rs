@@ -20,7 +20,6 @@
 mod common;
 
 use flexslew::pipeline::PipelineSettings;
-use flexslew::plan::rigid::RigidArm;
 use flexslew::plan::OptimizeSettings;
 use flexslew::robot::Servo;
 use flexslew::Robot;
@@ -47,20 +46,12 @@ fn main() {
     let robot = common::maneuver(name);
     let settings = OptimizeSettings::default();
     let optimum = common::optimum(name, &robot);
-    let rigid = RigidArm::new(&robot);
-    let q2: Vec<f64> = optimum.trajectory.samples.iter().map(|s| s.q2).collect();
-    let m11 = |q2: f64| rigid.mass(q2)[0][0];
-    let (j1_min, j1_max) = q2.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), &q| {
-        (a.min(m11(q)), b.max(m11(q)))
-    });
-    let jm = [robot.motors[0].rotor_inertia, robot.motors[1].rotor_inertia];
+    let (j1_least, j1, j2) = common::joint_inertias(&robot, &optimum);
     let bm = [robot.motors[0].friction, robot.motors[1].friction];
-    let j = [j1_max + jm[0], rigid.mass(0.0)[1][1] + jm[1]];
+    let j = [j1, j2];
     eprintln!(
         "{name}: hub rigid inertia {:.4}..{:.4} kg·m² (with J_m), elbow {:.4} kg·m²",
-        j1_min + jm[0],
-        j[0],
-        j[1]
+        j1_least, j[0], j[1]
     );
     // Sensor noise in the PD torque (Eq. 5): encoder quantization Δ/√12, tachometer noise
     // and A/D step δ/√12 through the Euler low-pass (variance gain a / (2 − a)).
@@ -152,7 +143,7 @@ fn main() {
             "candidate": label,
             "t_f": optimum.t_f,
             "gains": [[g[0].kp, g[0].kd], [g[1].kp, g[1].kd]],
-            "hub_loop_hz_zeta": [loop_at(j[0], 0), loop_at(j1_min + jm[0], 0)],
+            "hub_loop_hz_zeta": [loop_at(j[0], 0), loop_at(j1_least, 0)],
             "elbow_loop_hz_zeta": loop_at(j[1], 1),
             "torque_noise_fraction": [noise(0), noise(1)],
             "A": m(&res.a),

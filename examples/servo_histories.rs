@@ -24,7 +24,6 @@ mod replay;
 
 use flexslew::pipeline::desired_band_hz;
 use flexslew::pipeline::PipelineSettings;
-use flexslew::plan::rigid::RigidArm;
 use flexslew::plan::{OptimizeResult, OptimizeSettings};
 use flexslew::precompensate::band_smoothing_s;
 use flexslew::Robot;
@@ -223,15 +222,7 @@ fn main() {
     let f_band = desired_band_hz(&opt, &settings);
     let sigma_rule = band_smoothing_s(f_band).expect("band");
     // The servo loops' natural frequency on the joint's largest rigid inertia (Eq. 6).
-    let rigid = RigidArm::new(&robot);
-    let j1 = opt
-        .trajectory
-        .samples
-        .iter()
-        .map(|s| rigid.mass(s.q2)[0][0])
-        .fold(0.0, f64::max)
-        + robot.motors[0].rotor_inertia;
-    let j2 = rigid.mass(0.0)[1][1] + robot.motors[1].rotor_inertia;
+    let (_, j1, j2) = common::joint_inertias(&robot, &opt);
     let f_servo = [
         (robot.servos[0].kp / j1).sqrt() / (2.0 * PI),
         (robot.servos[1].kp / j2).sqrt() / (2.0 * PI),

@@ -1,6 +1,7 @@
 //! What the examples share: the maneuvers they study and the optimum they start from.
 
 use flexslew::pipeline::{run_pipeline, PipelineResult, PipelineSettings};
+use flexslew::plan::rigid::RigidArm;
 use flexslew::plan::{optimize, OptimizeResult, OptimizeSettings};
 use flexslew::robot::{Place, PointMass};
 use flexslew::Robot;
@@ -38,6 +39,20 @@ pub fn maneuver(name: &str) -> Robot {
 
 /// The maneuver's optimum under the default settings, its t_f, status and solve time on
 /// stderr.
+/// The joints' rigid inertias seen by their motors along the optimum, rotor inertias
+/// included, kg·m²: the hub's least and largest (it depends on q2), and the elbow's.
+pub fn joint_inertias(robot: &Robot, optimum: &OptimizeResult) -> (f64, f64, f64) {
+    let rigid = RigidArm::new(robot);
+    let (lo, hi) = optimum
+        .trajectory
+        .samples
+        .iter()
+        .map(|s| rigid.mass(s.q2)[0][0])
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), m| (a.min(m), b.max(m)));
+    let jm = [robot.motors[0].rotor_inertia, robot.motors[1].rotor_inertia];
+    (lo + jm[0], hi + jm[0], rigid.mass(0.0)[1][1] + jm[1])
+}
+
 pub fn optimum(name: &str, robot: &Robot) -> OptimizeResult {
     let settings = OptimizeSettings::default();
     let t0 = std::time::Instant::now();

@@ -5,7 +5,7 @@
 
 use anyhow::Context;
 use flexslew::identify::TransferFunction;
-use flexslew::io::{check_range, fmt_num, fmt_text};
+use flexslew::io::{check_range, fmt_num, fmt_text, OutOfRange};
 use flexslew::precompensate::{
     band_smoothing_s, precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine,
     MAX_SMOOTHING_S,
@@ -137,11 +137,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     check_range("--smoothing-s", args.smoothing_s, 0.0, MAX_SMOOTHING_S, "s")?;
     let smoothing_s = match args.band_hz {
-        Some(f) => band_smoothing_s(f).map_err(|_| {
-            anyhow::anyhow!(
-                "--band-hz {}: accepted a finite rest cutoff of at least 0.483 Hz (a low-pass of at most 1 s)",
-                fmt_num(f)
-            )
+        Some(f) => band_smoothing_s(f).map_err(|e| OutOfRange {
+            field: "--band-hz".into(),
+            ..e
         })?,
         None => args.smoothing_s,
     };

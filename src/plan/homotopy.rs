@@ -24,7 +24,6 @@ use super::problem::{PathTolerance, SlewProblem};
 use super::sim::SimError;
 use nalgebra::{DMatrix, DVector};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 /// Settings of the continuation (part of [`super::OptimizeSettings`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -184,16 +183,14 @@ pub fn min_path(
     let tol = settings.row_tolerance;
     let cap = settings.max_knot_step;
     let mut iterations = 0;
-    let mut e = restore(problem, &rest, x, cap, 12, None, &mut iterations)?;
+    let (mut e, steps) = restore(problem, &rest, x, cap, 12, None, None)?;
+    iterations += steps;
     e = with_jacobian(problem, x, rest.row_scale(), e)?;
     let mut lambda = 1e-2;
     // A copy of the problem restores the step a rejection would try next (at 4 λ) at the
     // same time, on a second thread; the iterates are those of trying them in turn.
-    let cancel = Arc::new(AtomicBool::new(false));
-    let mut spare = (rayon::current_num_threads() > 1).then(|| SlewProblem {
-        cancel: Some(cancel.clone()),
-        ..problem.spare()
-    });
+    let mut spare = (rayon::current_num_threads() > 1).then(|| problem.spare());
+    let cancel = AtomicBool::new(false);
     let mut inner = 0;
     while inner < settings.max_inner_iterations {
         inner += 1;
@@ -206,37 +203,32 @@ pub fn min_path(
             Ok(et) => et.phi_f < e.phi_f && et.raw_violation <= tol.max(e.raw_violation),
             Err(_) => false,
         };
+        // The trial from (step, xt): its restoration, restored point, steps and step.
+        let attempt =
+            |p: &mut SlewProblem, (step, mut xt): (DVector<f64>, Vec<f64>), c| match restore(
+                p, &rest, &mut xt, cap, 4, frozen, c,
+            ) {
+                Ok((et, its)) => (Ok(et), xt, its, step),
+                Err(err) => (Err(err), xt, 0, step),
+            };
         let next = spare
             .is_some()
             .then(|| damped_step(&e, x, 4.0 * lambda, cap))
             .flatten();
         let (first, second) = match (spare.as_mut(), next) {
-            (Some(sp), Some((step2, xt2))) => {
-                let rest = &rest;
+            (Some(sp), Some(trial2)) => {
                 cancel.store(false, Ordering::Relaxed);
                 let (a, b) = std::thread::scope(|scope| {
-                    let spec = scope.spawn(move || {
-                        let (mut xt2, mut its) = (xt2, 0);
-                        let r = restore(sp, rest, &mut xt2, cap, 4, frozen, &mut its);
-                        (r, xt2, its, step2)
-                    });
-                    let (mut xt, mut its) = (xt, 0);
-                    let r = restore(problem, rest, &mut xt, cap, 4, frozen, &mut its);
-                    if accepted(&r) {
+                    let spec = scope.spawn(|| attempt(sp, trial2, Some(&cancel)));
+                    let a = attempt(problem, (step, xt), None);
+                    if accepted(&a.0) {
                         cancel.store(true, Ordering::Relaxed);
                     }
-                    (
-                        (r, xt, its, step),
-                        spec.join().expect("speculative restoration"),
-                    )
+                    (a, spec.join().expect("speculative restoration"))
                 });
                 (a, Some(b))
             }
-            _ => {
-                let (mut xt, mut its) = (xt, 0);
-                let r = restore(problem, &rest, &mut xt, cap, 4, frozen, &mut its);
-                ((r, xt, its, step), None)
-            }
+            _ => (attempt(problem, (step, xt), None), None),
         };
         iterations += first.2;
         let taken = if accepted(&first.0) {
@@ -332,7 +324,8 @@ fn damped_step(e: &Eval, x: &[f64], lambda: f64, cap: f64) -> Option<(DVector<f6
 /// knots with a line search on the scaled ‖c‖₁, at most `max_steps` of them, each with a
 /// fresh Jacobian (Newton); or, given the evaluation `frozen` of a nearby point, chord
 /// steps with its Jacobian and value-only simulations, refreshed only when a step fails.
-/// The result may carry no Jacobians (see [`with_jacobian`]).
+/// Once `cancel` is set (by another thread), it stops at its next evaluation. The result
+/// (with the steps taken) may carry no Jacobians (see [`with_jacobian`]).
 fn restore(
     problem: &mut SlewProblem,
     rest: &rqp::Restoration,
@@ -340,8 +333,8 @@ fn restore(
     cap: f64,
     max_steps: usize,
     frozen: Option<&rqp::Evaluation>,
-    iterations: &mut usize,
-) -> Result<Eval, String> {
+    cancel: Option<&AtomicBool>,
+) -> Result<(Eval, usize), String> {
     let opts = rqp::RestoreSettings {
         rows: rqp::RestoreRows::Equalities,
         max_steps,
@@ -351,17 +344,11 @@ fn restore(
         refresh: if frozen.is_some() { 1.0 } else { 0.0 },
     };
     let r = rest
-        .restore(problem, x, frozen, &opts)
+        .restore_cancellable(problem, x, frozen, &opts, cancel)
         .map_err(|e| e.to_string())?;
-    *iterations += r.steps;
     x.copy_from_slice(&r.x);
-    Ok(Eval::new(
-        problem,
-        x,
-        r.evaluation,
-        r.derivatives,
-        rest.row_scale(),
-    ))
+    let e = Eval::new(problem, x, r.evaluation, r.derivatives, rest.row_scale());
+    Ok((e, r.steps))
 }
 
 /// `e` at x with its Jacobians (one sensitivity pass if it has none).

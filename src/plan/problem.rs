@@ -16,7 +16,6 @@ use super::controls::ALPHA_BOUND;
 use super::rest::RestRows;
 use super::sim::{Pass, SimCounts, Simulator};
 use nalgebra::DMatrix;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The path-tracking tolerance.
@@ -81,9 +80,6 @@ pub struct SlewProblem {
     /// The simulations of the copies made for rqp's speculative trial steps
     /// ([`rqp::Problem::fork`]), added when each copy is dropped.
     pub spare_counts: Arc<Mutex<SimCounts>>,
-    /// Once set (by another thread), evaluations fail at once: a speculative restoration
-    /// whose result is no longer wanted stops.
-    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 impl SlewProblem {
@@ -124,7 +120,6 @@ impl SlewProblem {
         p.workers.clear();
         p.sim.reset_counts();
         p.failures = 0;
-        p.cancel = None;
         p
     }
 
@@ -249,13 +244,6 @@ impl rqp::Problem for SlewProblem {
         // wants both; a trial point gets a value-only pass (a quarter of the cost), and a
         // later Gradients request a pass with sensitivities.
         let grad = request == rqp::Request::Gradients || out.gradients_wanted;
-        if self
-            .cancel
-            .as_ref()
-            .is_some_and(|c| c.load(Ordering::Relaxed))
-        {
-            return Err("cancelled".into());
-        }
         if let Err(e) = self.sim.run(x, grad) {
             self.failures += 1;
             return Err(Box::new(e));

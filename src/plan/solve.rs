@@ -149,7 +149,6 @@ fn set_up_with(
         batch_seconds: 0.0,
         batch_passes: 0,
         spare_counts: Default::default(),
-        cancel: None,
     };
     Ok(Setup { problem, rigid })
 }

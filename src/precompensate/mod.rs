@@ -546,7 +546,7 @@ pub fn band_smoothing_s(cutoff_hz: f64) -> Result<f64, crate::io::OutOfRange> {
         return Err(crate::io::OutOfRange::new(
             "cutoff_hz",
             cutoff_hz,
-            "a finite band edge of at least 0.483 Hz (a smoothing of at most 1 s)",
+            "a finite rest cutoff of at least 0.483 Hz (a low-pass of at most 1 s)",
         ));
     }
     Ok(k / cutoff_hz)

@@ -899,6 +899,20 @@ impl Restoration {
         jacobians: Option<&Evaluation>,
         opts: &RestoreSettings,
     ) -> Result<RestoredPoint, SolveError> {
+        self.restore_cancellable(problem, x, jacobians, opts, None)
+    }
+
+    /// [`Restoration::restore`] that another thread may stop: once `cancel` is set, every
+    /// further evaluation fails at once (an error at `x`, a shorter step in a line
+    /// search), so the restoration ends at its next evaluation.
+    pub fn restore_cancellable<P: Problem + ?Sized>(
+        &self,
+        problem: &mut P,
+        x: &[f64],
+        jacobians: Option<&Evaluation>,
+        opts: &RestoreSettings,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<RestoredPoint, SolveError> {
         opts.validate()?;
         let dims = problem.dims();
         if x.len() != dims.n {
@@ -926,7 +940,7 @@ impl Restoration {
             problem,
             dims,
             counts: Default::default(),
-            cancel: None,
+            cancel,
         };
         let mut x: Vec<f64> = (0..dims.n)
             .map(|j| x[j].clamp(self.lower[j], self.upper[j]))
