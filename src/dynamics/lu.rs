@@ -69,11 +69,45 @@ impl DenseLu {
     }
 
     /// Solve A X = B in place for every column of B.
+    ///
+    /// Each substitution step is applied to all columns before the next (the columns'
+    /// updates are independent, so they overlap instead of waiting on each other); every
+    /// column gets the arithmetic of [`solve_in_place`](Self::solve_in_place), in the same
+    /// order. Zeros ahead of a column's first non-zero are skipped in the forward pass.
     pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
-        let n = self.lu.nrows();
-        for j in 0..b.ncols() {
-            let col = &mut b.as_mut_slice()[j * n..(j + 1) * n];
-            self.solve_slice(col);
+        let n = self.piv.len();
+        assert_eq!(b.nrows(), n, "right-hand sides must match the matrix");
+        let lu = &self.lu.as_slice()[..n * n];
+        let cols = b.as_mut_slice();
+        for col in cols.chunks_exact_mut(n) {
+            for (k, &p) in self.piv.iter().enumerate() {
+                if p != k {
+                    col.swap(k, p);
+                }
+            }
+        }
+        for (c, l) in lu.chunks_exact(n).enumerate() {
+            let l = &l[c + 1..];
+            for col in cols.chunks_exact_mut(n) {
+                let (head, tail) = col.split_at_mut(c + 1);
+                let x = head[c];
+                if x != 0.0 {
+                    for (bi, &li) in tail.iter_mut().zip(l) {
+                        *bi -= li * x;
+                    }
+                }
+            }
+        }
+        for (c, u) in lu.chunks_exact(n).enumerate().rev() {
+            let (u, d) = (&u[..c], u[c]);
+            for col in cols.chunks_exact_mut(n) {
+                let (head, tail) = col.split_at_mut(c);
+                let x = tail[0] / d;
+                tail[0] = x;
+                for (bi, &ui) in head.iter_mut().zip(u) {
+                    *bi -= ui * x;
+                }
+            }
         }
     }
 

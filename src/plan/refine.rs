@@ -48,6 +48,8 @@ fn refine_levels(
     let mut defect: Option<Defect> = None;
     // The Newton method's last Hessian, carried to the next level (same decision vector).
     let mut hessian = None;
+    // Set when a 4-fold warm start has failed: later levels double the steps only.
+    let mut quadruple_failed = false;
     let mut r = solve(
         robot,
         &s,
@@ -80,9 +82,12 @@ fn refine_levels(
         {
             break;
         }
-        let Some((next, correct)) = next_level(robot, &s, &r)? else {
+        let Some((mut next, correct)) = next_level(robot, &s, &r)? else {
             break;
         };
+        if quadruple_failed && next.steps == 4 * s.steps {
+            next.steps = 2 * s.steps;
+        }
         // A level with the same rest rows must start from the last optimum restored at
         // its t_f (a correction too large for that ends the refinement); new rest rows may
         // take the continuation from it.
@@ -104,10 +109,15 @@ fn refine_levels(
         // Four times the steps only from the last optimum restored (with new rest rows the
         // continuation at 4 times the steps costs more than a level at twice them: on the
         // 0.2 m line 34 s and 0.4329 s against 21 s and 0.4236 s); else twice the steps.
+        // Once one has failed, the optimum is too sensitive to the steps for the next to
+        // hold either (0.5 kg payload: 200 → 800 and 400 → 1600 both failed, 1.9 and 4.7 s).
         let mut outcome = None;
         if quadrupled {
             match solve(robot, &s, Some(&r.x), None, true, &mut hessian, progress) {
-                Err(PlanError::WarmStart(_)) => s.steps = 2 * last_steps,
+                Err(PlanError::WarmStart(_)) => {
+                    s.steps = 2 * last_steps;
+                    quadruple_failed = true;
+                }
                 other => outcome = Some(other),
             }
         }
