@@ -118,9 +118,10 @@ fn run_writes_the_whole_output_folder() {
     // (the inverse of the operators identified on B applied to each run's low-passed error,
     // γ 0.5, σ 0.05 s, 10 runs), measured on the default line with the default truth model,
     // planning at 90 % of the torque limits and the default servos: learning, 0.73 cm,
-    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 8.3 cm with the band rule's
-    // 9.7 ms low-pass, 2.4 cm with 30 ms: its hub inverse amplifies what the low-pass
-    // leaves between the servo band and the cutoff). Asserted: the paper's
+    // joints 0.41° / 0.57° (B 8.51 cm; the paper's step 1.63 cm with the operator rule's
+    // 27.1 ms low-pass, 2.30 cm with a hand-set 30 ms, 8.7 cm with the band rule's 9.7 ms:
+    // its hub inverse amplifies what the low-pass leaves between the servo band and the
+    // cutoff). Asserted: the paper's
     // 2.5 cm and 1.0°, with a margin on the tip.
     let ci = &v["strategies"]["C_identified"];
     let ci_dev = ci["max_tip_deviation_m"].as_f64().unwrap();
@@ -189,8 +190,8 @@ fn run_writes_the_whole_output_folder() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["t_f"], v["t_f"]);
-    // The desired histories' band is the reported level's rest cutoff, and both routes'
-    // low-pass is the band rule's: gain 1 % at the cutoff, σ = √(ln 100 / 2) / (π f_c).
+    // The desired histories' band is the reported level's rest cutoff. The servo-model
+    // inverse's low-pass is the band rule's: gain 1 % at the cutoff, σ = √(ln 100 / 2) / (π f_c).
     let opt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("optimize.json")).unwrap()).unwrap();
     let levels = opt["levels"].as_array().unwrap();
@@ -198,13 +199,33 @@ fn run_writes_the_whole_output_folder() {
     let d = &v["desired_histories"];
     assert_eq!(d["band_hz"].as_f64(), Some(cutoff));
     let sigma = (0.5 * 100f64.ln()).sqrt() / (std::f64::consts::PI * cutoff);
-    // The band rule before the servo-model inverse; 30 ms before the identified operators.
     let s = d["smoothing_s"]["servo_model"].as_f64().unwrap();
     assert!(
         (s - sigma).abs() < 1e-12 * sigma,
         "servo model: {s} vs {sigma}"
     );
-    assert_eq!(d["smoothing_s"]["identified"].as_f64(), Some(0.03));
+    assert_eq!(d["rules"]["servo_model"], "band");
+    // Before the identified operators, the operator rule on the hub operator identified on
+    // B: after the low-pass its inverse amplifies no frequency more than twice its static
+    // gain, and reaches twice somewhere (checked here on a grid of its own).
+    assert_eq!(v["hub_inverse"]["used"], true);
+    assert_eq!(d["rules"]["identified"], "operator");
+    let tf = &d["operator_tf"];
+    let [k, n0, d1, d0] = ["K", "n0", "d1", "d0"].map(|c| tf[c].as_f64().unwrap());
+    let s = d["smoothing_s"]["identified"].as_f64().unwrap();
+    let inverse =
+        |w: f64| ((d0 - w * w).powi(2) + (d1 * w).powi(2)).sqrt() / (k * (n0 * n0 + w * w).sqrt());
+    let peak = (0..20000)
+        .map(|i| {
+            let w = 0.1 * 1.0005f64.powi(i);
+            inverse(w) * (-0.5 * (s * w).powi(2)).exp() / inverse(0.0)
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        (peak - 2.0).abs() < 1e-4,
+        "σ {s}: peak gain {peak} of the inverse after the low-pass"
+    );
+    assert!((0.01..0.1).contains(&s), "σ {s}");
     let commands = std::fs::read_to_string(out.join("commands_C.csv")).unwrap();
     assert!(commands.starts_with("t,q1c,q1cdot,q2c,q2cdot\n"));
 }

@@ -7,8 +7,8 @@ use anyhow::Context;
 use flexslew::identify::TransferFunction;
 use flexslew::io::{check_range, fmt_num, fmt_text, OutOfRange};
 use flexslew::precompensate::{
-    band_smoothing_s, precompensate, ElbowMethod, HubMethod, PrecompSettings, ServoModel, Versine,
-    MAX_SMOOTHING_S,
+    band_smoothing_s, operator_smoothing_s, precompensate, ElbowMethod, HubMethod, PrecompSettings,
+    ServoModel, Versine, MAX_SMOOTHING_S, OPERATOR_GAIN_LIMIT,
 };
 use flexslew::trajectory::Trajectory;
 use std::path::PathBuf;
@@ -37,6 +37,10 @@ pub struct Args {
     /// σ = 1.517 / (π F).
     #[arg(long, conflicts_with = "smoothing_s", allow_negative_numbers = true)]
     pub band_hz: Option<f64>,
+    /// The same low-pass by the operator rule of `flexslew run`: the narrowest after which
+    /// the inverse of --hub-tf amplifies no frequency more than twice its static gain.
+    #[arg(long, requires = "hub_tf", conflicts_with_all = ["smoothing_s", "band_hz", "servo_model"])]
+    pub operator_rule: bool,
     /// Elbow operator of Eq. (7), K,n0,d1,d0, inverted inside the elbow's active window.
     #[arg(long, value_parser = parse_tf, allow_hyphen_values = true, conflicts_with = "elbow_versine")]
     pub elbow_tf: Option<TransferFunction>,
@@ -57,16 +61,14 @@ pub struct Args {
 /// `--smoothing-s`'s help, with what `flexslew run` uses.
 fn smoothing_help() -> String {
     let p = flexslew::pipeline::PipelineSettings::default();
-    let with = |v: Option<f64>| {
-        v.map_or(
-            "the band rule (--band-hz at the optimum's rest cutoff)".to_string(),
-            |s| format!("{s}"),
-        )
-    };
+    let with = |v: Option<f64>, rule: &str| v.map_or(rule.to_string(), |s| format!("{s}"));
     format!(
         "Standard deviation of a Gaussian smoothing of the desired histories, s (0: none; `flexslew run` uses {} with identified operators, {} with --servo-model)",
-        with(p.identified_smoothing_s),
-        with(p.servo_model_smoothing_s)
+        with(p.identified_smoothing_s, "the operator rule (--operator-rule)"),
+        with(
+            p.servo_model_smoothing_s,
+            "the band rule (--band-hz at the optimum's rest cutoff)"
+        )
     )
 }
 
@@ -141,7 +143,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             field: "--band-hz".into(),
             ..e
         })?,
-        None => args.smoothing_s,
+        None => match args.hub_tf {
+            Some(tf) if args.operator_rule => {
+                tf.validate().context("--hub-tf")?;
+                operator_smoothing_s(&tf, OPERATOR_GAIN_LIMIT)
+            }
+            _ => args.smoothing_s,
+        },
     };
     if !(args.elbow_threshold > 0.0 && args.elbow_threshold <= 1.0) {
         anyhow::bail!(

@@ -26,11 +26,12 @@ pub use outputs::summary_json;
 use crate::commands::JointCommands;
 use crate::dynamics::{modes, ElbowJoint, HubBoundary, Modes};
 use crate::fem::{inverse_kinematics, FeModel};
-use crate::identify::{self, Fit, IdentifySettings};
+use crate::identify::{self, Fit, IdentifySettings, TransferFunction};
 use crate::plan::{optimize, OptimizeResult, OptimizeSettings};
 use crate::precompensate::{
-    learn, precompensate, search_versine, ElbowMethod, HubMethod, LearnSettings, Learner,
-    PrecompSettings, SearchResult, ServoModel, Versine, VersineSearch,
+    learn, operator_smoothing_s, precompensate, search_versine, ElbowMethod, HubMethod,
+    LearnSettings, Learner, PrecompSettings, SearchResult, ServoModel, Versine, VersineSearch,
+    OPERATOR_GAIN_LIMIT,
 };
 use crate::testbed::{run_testbed, Strategy, TestbedRun, TestbedSettings};
 use crate::trajectory::Trajectory;
@@ -55,13 +56,13 @@ pub struct PipelineSettings {
     /// [`identified_smoothing_s`](Self::identified_smoothing_s); `Some` is used as given.
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian low-pass of the desired histories before the
-    /// identified operators are inverted, s (when `precompensate` is `None`; 0: none;
-    /// `None`: the band rule, [`band_smoothing_s`](crate::precompensate::band_smoothing_s) of
-    /// [`desired_band_hz`]). Default `Some(0.03)`, set by hand:
-    /// the identified hub inverse amplifies what lies between the servo band and the rest
-    /// cutoff, and with the band rule's 9.7 ms the paper's single inverse step goes from
-    /// 2.29 to 8.71 cm on the default line (1.70 to 9.50 cm on the reverse line;
-    /// `docs/identification.md`, "The band of the desired histories").
+    /// identified operators are inverted, s (when `precompensate` is `None`; 0: none).
+    /// Default `None`: the operator rule,
+    /// [`operator_smoothing_s`](crate::precompensate::operator_smoothing_s) of the hub
+    /// operator identified on B with [`OPERATOR_GAIN_LIMIT`](crate::precompensate::OPERATOR_GAIN_LIMIT) (the narrowest low-pass after
+    /// which its inverse amplifies no frequency more than twice its static gain; 27.1 ms on
+    /// the default line), or the band rule when the hub operator is not inverted
+    /// (`docs/identification.md`, "The band of the desired histories").
     pub identified_smoothing_s: Option<f64>,
     /// The same, before the servo-model inverse, s. Default `None`: the band rule (the
     /// low-pass whose gain at the optimum's rest cutoff is 1 %).
@@ -120,7 +121,7 @@ impl Default for PipelineSettings {
             testbed: TestbedSettings::default(),
             identify: IdentifySettings::default(),
             precompensate: None,
-            identified_smoothing_s: Some(0.03),
+            identified_smoothing_s: None,
             servo_model_smoothing_s: None,
             strategy_c: CChoice::Best,
             versine_search: VersineSearch::default(),
@@ -405,6 +406,11 @@ pub struct PipelineResult {
     /// the servo-model inverse, s.
     pub desired_band_hz: f64,
     pub smoothing_s: [f64; 2],
+    /// Where each σ came from: `operator` (the operator rule), `band` (the band rule) or
+    /// `given` (a setting).
+    pub smoothing_rules: [&'static str; 2],
+    /// The operator the operator rule was applied to (the hub's, identified on B).
+    pub smoothing_operator: Option<TransferFunction>,
     /// The commands of the two C alternatives.
     pub commands_c_identified: JointCommands,
     pub commands_c_servo_model: JointCommands,
@@ -654,8 +660,26 @@ pub fn run_pipeline(
     // The band rule (docs/identification.md, "The band of the desired histories").
     let band_hz = desired_band_hz(&optimum, &settings.optimize);
     let band_sigma = crate::precompensate::band_smoothing_s(band_hz)?;
+    // The operator rule on the hub operator identified on B, when it is inverted; else
+    // (no operator to derive it from) the band rule.
+    let smoothing_operator = match &hub {
+        HubMethod::Inverse(tf) => Some(*tf),
+        _ => None,
+    };
+    let (rule, rule_sigma) = match &smoothing_operator {
+        Some(tf) => ("operator", operator_smoothing_s(tf, OPERATOR_GAIN_LIMIT)),
+        None => ("band", band_sigma),
+    };
+    let given = |s: Option<f64>, rule| if s.is_some() { "given" } else { rule };
+    let smoothing_rules = [
+        match settings.precompensate {
+            Some(_) => "given",
+            None => given(settings.identified_smoothing_s, rule),
+        },
+        given(settings.servo_model_smoothing_s, "band"),
+    ];
     let precomp = settings.precompensate.unwrap_or(PrecompSettings {
-        smoothing_s: settings.identified_smoothing_s.unwrap_or(band_sigma),
+        smoothing_s: settings.identified_smoothing_s.unwrap_or(rule_sigma),
         ..PrecompSettings::for_robot(robot)
     });
     let hub_cmd = precompensate(tr, &hub, &ElbowMethod::Optimal, &precomp)?;
@@ -959,6 +983,8 @@ pub fn run_pipeline(
         elbow_window: window,
         desired_band_hz: band_hz,
         smoothing_s: [precomp.smoothing_s, servo_sigma],
+        smoothing_rules,
+        smoothing_operator,
         commands_c_identified,
         commands_c_servo_model: servo_cmd.commands,
         stage_seconds: Vec::new(),

@@ -255,7 +255,10 @@ pub fn summary_json(r: &PipelineResult) -> Value {
             "band_hz": r.desired_band_hz,
             "edge_gain": crate::precompensate::BAND_EDGE_GAIN,
             "smoothing_s": { "identified": r.smoothing_s[0], "servo_model": r.smoothing_s[1] },
-            "note": "zero-phase Gaussian low-pass of q, q', q'' before each inverse, of standard deviation smoothing_s; the band rule's is the one whose gain at band_hz (the optimum's rest cutoff) is edge_gain",
+            "rules": { "identified": r.smoothing_rules[0], "servo_model": r.smoothing_rules[1] },
+            "operator_gain_limit": crate::precompensate::OPERATOR_GAIN_LIMIT,
+            "operator_tf": r.smoothing_operator,
+            "note": "zero-phase Gaussian low-pass of q, q', q'' before each inverse, of standard deviation smoothing_s; the band rule's is the one whose gain at band_hz (the optimum's rest cutoff) is edge_gain, the operator rule's the narrowest after which the inverse of the hub operator identified on B amplifies no frequency more than operator_gain_limit times its static gain",
         },
         "notes": r.notes,
         "hub_iterations": r.hub_iterations.iter().map(|h| json!({

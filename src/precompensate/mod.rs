@@ -552,6 +552,42 @@ pub fn band_smoothing_s(cutoff_hz: f64) -> Result<f64, crate::io::OutOfRange> {
     Ok(k / cutoff_hz)
 }
 
+/// The operator rule's bound on the identified inverse after its low-pass: no frequency is
+/// amplified more than twice the inverse's static gain (measured on five maneuvers against
+/// 1, 1.5 and 3: `docs/identification.md`, "The band of the desired histories").
+pub const OPERATOR_GAIN_LIMIT: f64 = 2.0;
+
+/// The standard deviation of the narrowest zero-phase Gaussian low-pass after which the
+/// inverse of `tf` amplifies no frequency more than `gain_limit` (κ) times its static
+/// gain: the smallest σ with |G⁻¹(jω)| e^(−σ²ω²/2) ≤ κ |G⁻¹(0)| for every ω, that is
+/// σ = max over ω of √(2 ln(|G⁻¹(jω)| / (κ |G⁻¹(0)|))) / ω where the ratio exceeds 1
+/// (0 where it never does; ω on a grid of 400 points per decade from 0.01 to 10⁵ rad/s), at
+/// most [`MAX_SMOOTHING_S`]. Above the servo band G⁻¹ grows as ω/K, so for a second-order
+/// operator σ ≈ n_0 / (κ √e d_0): 27.1 ms for the hub operator identified on the default
+/// line (n_0 = 5.14 rad/s, d_0 = 62.8 rad²/s²).
+///
+/// ```
+/// use flexslew::identify::TransferFunction;
+/// use flexslew::precompensate::operator_smoothing_s;
+/// // |G⁻¹(jω)| = √(1 + ω²)/100: the bound holds where −ln σ − (1 − σ²)/2 = ln κ.
+/// let tf = TransferFunction { k: 100.0, n0: 1.0, d1: 2.0, d0: 1.0 };
+/// let s = operator_smoothing_s(&tf, 2.0);
+/// assert!((-s.ln() - 0.5 * (1.0 - s * s) - 2f64.ln()).abs() < 1e-5);
+/// ```
+pub fn operator_smoothing_s(tf: &TransferFunction, gain_limit: f64) -> f64 {
+    let inverse_gain = |w: f64| (tf.d0 - w * w).hypot(tf.d1 * w) / (tf.k.abs() * tf.n0.hypot(w));
+    let limit = gain_limit * inverse_gain(0.0);
+    let mut sigma = 0.0f64;
+    for i in 0..=2800 {
+        let w = 10f64.powf(-2.0 + i as f64 / 400.0);
+        let ratio = inverse_gain(w) / limit;
+        if ratio > 1.0 {
+            sigma = sigma.max((2.0 * ratio.ln()).sqrt() / w);
+        }
+    }
+    sigma.min(MAX_SMOOTHING_S)
+}
+
 /// Gain at `f` Hz of the zero-phase Gaussian smoothing of standard deviation `sigma` s
 /// (that of [`PrecompSettings::smoothing_s`], on a grid fine against σ): e^(−2π²σ²f²).
 pub fn gaussian_gain(sigma: f64, f: f64) -> f64 {
