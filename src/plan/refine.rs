@@ -57,6 +57,7 @@ fn refine_levels(
         defect.as_ref(),
         false,
         &mut hessian,
+        &mut work,
         progress,
     )?;
     loop {
@@ -113,7 +114,17 @@ fn refine_levels(
         // hold either (0.5 kg payload: 200 → 800 and 400 → 1600 both failed, 1.9 and 4.7 s).
         let mut outcome = None;
         if quadrupled {
-            match solve(robot, &s, Some(&r.x), None, true, &mut hessian, progress) {
+            let warm = Some(r.x.as_slice());
+            match solve(
+                robot,
+                &s,
+                warm,
+                None,
+                true,
+                &mut hessian,
+                &mut work,
+                progress,
+            ) {
                 Err(PlanError::WarmStart(_)) => {
                     s.steps = 2 * last_steps;
                     quadruple_failed = true;
@@ -130,6 +141,7 @@ fn refine_levels(
                 defect.as_ref(),
                 warm_only,
                 &mut hessian,
+                &mut work,
                 progress,
             ),
         };

@@ -46,7 +46,8 @@ pub struct Level {
     pub replay_path_rms_m: f64,
     /// The transcription carried the defect corrections of the level before.
     pub corrected: bool,
-    /// This level's work (the result's `work` is the sum over the levels).
+    /// This level's work (the result's `work` is the sum over the levels and the warm
+    /// starts of levels that could not be started).
     pub work: WorkCounts,
 }
 
@@ -132,6 +133,7 @@ pub struct OptimizeResult {
     /// iterations.
     pub iterations: usize,
     pub solve_seconds: f64,
+    /// The work over all levels, and over warm starts that failed.
     pub work: WorkCounts,
     /// Distance of the tip from B at t_f, m.
     pub final_tip_error_m: f64,

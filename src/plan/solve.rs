@@ -216,7 +216,9 @@ pub fn optimize_from(
 /// Lagrangian of an earlier solve of a nearby problem (the last level's, same decision
 /// vector), which the Newton method then starts from and holds
 /// ([`super::SqpSettings::hessian_refresh`]); out,
-/// the Newton method's last Hessian (`None` if it formed none).
+/// the Newton method's last Hessian (`None` if it formed none). `spent`: the work of a
+/// warm start that `warm_only` refuses is added to it (a result carries its own).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     robot: &Robot,
     settings: &OptimizeSettings,
@@ -224,6 +226,7 @@ pub(crate) fn solve(
     defect: Option<&Defect>,
     warm_only: bool,
     hessian: &mut Option<DMatrix<f64>>,
+    spent: &mut WorkCounts,
     progress: &mut dyn FnMut(&Progress) -> rqp::Action,
 ) -> Result<OptimizeResult, PlanError> {
     let start = Instant::now();
@@ -243,9 +246,10 @@ pub(crate) fn solve(
     let (x_start, used_guess, search_bracket) = match restored_start {
         Some(x) => (x, 0, [f64::NAN, f64::NAN]),
         None if warm_only => {
+            spent.add(&work_counts(&problem, 0, 0, start.elapsed().as_secs_f64()));
             return Err(PlanError::WarmStart(
                 "not restored to feasibility at its final time".into(),
-            ))
+            ));
         }
         None => {
             let from_warm = match warm {
@@ -295,6 +299,41 @@ pub(crate) fn solve(
         progress,
     )?;
     Ok(result)
+}
+
+/// The work `problem` has done in a solve of `solve_seconds` (its solver's time is what
+/// the simulations, sensitivities and Hessian passes leave).
+fn work_counts(
+    problem: &SlewProblem,
+    solver_iterations: usize,
+    qp_solves: usize,
+    solve_seconds: f64,
+) -> WorkCounts {
+    let counts = problem.sim.counts();
+    let spare = problem.spare_counts.lock().map(|c| *c).unwrap_or_default();
+    let (simulation_seconds, sensitivity_seconds) = (
+        counts.simulation_time.as_secs_f64(),
+        counts.sensitivity_time.as_secs_f64(),
+    );
+    WorkCounts {
+        speculative_simulations: spare.simulations,
+        speculative_seconds: (spare.simulation_time + spare.sensitivity_time).as_secs_f64(),
+        simulations: counts.simulations,
+        sensitivity_passes: counts.sensitivity_passes,
+        newton_iterations: counts.newton_iterations,
+        solver_iterations,
+        qp_solves,
+        failed_evaluations: problem.failures,
+        simulation_seconds,
+        sensitivity_seconds,
+        hessian_passes: problem.batch_passes,
+        hessian_seconds: problem.batch_seconds,
+        solver_seconds: (solve_seconds
+            - simulation_seconds
+            - sensitivity_seconds
+            - problem.batch_seconds)
+            .max(0.0),
+    }
 }
 
 /// A progress report as a history entry (`last`: the entry before it).
@@ -670,30 +709,8 @@ fn finish(
     } else {
         PlanStatus::Feasible { reason }
     };
-    let hessian_passes = problem.batch_passes;
-    let hessian_seconds = problem.batch_seconds;
     let solve_seconds = start.elapsed().as_secs_f64();
-    let counts = problem.sim.counts();
-    let spare = problem.spare_counts.lock().map(|c| *c).unwrap_or_default();
-    let work = WorkCounts {
-        speculative_simulations: spare.simulations,
-        speculative_seconds: (spare.simulation_time + spare.sensitivity_time).as_secs_f64(),
-        simulations: counts.simulations,
-        sensitivity_passes: counts.sensitivity_passes,
-        newton_iterations: counts.newton_iterations,
-        solver_iterations: iterations,
-        qp_solves,
-        failed_evaluations: problem.failures,
-        simulation_seconds: counts.simulation_time.as_secs_f64(),
-        sensitivity_seconds: counts.sensitivity_time.as_secs_f64(),
-        hessian_passes,
-        hessian_seconds,
-        solver_seconds: (solve_seconds
-            - counts.simulation_time.as_secs_f64()
-            - counts.sensitivity_time.as_secs_f64()
-            - hessian_seconds)
-            .max(0.0),
-    };
+    let work = work_counts(&problem, iterations, qp_solves, solve_seconds);
     let names = problem.row_names();
     let tol = settings.feasibility_tolerance;
     let n_eq = problem.n_eq();

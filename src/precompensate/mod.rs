@@ -564,7 +564,7 @@ pub const OPERATOR_GAIN_LIMIT: f64 = 2.0;
 /// (0 where it never does; ω on a grid of 400 points per decade from 0.01 to 10⁵ rad/s), at
 /// most [`MAX_SMOOTHING_S`]. Above the servo band G⁻¹ grows as ω/K, so for a second-order
 /// operator σ ≈ n_0 / (κ √e d_0): 27.1 ms for the hub operator identified on the default
-/// line (n_0 = 5.14 rad/s, d_0 = 62.8 rad²/s²).
+/// line (n_0 = 5.82 rad/s, d_0 = 63.4 rad²/s²; the approximation gives 27.8 ms).
 ///
 /// ```
 /// use flexslew::identify::TransferFunction;
