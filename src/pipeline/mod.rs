@@ -57,11 +57,10 @@ pub struct PipelineSettings {
     pub precompensate: Option<PrecompSettings>,
     /// Standard deviation of the Gaussian low-pass of the desired histories before the
     /// identified operators are inverted, s (when `precompensate` is `None`; 0: none).
-    /// Default `None`: the operator rule,
-    /// [`operator_smoothing_s`](crate::precompensate::operator_smoothing_s) of the hub
-    /// operator identified on B with [`OPERATOR_GAIN_LIMIT`](crate::precompensate::OPERATOR_GAIN_LIMIT) (the narrowest low-pass after
-    /// which its inverse amplifies no frequency more than twice its static gain; 27.1 ms on
-    /// the default line), or the band rule when the hub operator is not inverted
+    /// Default `None`: the operator rule, [`operator_smoothing_s`] of the hub operator
+    /// identified on B with [`OPERATOR_GAIN_LIMIT`] (the narrowest low-pass after which its
+    /// inverse amplifies no frequency more than twice its static gain; 27.1 ms on the
+    /// default line), or the band rule when the hub operator is not inverted
     /// (`docs/identification.md`, "The band of the desired histories").
     pub identified_smoothing_s: Option<f64>,
     /// The same, before the servo-model inverse, s. Default `None`: the band rule (the

@@ -22,7 +22,8 @@
 //!
 //! Converged when the optimality residual is below [`crate::Settings::tol_stationarity`],
 //! or when the reduced Hessian is positive definite and the undamped Newton step would
-//! lower `f` by less than [`NewtonSettings::gain_tolerance`] `* |f|`.
+//! lower `f` by less than [`NewtonSettings::gain_tolerance`] `* |f|` (a gain predicted by
+//! a seeded Hessian is confirmed by a fresh one first).
 //!
 //! Restoration (feasibility at fixed objective): the variables the problem marks
 //! ([`crate::Problem::restoration_fixed`]) stay where they are; with none marked, every
@@ -1018,6 +1019,8 @@ impl Newton<'_> {
             .initial_hessian
             .as_ref()
             .map(|h| ((h + h.transpose()) * 0.5, 0));
+        // Whether the held Hessian is still the seed (nothing in this solve has checked it).
+        let mut seed_in_use = held.is_some();
         let mut model_age = 0;
         let mut last_hessian: Option<DMatrix<f64>> = None;
         // The refresh in use, and whether a held Hessian's stall still falls back to it
@@ -1081,6 +1084,7 @@ impl Newton<'_> {
                         (Some((h, 0)), HessianRefresh::EveryIteration) => Some((h, 0)),
                         _ => None,
                     };
+                    seed_in_use &= reuse.is_some();
                     let hess = match reuse {
                         Some((h, age)) => {
                             ev.counts.held_hessians += 1;
@@ -1099,15 +1103,35 @@ impl Newton<'_> {
                             }
                         },
                     };
-                    last_hessian = Some(hess.clone());
                     let grad = DVector::from_column_slice(&cur.e.grad_f);
-                    let qp = NullSpaceQp::new(&rows.ap, hess, grad.clone());
+                    let gain_met = |qp: &NullSpaceQp, gain: f64| {
+                        feasible
+                            && self.ns.gain_tolerance > 0.0
+                            && qp.min_eig > 0.0
+                            && gain <= self.ns.gain_tolerance * cur.e.f.abs()
+                    };
+                    let mut qp = NullSpaceQp::new(&rows.ap, hess, grad.clone());
                     predicted_gain = -grad.dot(&qp.step(&rows.bp, 0.0));
-                    if feasible
-                        && self.ns.gain_tolerance > 0.0
-                        && qp.min_eig > 0.0
-                        && predicted_gain <= self.ns.gain_tolerance * cur.e.f.abs()
-                    {
+                    // The gain predicted by the seed (another problem's Hessian, or the
+                    // caller's) is only a hint: convergence by it is confirmed with a
+                    // fresh Hessian.
+                    if seed_in_use && gain_met(&qp, predicted_gain) {
+                        match self.hessian(ev, &cur, &rows) {
+                            Ok(h) => {
+                                ev.counts.hessians += 1;
+                                model_age = 0;
+                                seed_in_use = false;
+                                qp = NullSpaceQp::new(&rows.ap, h, grad.clone());
+                                predicted_gain = -grad.dot(&qp.step(&rows.bp, 0.0));
+                            }
+                            Err(msg) => {
+                                last_rows = Some(rows);
+                                break Status::EvaluationFailure(msg);
+                            }
+                        }
+                    }
+                    last_hessian = Some(qp.hess.clone());
+                    if gain_met(&qp, predicted_gain) {
                         last_rows = Some(rows);
                         break Status::Converged;
                     }

@@ -69,8 +69,10 @@ pub struct NewtonSettings {
     /// Difference step of the Hessian, `h_j = hessian_step * max(1, |x_j|)`. Default 1e-6.
     pub hessian_step: f64,
     /// Also converged when the reduced Hessian is positive definite and the undamped
-    /// Newton step would lower `f` by less than this fraction of `|f|` (0: never).
-    /// Default 0.
+    /// Newton step would lower `f` by less than this fraction of `|f|` (0: never). While
+    /// the Hessian in use is still the seed ([`NewtonSettings::initial_hessian`], SR1
+    /// updates included), such a gain is confirmed by a fresh Hessian first: a seed from
+    /// elsewhere can predict almost no gain far from a stationary point. Default 0.
     pub gain_tolerance: f64,
     /// Stop as stalled when `f` fell by less than `gain_tolerance * |f|` over this many
     /// iterations (0: never). Default 20.

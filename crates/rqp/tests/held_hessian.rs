@@ -196,3 +196,62 @@ fn a_bad_seed_or_age_is_an_error_naming_it() {
     let e = rqp::solve(&mut p, &x0, &age).unwrap_err();
     assert!(e.to_string().contains("max_age"), "{e}");
 }
+
+/// Newton with a held Hessian seeded as `scale` times the identity (a far too stiff model:
+/// its steps are tiny and its predicted gains with them), kept for 1000 iterations.
+fn stiff_seed(p: &Hs, scale: f64, held_stall_iterations: usize) -> Settings {
+    let n = p.x0.len();
+    let mut s = differences(
+        HessianRefresh::Held { max_age: 1000 },
+        Some(DMatrix::identity(n, n) * scale),
+    );
+    s.newton.gain_tolerance = 1e-3;
+    s.newton.stall_iterations = 10;
+    s.newton.held_stall_iterations = held_stall_iterations;
+    s
+}
+
+#[test]
+fn a_held_hessian_gain_is_confirmed_by_a_fresh_one_before_converging() {
+    // Under a seed of 1e6 I the predicted gain at the start is below the tolerance on 8
+    // of these 11 problems; taken at its word it stopped them there as converged (HS6 at
+    // f = 4.14 against 0). Confirmed by a fresh Hessian, each reaches its optimum within
+    // the gain tolerance. HS100 stalls under the held Hessian instead (the next test).
+    for p0 in solvable().into_iter().filter(|p| p.name != "HS100") {
+        let mut p = suite().into_iter().find(|q| q.name == p0.name).unwrap();
+        let x0 = p.x0.clone();
+        let sol = rqp::solve(&mut p, &x0, &stiff_seed(&p0, 1e6, 0)).unwrap();
+        assert_eq!(sol.status, Status::Converged, "{}", p0.name);
+        assert!(
+            (sol.f - p0.f_star).abs() <= 2e-3 * p0.f_star.abs().max(1.0),
+            "{}: f {} against {}",
+            p0.name,
+            sol.f,
+            p0.f_star
+        );
+    }
+}
+
+#[test]
+fn a_held_hessian_that_stalls_is_let_go_with_held_stall_iterations() {
+    // HS100 under a seed of 1e4 I: f falls by less than 1e-3 |f| over 10 iterations and
+    // the solve stops as stalled; with `held_stall_iterations` 3 the held Hessian is let go
+    // after 3 such iterations and Newton's method with fresh Hessians converges.
+    let p0 = suite().into_iter().find(|p| p.name == "HS100").unwrap();
+    let run = |k| {
+        let mut p = suite().into_iter().find(|p| p.name == "HS100").unwrap();
+        let x0 = p.x0.clone();
+        rqp::solve(&mut p, &x0, &stiff_seed(&p0, 1e4, k)).unwrap()
+    };
+    let stalled = run(0);
+    assert_eq!(stalled.status, Status::Stalled);
+    let let_go = run(3);
+    assert_eq!(let_go.status, Status::Converged);
+    assert!(
+        (let_go.f - p0.f_star).abs() <= 1e-3 * p0.f_star,
+        "f {} against {}",
+        let_go.f,
+        p0.f_star
+    );
+    assert!(let_go.counts.hessians > stalled.counts.hessians);
+}
