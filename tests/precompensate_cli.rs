@@ -105,6 +105,37 @@ fn writes_the_library_commands() {
 }
 
 #[test]
+fn the_operator_rule_sets_the_low_pass_from_the_hub_operator() {
+    let dir = tempfile::tempdir().unwrap();
+    let tp = dir.path().join("trajectory.csv");
+    trajectory().write_csv(&tp).unwrap();
+    let out = bin()
+        .args(["precompensate", "--hub-tf", "10.87,5.816,9.427,63.41"])
+        .args(["--operator-rule", "--json", "--trajectory"])
+        .arg(&tp)
+        .arg("--out")
+        .arg(dir.path().join("c.csv"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let hub = TransferFunction {
+        k: 10.87,
+        n0: 5.816,
+        d1: 9.427,
+        d0: 63.41,
+    };
+    let want = flexslew::precompensate::operator_smoothing_s(&hub, 2.0);
+    assert_eq!(v["smoothing_s"].as_f64(), Some(want));
+    // The default line's operator identified on B: 27.1 ms.
+    assert!((want - 0.0271).abs() < 2e-4, "σ {want}");
+}
+
+#[test]
 fn bad_options_fail_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let tp = dir.path().join("trajectory.csv");
@@ -115,6 +146,21 @@ fn bad_options_fail_clearly() {
         (
             vec!["--hub-tf", "1,2,3,4", "--elbow-threshold", "1.5"],
             "--elbow-threshold 1.5",
+        ),
+        (vec!["--operator-rule"], "--hub-tf"),
+        (
+            vec!["--operator-rule", "--servo-model"],
+            "cannot be used with",
+        ),
+        (
+            vec![
+                "--hub-tf",
+                "1,2,3,4",
+                "--operator-rule",
+                "--smoothing-s",
+                "0.01",
+            ],
+            "cannot be used with",
         ),
         (
             vec![
