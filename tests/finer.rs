@@ -88,16 +88,23 @@ fn forty_one_knots_converge_and_hold() {
     converges("41 knots", &robot, &settings);
 }
 
-/// Six elements per flexible link (17 nodes): the same two modes below the cutoff.
+/// Six elements per flexible link (17 nodes): the modes brought to rest are those of the
+/// default mesh, a little softer: the two below the first level's 25 Hz cutoff (11.29 and
+/// 19.64 Hz here, 11.5 and 19.8 Hz with four elements) and the third (36.4 Hz, 39.4 Hz with
+/// four), which rings in the replay and joins the rest rows at the 47 Hz cutoff.
 #[test]
 #[ignore = "minutes of CPU: cargo test --release --test finer -- --ignored"]
 fn six_elements_per_link_converge_and_hold() {
     let robot = Robot::sandia().remeshed(6);
     let r = converges("6 elements", &robot, &OptimizeSettings::default());
-    assert_eq!(
-        r.constrained_modes_hz.len(),
-        2,
-        "{:?}",
-        r.constrained_modes_hz
+    let modes = &r.constrained_modes_hz;
+    let cutoff = r.levels.last().unwrap().cutoff_hz;
+    assert_eq!(modes.len(), 3, "{modes:?}");
+    assert!(
+        modes.iter().all(|&f| f < cutoff),
+        "{modes:?} against {cutoff} Hz"
     );
+    for (f, four) in modes.iter().zip([11.5, 19.8, 39.4]) {
+        assert!(*f < four && *f > 0.9 * four, "{modes:?}");
+    }
 }
