@@ -266,9 +266,6 @@ pub fn min_path(
             }
         }
     }
-    if let Some(sp) = spare {
-        problem.absorb_spare(&sp);
-    }
     let viol = e.raw_violation;
     let eps_over_t = problem.path.epsilon(x[0]) / x[0];
     Ok(InnerSolve {

@@ -77,9 +77,11 @@ pub struct SlewProblem {
     /// Wall time in [`rqp::Problem::evaluate_batch`], s, and its simulations.
     pub batch_seconds: f64,
     pub batch_passes: usize,
-    /// The simulations of the copies made for rqp's speculative trial steps
-    /// ([`rqp::Problem::fork`]), added when each copy is dropped.
+    /// The simulations of the copies made by [`SlewProblem::spare`] (for speculative
+    /// trial steps on another thread), added when each copy is dropped.
     pub spare_counts: Arc<Mutex<SimCounts>>,
+    /// This is such a copy.
+    pub(super) is_spare: bool,
 }
 
 impl SlewProblem {
@@ -113,21 +115,15 @@ impl SlewProblem {
     }
 
     /// A copy for speculative evaluations on another thread: its counts from zero, no
-    /// Hessian workers; [`SlewProblem::absorb_spare`] adds its simulations to
-    /// [`SlewProblem::spare_counts`].
+    /// Hessian workers; when it is dropped, its simulations are added to
+    /// [`SlewProblem::spare_counts`] (shared with this problem).
     pub fn spare(&self) -> SlewProblem {
         let mut p = self.clone();
         p.workers.clear();
         p.sim.reset_counts();
         p.failures = 0;
+        p.is_spare = true;
         p
-    }
-
-    /// Count the simulations of a copy made by [`SlewProblem::spare`].
-    pub fn absorb_spare(&self, spare: &SlewProblem) {
-        if let Ok(mut c) = self.spare_counts.lock() {
-            c.add(&spare.sim.counts());
-        }
     }
 
     /// Fill values (and, with `grad`, Jacobians) from a pass at x.
@@ -293,7 +289,7 @@ impl rqp::Problem for SlewProblem {
     fn fork(&self) -> Option<Box<dyn rqp::Problem + Send>> {
         // On one thread (a sweep's case) the trial steps stay one after the other.
         (rayon::current_num_threads() > 1)
-            .then(|| Box::new(Spare(self.spare())) as Box<dyn rqp::Problem + Send>)
+            .then(|| Box::new(self.spare()) as Box<dyn rqp::Problem + Send>)
     }
 
     fn least_squares(&self) -> Option<rqp::LeastSquares> {
@@ -309,47 +305,12 @@ impl rqp::Problem for SlewProblem {
     }
 }
 
-/// A copy of a [`SlewProblem`] for the speculative trial steps; its simulations go to the
-/// original's [`SlewProblem::spare_counts`] when it is dropped.
-struct Spare(SlewProblem);
-
-impl Drop for Spare {
+impl Drop for SlewProblem {
     fn drop(&mut self) {
-        self.0.absorb_spare(&self.0);
-    }
-}
-
-impl rqp::Problem for Spare {
-    fn dims(&self) -> rqp::Dims {
-        self.0.dims()
-    }
-
-    fn bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        self.0.bounds(lower, upper)
-    }
-
-    fn step_limits(&self, max_step: &mut [f64]) {
-        self.0.step_limits(max_step)
-    }
-
-    fn step_limits_at(&self, x: &[f64], max_step: &mut [f64]) {
-        self.0.step_limits_at(x, max_step)
-    }
-
-    fn evaluate(
-        &mut self,
-        x: &[f64],
-        request: rqp::Request,
-        out: &mut rqp::Evaluation,
-    ) -> Result<(), rqp::EvalError> {
-        self.0.evaluate(x, request, out)
-    }
-
-    fn least_squares(&self) -> Option<rqp::LeastSquares> {
-        self.0.least_squares()
-    }
-
-    fn restoration_fixed(&self, fixed: &mut [bool]) {
-        self.0.restoration_fixed(fixed)
+        if self.is_spare {
+            if let Ok(mut c) = self.spare_counts.lock() {
+                c.add(&self.sim.counts());
+            }
+        }
     }
 }

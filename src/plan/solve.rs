@@ -149,6 +149,7 @@ fn set_up_with(
         batch_seconds: 0.0,
         batch_passes: 0,
         spare_counts: Default::default(),
+        is_spare: false,
     };
     Ok(Setup { problem, rigid })
 }
@@ -465,9 +466,6 @@ fn restore_warm(
         if found.is_some() {
             break;
         }
-    }
-    if let Some(sp) = spare {
-        problem.absorb_spare(&sp);
     }
     found
 }
