@@ -1189,31 +1189,28 @@ impl Newton<'_> {
                     (a, Some((step2, b)))
                 }
             };
-            let (pt, step) = match (first, second) {
-                (Some(pt), _) => (pt, step),
-                (None, second) => {
-                    damping = (4.0 * damping).max(1e-8);
-                    if step.amax() < 1e-12 {
-                        last_rows = Some(rows);
-                        break Status::Stalled;
-                    }
-                    match second {
-                        Some((step2, Some(pt))) => (pt, step2),
-                        Some((step2, None)) => {
-                            damping = (4.0 * damping).max(1e-8);
-                            if step2.amax() < 1e-12 {
-                                last_rows = Some(rows);
-                                break Status::Stalled;
-                            }
-                            model = Some((rows, qp));
-                            continue;
-                        }
-                        None => {
-                            model = Some((rows, qp));
-                            continue;
-                        }
-                    }
+            // The trials in serial order: each rejection raises ν by 4; a rejected step too
+            // small to move x ends the solve as stalled.
+            let mut taken = None;
+            let mut stalled = false;
+            for (st, pt) in std::iter::once((step, first)).chain(second) {
+                if let Some(pt) = pt {
+                    taken = Some((pt, st));
+                    break;
                 }
+                damping = (4.0 * damping).max(1e-8);
+                if st.amax() < 1e-12 {
+                    stalled = true;
+                    break;
+                }
+            }
+            if stalled {
+                last_rows = Some(rows);
+                break Status::Stalled;
+            }
+            let Some((pt, step)) = taken else {
+                model = Some((rows, qp));
+                continue;
             };
             iterations += 1;
             let step_norm = step.amax();
