@@ -65,20 +65,31 @@ impl DenseLu {
 
     /// Solve A x = b in place (b becomes x).
     pub fn solve_in_place(&self, b: &mut DVector<f64>) {
-        self.solve_slice(b.as_mut_slice());
+        assert_eq!(b.len(), self.piv.len(), "right-hand side must match the matrix");
+        self.substitute(b.as_mut_slice());
     }
 
     /// Solve A X = B in place for every column of B.
-    ///
-    /// Each substitution step is applied to all columns before the next (the columns'
-    /// updates are independent, so they overlap instead of waiting on each other); every
-    /// column gets the arithmetic of [`solve_in_place`](Self::solve_in_place), in the same
-    /// order. Zeros ahead of a column's first non-zero are skipped in the forward pass.
     pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
+        assert_eq!(b.nrows(), self.piv.len(), "right-hand sides must match the matrix");
+        self.substitute(b.as_mut_slice());
+    }
+
+    /// The inverse A⁻¹ into `inv` (n × n): one solve per column of the identity. For many
+    /// right-hand sides a product with the inverse (a matrix multiplication, vectorized)
+    /// is several times faster than as many substitutions.
+    pub fn inverse_into(&self, inv: &mut DMatrix<f64>) {
+        inv.fill_with_identity();
+        self.solve_columns_in_place(inv);
+    }
+
+    /// The substitutions of P A = L U for the columns of `cols` (column-major, n each).
+    /// Each step is applied to all columns before the next (the columns' updates are
+    /// independent, so they overlap instead of waiting on each other); zeros ahead of a
+    /// column's first non-zero are skipped in the forward pass.
+    fn substitute(&self, cols: &mut [f64]) {
         let n = self.piv.len();
-        assert_eq!(b.nrows(), n, "right-hand sides must match the matrix");
         let lu = &self.lu.as_slice()[..n * n];
-        let cols = b.as_mut_slice();
         for col in cols.chunks_exact_mut(n) {
             for (k, &p) in self.piv.iter().enumerate() {
                 if p != k {
@@ -86,6 +97,7 @@ impl DenseLu {
                 }
             }
         }
+        // Forward substitution with unit lower L, column by column of L.
         for (c, l) in lu.chunks_exact(n).enumerate() {
             let l = &l[c + 1..];
             for col in cols.chunks_exact_mut(n) {
@@ -98,6 +110,7 @@ impl DenseLu {
                 }
             }
         }
+        // Back substitution with U.
         for (c, u) in lu.chunks_exact(n).enumerate().rev() {
             let (u, d) = (&u[..c], u[c]);
             for col in cols.chunks_exact_mut(n) {
@@ -107,42 +120,6 @@ impl DenseLu {
                 for (bi, &ui) in head.iter_mut().zip(u) {
                     *bi -= ui * x;
                 }
-            }
-        }
-    }
-
-    /// The inverse A⁻¹ into `inv` (n × n): one solve per column of the identity. For many
-    /// right-hand sides a product with the inverse (a matrix multiplication, vectorized)
-    /// is several times faster than as many substitutions.
-    pub fn inverse_into(&self, inv: &mut DMatrix<f64>) {
-        inv.fill_with_identity();
-        self.solve_columns_in_place(inv);
-    }
-
-    fn solve_slice(&self, b: &mut [f64]) {
-        let n = self.piv.len();
-        assert_eq!(b.len(), n, "right-hand side length must match the matrix");
-        let lu = &self.lu.as_slice()[..n * n];
-        for (k, &p) in self.piv.iter().enumerate() {
-            if p != k {
-                b.swap(k, p);
-            }
-        }
-        // Forward substitution with unit lower L, column by column.
-        for (c, col) in lu.chunks_exact(n).enumerate() {
-            let (head, tail) = b.split_at_mut(c + 1);
-            let x = head[c];
-            for (bi, &l) in tail.iter_mut().zip(&col[c + 1..]) {
-                *bi -= l * x;
-            }
-        }
-        // Back substitution with U.
-        for (c, col) in lu.chunks_exact(n).enumerate().rev() {
-            let (head, tail) = b.split_at_mut(c);
-            let x = tail[0] / col[c];
-            tail[0] = x;
-            for (bi, &u) in head.iter_mut().zip(&col[..c]) {
-                *bi -= u * x;
             }
         }
     }
