@@ -4,6 +4,7 @@ use flexslew::commands::JointCommands;
 use flexslew::identify::TransferFunction;
 use flexslew::precompensate::{precompensate, ElbowMethod, HubMethod, PrecompSettings, Versine};
 use flexslew::trajectory::{Trajectory, TrajectorySample};
+use std::path::Path;
 use std::process::Command;
 
 fn bin() -> Command {
@@ -39,6 +40,27 @@ fn trajectory() -> Trajectory {
     Trajectory { samples }
 }
 
+/// `flexslew precompensate ARGS --json` on `trajectory`, writing `out`: its JSON (the run
+/// must succeed).
+fn precompensate_json(args: &[&str], trajectory: &Path, out: &Path) -> serde_json::Value {
+    let run = bin()
+        .arg("precompensate")
+        .args(args)
+        .arg("--json")
+        .arg("--trajectory")
+        .arg(trajectory)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&run.stdout).unwrap()
+}
+
 #[test]
 fn writes_the_library_commands() {
     let dir = tempfile::tempdir().unwrap();
@@ -46,27 +68,16 @@ fn writes_the_library_commands() {
     let tr = trajectory();
     tr.write_csv(&tp).unwrap();
     let out_path = dir.path().join("commands_C.csv");
-    let out = bin()
-        .args([
-            "precompensate",
+    let v = precompensate_json(
+        &[
             "--hub-tf",
             "2.19,10,2.23,21.9",
             "--elbow-versine",
             "0.006,5.0,0.25",
-            "--json",
-            "--trajectory",
-        ])
-        .arg(&tp)
-        .arg("--out")
-        .arg(&out_path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        &tp,
+        &out_path,
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let written = JointCommands::read_csv(&out_path).unwrap();
     let hub = TransferFunction {
         k: 2.19,
@@ -109,20 +120,11 @@ fn the_operator_rule_sets_the_low_pass_from_the_hub_operator() {
     let dir = tempfile::tempdir().unwrap();
     let tp = dir.path().join("trajectory.csv");
     trajectory().write_csv(&tp).unwrap();
-    let out = bin()
-        .args(["precompensate", "--hub-tf", "10.87,5.816,9.427,63.41"])
-        .args(["--operator-rule", "--json", "--trajectory"])
-        .arg(&tp)
-        .arg("--out")
-        .arg(dir.path().join("c.csv"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = precompensate_json(
+        &["--hub-tf", "10.87,5.816,9.427,63.41", "--operator-rule"],
+        &tp,
+        &dir.path().join("c.csv"),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let hub = TransferFunction {
         k: 10.87,
         n0: 5.816,

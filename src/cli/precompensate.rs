@@ -144,10 +144,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ..e
         })?,
         None => match args.hub_tf {
-            Some(tf) if args.operator_rule => {
-                tf.validate().context("--hub-tf")?;
-                operator_smoothing_s(&tf, OPERATOR_GAIN_LIMIT)
-            }
+            // Checked by its parser.
+            Some(tf) if args.operator_rule => operator_smoothing_s(&tf, OPERATOR_GAIN_LIMIT),
             _ => args.smoothing_s,
         },
     };

@@ -65,13 +65,21 @@ impl DenseLu {
 
     /// Solve A x = b in place (b becomes x).
     pub fn solve_in_place(&self, b: &mut DVector<f64>) {
-        assert_eq!(b.len(), self.piv.len(), "right-hand side must match the matrix");
+        assert_eq!(
+            b.len(),
+            self.piv.len(),
+            "right-hand side must match the matrix"
+        );
         self.substitute(b.as_mut_slice());
     }
 
     /// Solve A X = B in place for every column of B.
     pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
-        assert_eq!(b.nrows(), self.piv.len(), "right-hand sides must match the matrix");
+        assert_eq!(
+            b.nrows(),
+            self.piv.len(),
+            "right-hand sides must match the matrix"
+        );
         self.substitute(b.as_mut_slice());
     }
 
