@@ -12,11 +12,11 @@
 //!   the joint rates at t_f; and the design model's free motion after t_f (zero torque);
 //! - for each SIGMA (a standard deviation in s for both routes, `ID/SRV` for the identified
 //!   operators and the servo-model inverse apart, `hand` for the earlier hand-set
-//!   0.03/0.005, or `rule`: the pipeline's defaults, the operator rule before the identified
-//!   operators and the band rule before the servo-model inverse), the pipeline with that smoothing: the maximum tip
-//!   deviation and joint errors of C by the servo-model inverse and by the identified
-//!   operators (and of the paper's single-inverse step, which the smoothing changes; the
-//!   learning route does not use it).
+//!   0.03/0.005, or `rule`: the pipeline's defaults, the operator rule before the
+//!   identified operators and the band rule before the servo-model inverse), the pipeline
+//!   with that smoothing: the maximum tip deviation and joint errors of C by the
+//!   servo-model inverse and by the identified operators (and of the paper's single-inverse
+//!   step, which the smoothing changes; the learning route does not use it).
 
 mod common;
 #[path = "../tests/common/replay.rs"]

@@ -37,8 +37,6 @@ pub fn maneuver(name: &str) -> Robot {
     r
 }
 
-/// The maneuver's optimum under the default settings, its t_f, status and solve time on
-/// stderr.
 /// The joints' rigid inertias seen by their motors along the optimum, rotor inertias
 /// included, kg·m²: the hub's least and largest (it depends on q2), and the elbow's.
 pub fn joint_inertias(robot: &Robot, optimum: &OptimizeResult) -> (f64, f64, f64) {
@@ -53,6 +51,8 @@ pub fn joint_inertias(robot: &Robot, optimum: &OptimizeResult) -> (f64, f64, f64
     (lo + jm[0], hi + jm[0], rigid.mass(0.0)[1][1] + jm[1])
 }
 
+/// The maneuver's optimum under the default settings, its t_f, status and solve time on
+/// stderr.
 pub fn optimum(name: &str, robot: &Robot) -> OptimizeResult {
     let settings = OptimizeSettings::default();
     let t0 = std::time::Instant::now();
