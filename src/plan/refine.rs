@@ -83,12 +83,9 @@ fn refine_levels(
         {
             break;
         }
-        let Some((mut next, correct)) = next_level(robot, &s, &r)? else {
+        let Some((next, correct)) = next_level(robot, &s, &r, !quadruple_failed)? else {
             break;
         };
-        if quadruple_failed && next.steps == 4 * s.steps {
-            next.steps = 2 * s.steps;
-        }
         // A level with the same rest rows must start from the last optimum restored at
         // its t_f (a correction too large for that ends the refinement); new rest rows may
         // take the continuation from it.
@@ -223,10 +220,12 @@ fn prior_cutoff(robot: &Robot, s: &OptimizeSettings) -> Result<f64, PlanError> {
 
 /// The settings of the next level by the rule of [`super::RefineSettings`], and whether its
 /// transcription is corrected by the [`Defect`] at the optimum (`None`: no rule applies).
+/// `quadruple`: four times the steps may be chosen.
 fn next_level(
     robot: &Robot,
     s: &OptimizeSettings,
     r: &OptimizeResult,
+    quadruple: bool,
 ) -> Result<Option<(OptimizeSettings, bool)>, PlanError> {
     let q = &s.refine;
     let mut next = s.clone();
@@ -250,7 +249,7 @@ fn next_level(
         // same torques on twice the steps, reproduces the broken rows; a failure that the
         // finer grid does not see is not the grid's.
         if finer_grid_explains(robot, s, r, &broken)? {
-            next.steps = step_factor(s, r, &broken) * s.steps;
+            next.steps = step_factor(s, r, &broken, quadruple) * s.steps;
             changed = true;
         }
     }
@@ -279,10 +278,16 @@ fn next_level(
 /// row to hold (its error, the replay's value less the transcription's, against the margin
 /// its acceptance test leaves: the final tip error against 0.5 mm, the path RMS against
 /// 1.05 × the tolerance, a mode's tip motion against the ring threshold), within
-/// [`super::RefineSettings::max_steps`]. On the default line the 200-step optimum's path
+/// [`super::RefineSettings::max_steps`] and when `quadruple` (false once a 4-fold warm
+/// start has failed in this solve). On the default line the 200-step optimum's path
 /// RMS is 1.774 mm in the replay (0.774 mm of error against a margin of 0.05 mm): 4-fold
 /// steps, 200 → 800, where doubling needed two levels.
-fn step_factor(s: &OptimizeSettings, r: &OptimizeResult, broken: &Broken) -> usize {
+fn step_factor(
+    s: &OptimizeSettings,
+    r: &OptimizeResult,
+    broken: &Broken,
+    quadruple: bool,
+) -> usize {
     let v = &s.verify;
     let ratio = |replay: f64, own: f64, limit: f64| (replay - own) / (limit - own).max(1e-12);
     let path_limit = v.path_factor * r.path_rms_m.max(s.path.rms(r.t_f));
@@ -301,7 +306,7 @@ fn step_factor(s: &OptimizeSettings, r: &OptimizeResult, broken: &Broken) -> usi
         let ring = r.replay_modes[i].tip_amplitude_m;
         worst = worst.max(ratio(ring, 0.0, s.refine.ring_threshold_m));
     }
-    if worst > 4.0 && 4 * s.steps <= s.refine.max_steps {
+    if quadruple && worst > 4.0 && 4 * s.steps <= s.refine.max_steps {
         4
     } else {
         2
